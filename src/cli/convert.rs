@@ -1,0 +1,162 @@
+//! `probecut convert`: probe -> median cut -> pbrt snippet + JSON.
+
+use super::{FrameArg, IntensityArg, LayoutArg};
+use anyhow::{Context, bail};
+use probecut::emit::{self, Document, GridInfo, SourceInfo};
+use probecut::lights::{self, Conversion};
+use probecut::partition::{Domain, EnergyGrid};
+use probecut::probe::read::{Decoded, read_probe};
+use probecut::probe::{Probe, luminance};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(clap::Args, Debug)]
+pub struct ConvertArgs {
+    /// The probe: OpenEXR, Radiance .hdr or PFM.
+    pub probe: PathBuf,
+    /// Number of lights (any count >= 1; powers of two give Debevec's full tree).
+    #[arg(short = 'n', long = "lights", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub n: u32,
+    #[arg(long, value_enum, default_value_t)]
+    pub layout: LayoutArg,
+    /// How a light's intensity is derived from its region.
+    #[arg(long, value_enum, default_value_t)]
+    pub intensity: IntensityArg,
+    /// Axes of the output directions.
+    #[arg(long, value_enum, default_value_t)]
+    pub frame: FrameArg,
+    /// pbrt snippet to write (`-` for stdout). Default: OUT_DIR/<probe>-<n>.pbrt
+    #[arg(long)]
+    pub pbrt: Option<PathBuf>,
+    /// pbrt syntax version.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u8).range(3..=4))]
+    pub pbrt_version: u8,
+    /// Transform statements copied into the snippet's AttributeBegin block, e.g. "Rotate -90 1 0 0".
+    #[arg(long)]
+    pub pbrt_transform: Option<String>,
+    /// JSON light list to write (`-` for stdout). Default: OUT_DIR/<probe>-<n>.json
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Directory for the outputs not named explicitly.
+    #[arg(long, default_value = "probecut-out")]
+    pub out_dir: PathBuf,
+    /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
+    #[arg(long)]
+    pub sanitize: bool,
+}
+
+pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
+    let t0 = Instant::now();
+    let (mut probe, decoded) = read_probe(&args.probe, args.layout.into())?;
+    let t_decode = t0.elapsed();
+    let mut notes = decoded.notes.clone();
+    check_values(&mut probe, &args, &mut notes)?;
+
+    let t1 = Instant::now();
+    let grid = EnergyGrid::new(&probe, Domain::Sphere);
+    if grid.total() <= 0.0 {
+        bail!("{}: the probe holds no light (every pixel that carries light is zero)", args.probe.display());
+    }
+    let conversion = lights::convert(&probe, &grid, args.n as usize, args.intensity.into());
+    let t_cut = t1.elapsed();
+    if let Some(s) = conversion.partition.shortfall {
+        notes.push(format!("made {} lights, not {}: {s}", conversion.lights.len(), args.n));
+    }
+    let doc = document(&args, &probe, &decoded, &grid, &conversion, notes);
+    let written = write_outputs(&args, &doc)?;
+
+    let ratio = luminance(conversion.lights_power) / luminance(conversion.probe_power);
+    eprintln!(
+        "{}: {} lights (asked {}), energy lights/probe {:.9}, {:.1} ms (decode {:.1} ms, cut {:.1} ms) -> {}",
+        args.probe.display(),
+        conversion.lights.len(),
+        args.n,
+        ratio,
+        t0.elapsed().as_secs_f64() * 1e3,
+        t_decode.as_secs_f64() * 1e3,
+        t_cut.as_secs_f64() * 1e3,
+        written.join(", ")
+    );
+    for note in &doc.notes {
+        eprintln!("note: {note}");
+    }
+    Ok(())
+}
+
+/// Refuse (or with --sanitize, zero) NaN, Inf and negative pixels; warn about clipped halves.
+fn check_values(probe: &mut Probe, args: &ConvertArgs, notes: &mut Vec<String>) -> anyhow::Result<()> {
+    let bad = probe.bad_values();
+    if bad.total() > 0 {
+        let (x, y) = bad.first.unwrap_or((0, 0));
+        let counts = format!("{} NaN, {} Inf and {} negative channel values", bad.nan, bad.inf, bad.negative);
+        if !args.sanitize {
+            bail!(
+                "{}: the probe has {counts} (first at pixel x={x}, y={y}); pass --sanitize to replace them with 0",
+                args.probe.display()
+            );
+        }
+        probe.sanitize();
+        notes.push(format!("--sanitize replaced {counts} with 0 (first at pixel x={x}, y={y})"));
+    }
+    let clipped = probe.half_saturated_pixels();
+    if clipped > 0 {
+        notes.push(format!(
+            "{clipped} pixels hold 65504, the largest half float: a sun stored as half is probably clipped and its energy is missing"
+        ));
+    }
+    Ok(())
+}
+
+fn document<'a>(
+    args: &ConvertArgs,
+    probe: &Probe,
+    decoded: &Decoded,
+    grid: &EnergyGrid,
+    conversion: &'a Conversion,
+    notes: Vec<String>,
+) -> Document<'a> {
+    Document {
+        source: SourceInfo {
+            path: args.probe.display().to_string(),
+            format: decoded.format.to_string(),
+            layout: probe.layout,
+            width: probe.width,
+            height: probe.height,
+        },
+        grid: GridInfo {
+            image: if grid.is_resampled() { "latlong-resampled" } else { "probe" },
+            width: grid.width,
+            height: grid.height,
+        },
+        conversion,
+        frame: args.frame.into(),
+        intensity: args.intensity.into(),
+        notes,
+    }
+}
+
+/// Write the pbrt snippet and the JSON list; returns the paths written.
+fn write_outputs(args: &ConvertArgs, doc: &Document) -> anyhow::Result<Vec<String>> {
+    let stem = args.probe.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "probe".into());
+    let default_path = |ext: &str| args.out_dir.join(format!("{stem}-{}.{ext}", args.n));
+    let pbrt_path = args.pbrt.clone().unwrap_or_else(|| default_path("pbrt"));
+    let json_path = args.json.clone().unwrap_or_else(|| default_path("json"));
+    if args.pbrt.is_none() || args.json.is_none() {
+        std::fs::create_dir_all(&args.out_dir)
+            .with_context(|| format!("cannot create output directory {}", args.out_dir.display()))?;
+    }
+    let pbrt = emit::pbrt::Pbrt {
+        version: if args.pbrt_version == 3 { emit::pbrt::PbrtVersion::V3 } else { emit::pbrt::PbrtVersion::V4 },
+        transform: args.pbrt_transform.clone(),
+    };
+    let mut written = Vec::new();
+    for (path, emitter) in [(&pbrt_path, &pbrt as &dyn emit::Emitter), (&json_path, &emit::json::Json)] {
+        emit::emit_to(emitter, doc, path).with_context(|| format!("cannot write {}", shown(path)))?;
+        written.push(shown(path));
+    }
+    Ok(written)
+}
+
+fn shown(p: &Path) -> String {
+    if p.as_os_str() == "-" { "stdout".into() } else { p.display().to_string() }
+}

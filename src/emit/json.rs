@@ -1,0 +1,93 @@
+//! The JSON light list. Directions are unit vectors towards each light in the
+//! document's frame; `rgb` is what pbrt's `L` gets.
+
+use super::{Document, Emitter, GridInfo, SourceInfo};
+use crate::lights::Intensity;
+use crate::partition::CellBox;
+use std::io::{self, Write};
+
+/// The JSON emitter.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Json;
+
+#[derive(serde::Serialize)]
+struct JsonDocument<'a> {
+    probecut_version: &'static str,
+    frame: &'static str,
+    probe: JsonProbe<'a>,
+    partition: JsonPartition<'a>,
+    intensity: Intensity,
+    lights_energy_rgb: [f64; 3],
+    notes: &'a [String],
+    lights: Vec<JsonLight>,
+}
+
+#[derive(serde::Serialize)]
+struct JsonProbe<'a> {
+    #[serde(flatten)]
+    source: &'a SourceInfo,
+    /// `sum L dw` per channel over the pixels that carry light.
+    energy_rgb: [f64; 3],
+}
+
+#[derive(serde::Serialize)]
+struct JsonPartition<'a> {
+    method: &'static str,
+    requested: usize,
+    made: usize,
+    shortfall: Option<String>,
+    grid: &'a GridInfo,
+}
+
+#[derive(serde::Serialize)]
+struct JsonLight {
+    direction: [f64; 3],
+    rgb: [f64; 3],
+    solid_angle: f64,
+    energy_fraction: f64,
+    concentration: f64,
+    region: JsonRegion,
+}
+
+#[derive(serde::Serialize)]
+struct JsonRegion {
+    image: &'static str,
+    #[serde(flatten)]
+    cells: CellBox,
+}
+
+impl Emitter for Json {
+    fn write(&self, doc: &Document, out: &mut dyn Write) -> io::Result<()> {
+        let c = doc.conversion;
+        let lights = c
+            .lights
+            .iter()
+            .map(|l| JsonLight {
+                direction: doc.frame.from_probe(l.direction).to_array(),
+                rgb: l.rgb,
+                solid_angle: l.solid_angle,
+                energy_fraction: l.energy_fraction,
+                concentration: l.concentration,
+                region: JsonRegion { image: doc.grid.image, cells: l.region },
+            })
+            .collect();
+        let json = JsonDocument {
+            probecut_version: env!("CARGO_PKG_VERSION"),
+            frame: doc.frame.name(),
+            probe: JsonProbe { source: &doc.source, energy_rgb: c.probe_power },
+            partition: JsonPartition {
+                method: "median-cut",
+                requested: c.partition.requested,
+                made: c.lights.len(),
+                shortfall: c.partition.shortfall.map(|s| s.to_string()),
+                grid: &doc.grid,
+            },
+            intensity: doc.intensity,
+            lights_energy_rgb: c.lights_power,
+            notes: &doc.notes,
+            lights,
+        };
+        serde_json::to_writer_pretty(&mut *out, &json).map_err(io::Error::other)?;
+        writeln!(out)
+    }
+}

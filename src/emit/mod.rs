@@ -1,0 +1,91 @@
+//! Writing conversions out: one small module per format behind [`Emitter`]
+//! (after hyperfine's `export/`), and [`write_atomic`] so that no reader ever
+//! sees a half-written file.
+
+pub mod json;
+pub mod pbrt;
+
+use crate::frame::Frame;
+use crate::lights::{Conversion, Intensity};
+use crate::probe::Layout;
+use std::io::{self, Write};
+use std::path::Path;
+
+/// Where the lights came from.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SourceInfo {
+    pub path: String,
+    pub format: String,
+    pub layout: Layout,
+    pub width: usize,
+    pub height: usize,
+}
+
+/// The image that median cut partitioned (region boxes refer to it).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct GridInfo {
+    /// `"probe"` when the probe itself was partitioned, `"latlong-resampled"` for
+    /// the lat-long splat of an angular probe.
+    pub image: &'static str,
+    pub width: usize,
+    pub height: usize,
+}
+
+/// Everything an emitter needs to describe one conversion.
+#[derive(Clone, Debug)]
+pub struct Document<'a> {
+    pub source: SourceInfo,
+    pub grid: GridInfo,
+    pub conversion: &'a Conversion,
+    pub frame: Frame,
+    pub intensity: Intensity,
+    /// One-line remarks that belong in the file header (sanitised pixels, shortfall...).
+    pub notes: Vec<String>,
+}
+
+/// An output format.
+pub trait Emitter {
+    /// Write `doc` to `out`.
+    fn write(&self, doc: &Document, out: &mut dyn Write) -> io::Result<()>;
+}
+
+/// Write to `path` through a temporary file in the same directory, renamed into
+/// place only once complete; `-` writes to standard output.
+pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
+    if path.as_os_str() == "-" {
+        let stdout = io::stdout();
+        let mut lock = stdout.lock();
+        fill(&mut lock)?;
+        return lock.flush();
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let mut tmp = tempfile::Builder::new().prefix(".probecut-").suffix(".tmp").tempfile_in(dir)?;
+    {
+        let mut buffered = io::BufWriter::new(tmp.as_file_mut());
+        fill(&mut buffered)?;
+        buffered.flush()?;
+    }
+    tmp.persist(path).map_err(|e| e.error)?;
+    Ok(())
+}
+
+/// Write `doc` with `emitter` to `path`, atomically.
+pub fn emit_to(emitter: &dyn Emitter, doc: &Document, path: &Path) -> io::Result<()> {
+    write_atomic(path, |out| emitter.write(doc, out))
+}
+
+/// A number as pbrt and people both read it: plain for ordinary magnitudes,
+/// exponent form for extreme ones, with f32 precision (what pbrt parses into).
+pub fn format_number(v: f64) -> String {
+    let f = v as f32;
+    if f == 0.0 {
+        "0".to_string()
+    } else if (1e-4..1e7).contains(&f.abs()) {
+        format!("{f}")
+    } else {
+        format!("{f:e}")
+    }
+}

@@ -1,0 +1,100 @@
+//! pbrt scene snippets: one `LightSource "distant"` per light in an
+//! `AttributeBegin`/`AttributeEnd` block (CONVENTIONS section 5).
+//!
+//! A distant light's `from - to` is the direction the light arrives from, so
+//! `from` is the direction towards the light and `to` is the origin. pbrt-v3 names
+//! the parameters `point from`/`point to`; pbrt-v4 requires `point3`.
+
+use super::{Document, Emitter, format_number};
+use crate::probe::luminance;
+use std::io::{self, Write};
+
+/// Which pbrt's syntax to write.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PbrtVersion {
+    V3,
+    #[default]
+    V4,
+}
+
+/// The pbrt emitter: a version and an optional transform copied into the block.
+#[derive(Clone, Debug, Default)]
+pub struct Pbrt {
+    pub version: PbrtVersion,
+    /// pbrt transform statements (e.g. `Rotate -90 1 0 0`), as the user has them on
+    /// their `LightSource "infinite"`.
+    pub transform: Option<String>,
+}
+
+impl Emitter for Pbrt {
+    fn write(&self, doc: &Document, out: &mut dyn Write) -> io::Result<()> {
+        let c = doc.conversion;
+        let (v, point) = match self.version {
+            PbrtVersion::V3 => ("pbrt-v3", "point"),
+            PbrtVersion::V4 => ("pbrt-v4", "point3"),
+        };
+        writeln!(out, "# probecut {}: {} distant lights for {v}", env!("CARGO_PKG_VERSION"), c.lights.len())?;
+        writeln!(
+            out,
+            "# probe: {} ({} {} {}x{})",
+            doc.source.path.replace('\n', " "),
+            doc.source.format,
+            doc.source.layout.name(),
+            doc.source.width,
+            doc.source.height
+        )?;
+        writeln!(
+            out,
+            "# median cut: {} regions asked, {} lights made; intensity {:?}",
+            c.partition.requested,
+            c.lights.len(),
+            doc.intensity
+        )?;
+        writeln!(out, "# frame: {}", doc.frame.description())?;
+        writeln!(
+            out,
+            "# energy (sum L dw, RGB): probe [{} {} {}], lights [{} {} {}]; luminance ratio {:.9}",
+            format_number(c.probe_power[0]),
+            format_number(c.probe_power[1]),
+            format_number(c.probe_power[2]),
+            format_number(c.lights_power[0]),
+            format_number(c.lights_power[1]),
+            format_number(c.lights_power[2]),
+            ratio(luminance(c.lights_power), luminance(c.probe_power)),
+        )?;
+        for note in &doc.notes {
+            writeln!(out, "# note: {}", note.replace('\n', " "))?;
+        }
+        match self.version {
+            PbrtVersion::V4 => writeln!(
+                out,
+                "# Include this file inside the world block (after WorldBegin): pbrt-v4 rejects lights before it."
+            )?,
+            PbrtVersion::V3 => writeln!(out, "# Include this file between WorldBegin and WorldEnd.")?,
+        }
+        writeln!(out, "AttributeBegin")?;
+        if let Some(t) = &self.transform {
+            for line in t.lines() {
+                writeln!(out, "  {}", line.trim())?;
+            }
+        }
+        for l in &c.lights {
+            let d = doc.frame.from_probe(l.direction);
+            writeln!(
+                out,
+                "  LightSource \"distant\" \"{point} from\" [{} {} {}] \"{point} to\" [0 0 0] \"rgb L\" [{} {} {}]",
+                format_number(d.x),
+                format_number(d.y),
+                format_number(d.z),
+                format_number(l.rgb[0]),
+                format_number(l.rgb[1]),
+                format_number(l.rgb[2]),
+            )?;
+        }
+        writeln!(out, "AttributeEnd")
+    }
+}
+
+fn ratio(a: f64, b: f64) -> f64 {
+    if b > 0.0 { a / b } else { 0.0 }
+}

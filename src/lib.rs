@@ -1,0 +1,13 @@
+//! probecut: turn an HDR light probe into a small set of directional lights with
+//! Debevec's median cut, write them for renderers, and check them by rendering.
+//!
+//! The modules follow the pipeline: [`probe`] (reading files, layouts, solid
+//! angles) -> [`partition`] (median cut over an energy grid) -> [`lights`]
+//! (a light per region) -> [`frame`] (probe, pbrt and Mitsuba axes) -> [`emit`]
+//! (pbrt snippets and JSON, written atomically).
+
+pub mod emit;
+pub mod frame;
+pub mod lights;
+pub mod partition;
+pub mod probe;

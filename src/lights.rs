@@ -1,0 +1,194 @@
+//! Directional lights from partition regions (CONVENTIONS section 3).
+//!
+//! For region P with pixels p (radiance L_p, solid angle dw_p, direction w_p):
+//! - power `Phi = sum L_p dw_p` per channel; a pbrt distant light of "radiance" L
+//!   gives irradiance L at normal incidence, so `L = Phi` keeps the probe's energy;
+//! - direction: the energy-weighted mean direction `m = sum Y_p dw_p w_p / sum Y_p dw_p`,
+//!   normalised (on the sphere, not in pixel coordinates);
+//! - `|m|` measures concentration: with `--intensity moment` a channel's intensity is
+//!   `|R_c|`, `R_c = sum L_pc dw_p w_p`, exact for a normal that sees the whole region.
+
+use crate::partition::{CellBox, EnergyGrid, Partition};
+use crate::probe::{LUMINANCE_WEIGHTS, PixelGeometry, Probe, luminance};
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// How a light's intensity is derived from its region.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Intensity {
+    /// `sum L dw`: the region's whole energy (Debevec).
+    #[default]
+    Sum,
+    /// `|sum L dw w|` per channel: preserves the first moment.
+    Moment,
+}
+
+/// One directional light, in the probe frame.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Light {
+    /// Unit vector towards the light.
+    pub direction: DVec3,
+    /// What pbrt's `L` gets (irradiance at normal incidence, per channel).
+    pub rgb: [f64; 3],
+    /// Solid angle of the region (sr).
+    pub solid_angle: f64,
+    /// Luminance of the region's power `sum Y dw`.
+    pub energy: f64,
+    /// `energy` over the probe's total.
+    pub energy_fraction: f64,
+    /// `|m|` in [0, 1]: 1 for a point-like region, lower for a spread one.
+    pub concentration: f64,
+    /// The region's box in the partitioned grid.
+    pub region: CellBox,
+}
+
+/// Running sums over a region's source pixels.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RegionSums {
+    /// `sum L dw` per channel.
+    pub power: [f64; 3],
+    /// `sum L_c dw w` per channel.
+    pub moment: [DVec3; 3],
+    /// `sum dw`.
+    pub solid_angle: f64,
+}
+
+impl RegionSums {
+    #[inline]
+    pub fn add(&mut self, radiance: [f32; 3], dw: f64, w: DVec3) {
+        for c in 0..3 {
+            let p = radiance[c] as f64 * dw;
+            self.power[c] += p;
+            self.moment[c] += p * w;
+        }
+        self.solid_angle += dw;
+    }
+
+    pub fn energy(&self) -> f64 {
+        luminance(self.power)
+    }
+
+    /// Luminance-weighted first moment `sum Y dw w`.
+    pub fn luminance_moment(&self) -> DVec3 {
+        (0..3).map(|c| LUMINANCE_WEIGHTS[c] * self.moment[c]).sum()
+    }
+}
+
+/// Sum each region's source pixels of `probe` (in parallel over regions; each
+/// region's sum runs in a fixed order, so the result does not depend on threads).
+pub fn region_sums(probe: &Probe, grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums> {
+    let geometry = PixelGeometry::new(probe);
+    regions
+        .par_iter()
+        .map(|r| {
+            let mut sums = RegionSums::default();
+            for cy in r.y0..r.y1 {
+                for cx in r.x0..r.x1 {
+                    grid.for_each_source_pixel(cx, cy, probe.width, |x, y| {
+                        let Some((dw, w)) = geometry.at(x, y) else { return };
+                        if grid.domain.contains(w) {
+                            sums.add(probe.pixel(x, y), dw, w);
+                        }
+                    });
+                }
+            }
+            sums
+        })
+        .collect()
+}
+
+/// Turn region sums into lights. `total_energy` is the probe's `sum Y dw` (for
+/// `energy_fraction`). Regions with no energy make no light.
+pub fn lights_from_sums(
+    grid: &EnergyGrid,
+    regions: &[CellBox],
+    sums: &[RegionSums],
+    intensity: Intensity,
+    total_energy: f64,
+) -> Vec<Light> {
+    let mut lights: Vec<Light> = regions
+        .iter()
+        .zip(sums)
+        .filter(|(_, s)| s.energy() > 0.0)
+        .map(|(r, s)| light_from_region(grid, r, s, intensity, total_energy))
+        .collect();
+    // Brightest first; ties keep partition order (sort is stable).
+    lights.sort_by(|a, b| b.energy.total_cmp(&a.energy));
+    lights
+}
+
+fn light_from_region(grid: &EnergyGrid, r: &CellBox, s: &RegionSums, intensity: Intensity, total: f64) -> Light {
+    let energy = s.energy();
+    let m = s.luminance_moment();
+    let concentration = (m.length() / energy).clamp(0.0, 1.0);
+    // A region whose light comes equally from all sides (a whole uniform sphere) has
+    // no mean direction; point the light at the region's centre instead.
+    let direction = if concentration > 1e-12 {
+        m.normalize()
+    } else {
+        grid.cell_direction((r.x0 + r.x1) as f64 * 0.5, (r.y0 + r.y1) as f64 * 0.5)
+    };
+    let rgb = match intensity {
+        Intensity::Sum => s.power,
+        Intensity::Moment => [s.moment[0].length(), s.moment[1].length(), s.moment[2].length()],
+    };
+    Light {
+        direction,
+        rgb,
+        solid_angle: s.solid_angle,
+        energy,
+        energy_fraction: if total > 0.0 { energy / total } else { 0.0 },
+        concentration,
+        region: *r,
+    }
+}
+
+/// Everything `convert` computes: the partition and its lights.
+#[derive(Clone, Debug)]
+pub struct Conversion {
+    pub partition: Partition,
+    pub lights: Vec<Light>,
+    /// The probe's total `sum L dw` per channel (inside the domain).
+    pub probe_power: [f64; 3],
+    /// The lights' total power per channel (`sum L dw` over all regions).
+    pub lights_power: [f64; 3],
+}
+
+/// Partition `probe` into `n` regions and make their lights.
+pub fn convert(probe: &Probe, grid: &EnergyGrid, n: usize, intensity: Intensity) -> Conversion {
+    let partition = crate::partition::median_cut(grid, n);
+    let sums = region_sums(probe, grid, &partition.regions);
+    let mut lights_power = [0.0; 3];
+    for s in &sums {
+        for c in 0..3 {
+            lights_power[c] += s.power[c];
+        }
+    }
+    let probe_power = domain_power(probe, grid);
+    let lights = lights_from_sums(grid, &partition.regions, &sums, intensity, luminance(probe_power));
+    Conversion { partition, lights, probe_power, lights_power }
+}
+
+/// `sum L dw` over the pixels inside the grid's domain, rows in parallel, summed in row order.
+pub fn domain_power(probe: &Probe, grid: &EnergyGrid) -> [f64; 3] {
+    let geometry = PixelGeometry::new(probe);
+    let rows: Vec<[f64; 3]> = (0..probe.height)
+        .into_par_iter()
+        .map(|y| {
+            let mut s = [0.0; 3];
+            for x in 0..probe.width {
+                if let Some((dw, w)) = geometry.at(x, y)
+                    && grid.domain.contains(w)
+                {
+                    let p = probe.pixel(x, y);
+                    for c in 0..3 {
+                        s[c] += p[c] as f64 * dw;
+                    }
+                }
+            }
+            s
+        })
+        .collect();
+    rows.iter().fold([0.0; 3], |a, r| [a[0] + r[0], a[1] + r[1], a[2] + r[2]])
+}

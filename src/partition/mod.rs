@@ -1,0 +1,232 @@
+//! Partitioning the sphere into regions of roughly equal energy.
+//!
+//! [`median_cut`] is Debevec's algorithm ("A Median Cut Algorithm for Light Probe
+//! Sampling", SIGGRAPH 2005 poster; CONVENTIONS section 3) on the lat-long
+//! [`EnergyGrid`]: split every region across its longest side (width measured at
+//! the region's latitude) where each half holds half the energy.
+//!
+//! Counts: for `n` a power of two this is Debevec's full binary tree (every region
+//! split once per pass). For other counts, full passes run while they fit and the
+//! remaining splits go, one at a time, to the splittable region with the most
+//! energy. If a pass meets a region that cannot be split, the budget it leaves is
+//! spent the same way, so the count is exact whenever the map allows.
+//!
+//! Regions are kept tight around their non-zero cells, so that every cut leaves
+//! energy on both sides: a region can no longer be split only when it is a single
+//! non-zero cell. Fewer than `n` lights therefore means the map has fewer than `n`
+//! non-zero cells, and [`Partition::shortfall`] says so.
+
+pub mod grid;
+
+pub use grid::{CellBox, Domain, EnergyGrid};
+
+use std::collections::BinaryHeap;
+
+/// The regions median cut produced and, if there are fewer than asked for, why.
+#[derive(Clone, Debug)]
+pub struct Partition {
+    pub regions: Vec<CellBox>,
+    pub requested: usize,
+    pub shortfall: Option<Shortfall>,
+}
+
+/// Why a partition has fewer regions than requested.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shortfall {
+    /// Nothing in the grid carries energy.
+    NoEnergy,
+    /// Every region is a single non-zero cell: the map has only this many.
+    TooFewNonZeroCells(usize),
+}
+
+impl std::fmt::Display for Shortfall {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Shortfall::NoEnergy => write!(f, "the map holds no energy"),
+            Shortfall::TooFewNonZeroCells(k) => {
+                write!(f, "the map has only {k} non-zero cell{} to split into", if *k == 1 { "" } else { "s" })
+            }
+        }
+    }
+}
+
+/// Median cut of `grid` into `n >= 1` regions (fewer only when the map forces it).
+pub fn median_cut(grid: &EnergyGrid, n: usize) -> Partition {
+    assert!(n >= 1, "median_cut needs n >= 1");
+    let whole = CellBox { x0: 0, y0: 0, x1: grid.width, y1: grid.height };
+    if grid.nonzero_cells(&whole) == 0 {
+        return Partition { regions: Vec::new(), requested: n, shortfall: Some(Shortfall::NoEnergy) };
+    }
+    let mut regions = vec![tighten(grid, whole)];
+
+    // Full binary passes while a whole pass fits the budget.
+    while regions.len() * 2 <= n {
+        let mut next = Vec::with_capacity(regions.len() * 2);
+        let mut split_any = false;
+        for r in &regions {
+            match split(grid, r) {
+                Some((a, b)) => {
+                    next.push(a);
+                    next.push(b);
+                    split_any = true;
+                }
+                None => next.push(*r),
+            }
+        }
+        regions = next;
+        if !split_any {
+            break;
+        }
+    }
+
+    // The rest of the budget: always split the most energetic splittable region.
+    if regions.len() < n {
+        regions = split_most_energetic(grid, regions, n);
+    }
+    let shortfall = (regions.len() < n).then_some(Shortfall::TooFewNonZeroCells(regions.len()));
+    Partition { regions, requested: n, shortfall }
+}
+
+/// Greedy splitting until `n` regions or none can be split. Ties go to the region
+/// made first, so the result does not depend on anything but the map.
+fn split_most_energetic(grid: &EnergyGrid, regions: Vec<CellBox>, n: usize) -> Vec<CellBox> {
+    // Heap entries: (energy bits, -order, slot). Non-negative f64s order like their bits.
+    let mut slots: Vec<Option<CellBox>> = Vec::with_capacity(n);
+    let mut heap = BinaryHeap::new();
+    let mut order = 0i64;
+    let mut push = |slots: &mut Vec<Option<CellBox>>, heap: &mut BinaryHeap<(u64, i64, usize)>, r: CellBox| {
+        slots.push(Some(r));
+        if grid.nonzero_cells(&r) >= 2 {
+            heap.push((grid.box_energy(&r).to_bits(), -order, slots.len() - 1));
+        }
+        order += 1;
+    };
+    for r in regions {
+        push(&mut slots, &mut heap, r);
+    }
+    let mut live = slots.len();
+    while live < n {
+        let Some((_, _, slot)) = heap.pop() else { break };
+        let r = slots[slot].take().expect("a region is split once");
+        let (a, b) = split(grid, &r).expect("regions in the heap are splittable");
+        push(&mut slots, &mut heap, a);
+        push(&mut slots, &mut heap, b);
+        live += 1;
+    }
+    slots.into_iter().flatten().collect()
+}
+
+/// Which way a cut runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Axis {
+    /// Cut at a column: the halves are left and right.
+    X,
+    /// Cut at a row: the halves are top and bottom.
+    Y,
+}
+
+/// Split `r` across its longest side at half its energy; `None` for a single cell.
+fn split(grid: &EnergyGrid, r: &CellBox) -> Option<(CellBox, CellBox)> {
+    if grid.nonzero_cells(r) < 2 {
+        return None;
+    }
+    let axis = longest_axis(grid, r);
+    let cut = balanced_cut(grid, r, axis);
+    let (a, b) = match axis {
+        Axis::X => (CellBox { x1: cut, ..*r }, CellBox { x0: cut, ..*r }),
+        Axis::Y => (CellBox { y1: cut, ..*r }, CellBox { y0: cut, ..*r }),
+    };
+    Some((tighten(grid, a), tighten(grid, b)))
+}
+
+/// The axis along which `r` is longest on the sphere: lat-long widths shrink by
+/// `sin(theta)` at the region's central polar angle (Debevec 2005).
+fn longest_axis(grid: &EnergyGrid, r: &CellBox) -> Axis {
+    if r.width() < 2 {
+        return Axis::Y;
+    }
+    if r.height() < 2 {
+        return Axis::X;
+    }
+    let pi = std::f64::consts::PI;
+    let theta = pi * (r.y0 + r.y1) as f64 * 0.5 / grid.height as f64;
+    let width = r.width() as f64 * 2.0 * pi / grid.width as f64 * theta.sin();
+    let height = r.height() as f64 * pi / grid.height as f64;
+    if width >= height { Axis::X } else { Axis::Y }
+}
+
+/// The cut position (a column for X, a row for Y) strictly inside `r` whose first
+/// part's energy is closest to half of `r`'s. `r` is tight, so both parts keep
+/// some energy.
+fn balanced_cut(grid: &EnergyGrid, r: &CellBox, axis: Axis) -> usize {
+    let (lo, hi) = match axis {
+        Axis::X => (r.x0, r.x1),
+        Axis::Y => (r.y0, r.y1),
+    };
+    // Energy of r's part before position c (lo < c < hi), monotone in c.
+    let prefix: Box<dyn Fn(usize) -> f64> = if grid.needs_direct_sums(r) {
+        let cumulative = direct_cumulative(grid, r, axis);
+        Box::new(move |c| cumulative[c - lo])
+    } else {
+        Box::new(move |c| match axis {
+            Axis::X => grid.box_energy(&CellBox { x1: c, ..*r }),
+            Axis::Y => grid.box_energy(&CellBox { y1: c, ..*r }),
+        })
+    };
+    let half = 0.5 * prefix(hi);
+    // Smallest c in [lo+1, hi-1] with prefix(c) >= half (or hi-1 if none).
+    let (mut a, mut b) = (lo + 1, hi - 1);
+    while a < b {
+        let m = a + (b - a) / 2;
+        if prefix(m) >= half { b = m } else { a = m + 1 }
+    }
+    // The cut just before may be closer to half.
+    if a > lo + 1 && (half - prefix(a - 1)) <= (prefix(a) - half) { a - 1 } else { a }
+}
+
+/// Exact cumulative energy along `axis` over `r`: entry `i` is the energy of the
+/// first `i` columns (or rows) of `r`. Used where the summed-area table is too coarse.
+fn direct_cumulative(grid: &EnergyGrid, r: &CellBox, axis: Axis) -> Vec<f64> {
+    let len = match axis {
+        Axis::X => r.width(),
+        Axis::Y => r.height(),
+    };
+    let mut marginal = vec![0f64; len];
+    for y in r.y0..r.y1 {
+        for x in r.x0..r.x1 {
+            let i = match axis {
+                Axis::X => x - r.x0,
+                Axis::Y => y - r.y0,
+            };
+            marginal[i] += grid.cell_energy(x, y);
+        }
+    }
+    let mut cumulative = Vec::with_capacity(len + 1);
+    let mut s = 0.0;
+    cumulative.push(0.0);
+    for m in marginal {
+        s += m;
+        cumulative.push(s);
+    }
+    cumulative
+}
+
+/// Shrink `r` to the bounding box of its non-zero cells (exact, by the count table).
+fn tighten(grid: &EnergyGrid, r: CellBox) -> CellBox {
+    let has = |b: CellBox| grid.nonzero_cells(&b) > 0;
+    // First index i in [lo, hi) with has(prefix up to i+1), by bisection on a monotone predicate.
+    let first = |lo: usize, hi: usize, test: &dyn Fn(usize) -> bool| {
+        let (mut a, mut b) = (lo, hi - 1);
+        while a < b {
+            let m = a + (b - a) / 2;
+            if test(m) { b = m } else { a = m + 1 }
+        }
+        a
+    };
+    let x0 = first(r.x0, r.x1, &|i| has(CellBox { x1: i + 1, ..r }));
+    let x1 = 1 + first(r.x0, r.x1, &|i| !has(CellBox { x0: i + 1, ..r }));
+    let r = CellBox { x0, x1, ..r };
+    let y0 = first(r.y0, r.y1, &|i| has(CellBox { y1: i + 1, ..r }));
+    let y1 = 1 + first(r.y0, r.y1, &|i| !has(CellBox { y0: i + 1, ..r }));
+    CellBox { y0, y1, ..r }
+}

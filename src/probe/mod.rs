@@ -1,0 +1,195 @@
+//! A light probe: a linear-radiance RGB image plus the layout that maps it onto
+//! the sphere. Reading files lives in [`read`]; the geometry in [`layout`].
+
+pub mod layout;
+pub mod read;
+
+pub use layout::Layout;
+
+use glam::DVec3;
+
+/// Rec.709 / sRGB luminance weights (`CONVENTIONS.md` section 2).
+pub const LUMINANCE_WEIGHTS: [f64; 3] = [0.2126, 0.7152, 0.0722];
+
+/// Luminance `Y = 0.2126 R + 0.7152 G + 0.0722 B`.
+#[inline]
+pub fn luminance(rgb: [f64; 3]) -> f64 {
+    LUMINANCE_WEIGHTS[0] * rgb[0] + LUMINANCE_WEIGHTS[1] * rgb[1] + LUMINANCE_WEIGHTS[2] * rgb[2]
+}
+
+/// Luminance of an f32 pixel, computed in f64.
+#[inline]
+pub fn pixel_luminance(p: [f32; 3]) -> f64 {
+    luminance([p[0] as f64, p[1] as f64, p[2] as f64])
+}
+
+/// A decoded environment map in the probe frame.
+#[derive(Clone, Debug)]
+pub struct Probe {
+    pub width: usize,
+    pub height: usize,
+    pub layout: Layout,
+    /// Linear radiance, row-major, `y = 0` the top row.
+    pub pixels: Vec<[f32; 3]>,
+}
+
+/// Counts of pixel values that are not finite non-negative radiance.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BadValues {
+    pub nan: usize,
+    pub inf: usize,
+    pub negative: usize,
+    /// The first offending pixel, in reading order.
+    pub first: Option<(usize, usize)>,
+}
+
+impl BadValues {
+    pub fn total(&self) -> usize {
+        self.nan + self.inf + self.negative
+    }
+}
+
+impl Probe {
+    /// Radiance of pixel `(x, y)`.
+    #[inline]
+    pub fn pixel(&self, x: usize, y: usize) -> [f32; 3] {
+        self.pixels[y * self.width + x]
+    }
+
+    /// Direction of pixel `(x, y)`'s centre, `None` outside an angular map's circle.
+    #[inline]
+    pub fn direction(&self, x: usize, y: usize) -> Option<DVec3> {
+        self.layout.pixel_direction(x, y, self.width, self.height)
+    }
+
+    /// Solid angle (sr) of pixel `(x, y)`, 0 where the pixel carries no light.
+    #[inline]
+    pub fn solid_angle(&self, x: usize, y: usize) -> f64 {
+        self.layout.pixel_solid_angle(x, y, self.width, self.height)
+    }
+
+    /// Radiance seen looking along `d` (nearest pixel).
+    pub fn radiance_towards(&self, d: DVec3) -> [f32; 3] {
+        let (x, y) = self.layout.pixel_of(d, self.width, self.height);
+        if self.solid_angle(x, y) > 0.0 { self.pixel(x, y) } else { [0.0; 3] }
+    }
+
+    /// Total power-like sum `sum_p L_p dw_p` per channel (CONVENTIONS section 3), in f64.
+    pub fn total_power(&self) -> [f64; 3] {
+        let mut total = [0.0f64; 3];
+        for y in 0..self.height {
+            for x in 0..self.width {
+                let dw = self.solid_angle(x, y);
+                if dw > 0.0 {
+                    let p = self.pixel(x, y);
+                    for c in 0..3 {
+                        total[c] += p[c] as f64 * dw;
+                    }
+                }
+            }
+        }
+        total
+    }
+
+    /// NaN, Inf and negative channel values among the pixels that carry light.
+    pub fn bad_values(&self) -> BadValues {
+        let mut bad = BadValues::default();
+        for y in 0..self.height {
+            for x in 0..self.width {
+                if self.solid_angle(x, y) == 0.0 {
+                    continue;
+                }
+                let mut any = false;
+                for v in self.pixel(x, y) {
+                    if v.is_nan() {
+                        bad.nan += 1;
+                    } else if v.is_infinite() {
+                        bad.inf += 1;
+                    } else if v < 0.0 {
+                        bad.negative += 1;
+                    } else {
+                        continue;
+                    }
+                    any = true;
+                }
+                if any && bad.first.is_none() {
+                    bad.first = Some((x, y));
+                }
+            }
+        }
+        bad
+    }
+
+    /// Replace every NaN, Inf or negative channel value with 0; returns what was replaced.
+    pub fn sanitize(&mut self) -> BadValues {
+        let bad = self.bad_values();
+        for p in &mut self.pixels {
+            for v in p.iter_mut() {
+                if !v.is_finite() || *v < 0.0 {
+                    *v = 0.0;
+                }
+            }
+        }
+        bad
+    }
+
+    /// Number of pixels whose value is the largest finite half float (65504) in some
+    /// channel: the mark of a sun clipped when the map was stored as half.
+    pub fn half_saturated_pixels(&self) -> usize {
+        const HALF_MAX: f32 = 65504.0;
+        self.pixels.iter().filter(|p| p.iter().any(|&v| v == HALF_MAX)).count()
+    }
+}
+
+/// Per-pixel solid angle and direction, with the lat-long trigonometry tabulated
+/// once per row and column (the hot loops visit millions of pixels).
+#[derive(Clone, Debug)]
+pub struct PixelGeometry {
+    layout: Layout,
+    width: usize,
+    height: usize,
+    /// Lat-long: `(sin phi, cos phi)` per column.
+    cols: Vec<(f64, f64)>,
+    /// Lat-long: `(sin theta, cos theta, dw)` per row.
+    rows: Vec<(f64, f64, f64)>,
+}
+
+impl PixelGeometry {
+    pub fn new(probe: &Probe) -> Self {
+        let (w, h) = (probe.width, probe.height);
+        let (cols, rows) = match probe.layout {
+            Layout::LatLong => {
+                let pi = std::f64::consts::PI;
+                let cols = (0..w).map(|x| (2.0 * pi * ((x as f64 + 0.5) / w as f64 - 0.5)).sin_cos()).collect();
+                let rows = (0..h)
+                    .map(|y| {
+                        let (s, c) = (pi * (y as f64 + 0.5) / h as f64).sin_cos();
+                        (s, c, layout::latlong_row_solid_angle(y, w, h))
+                    })
+                    .collect();
+                (cols, rows)
+            }
+            Layout::Angular => (Vec::new(), Vec::new()),
+        };
+        PixelGeometry { layout: probe.layout, width: w, height: h, cols, rows }
+    }
+
+    /// `(solid angle, direction)` of pixel `(x, y)`, or `None` if it carries no light.
+    #[inline]
+    pub fn at(&self, x: usize, y: usize) -> Option<(f64, DVec3)> {
+        match self.layout {
+            Layout::LatLong => {
+                let (sp, cp) = self.cols[x];
+                let (st, ct, dw) = self.rows[y];
+                Some((dw, DVec3::new(st * sp, ct, -st * cp)))
+            }
+            Layout::Angular => {
+                let dw = self.layout.pixel_solid_angle(x, y, self.width, self.height);
+                if dw <= 0.0 {
+                    return None;
+                }
+                Some((dw, self.layout.pixel_direction(x, y, self.width, self.height)?))
+            }
+        }
+    }
+}
