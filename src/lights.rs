@@ -8,7 +8,7 @@
 //! - `|m|` measures concentration: with `--intensity moment` a channel's intensity is
 //!   `|R_c|`, `R_c = sum L_pc dw_p w_p`, exact for a normal that sees the whole region.
 
-use crate::partition::{CellBox, EnergyGrid, Partition};
+use crate::partition::{CellBox, Domain, EnergyGrid, Partition};
 use crate::probe::{LUMINANCE_WEIGHTS, PixelGeometry, Probe, luminance};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -57,10 +57,10 @@ pub struct RegionSums {
 impl RegionSums {
     #[inline]
     pub fn add(&mut self, radiance: [f32; 3], dw: f64, w: DVec3) {
-        for c in 0..3 {
-            let p = radiance[c] as f64 * dw;
-            self.power[c] += p;
-            self.moment[c] += p * w;
+        for ((power, moment), &l) in self.power.iter_mut().zip(&mut self.moment).zip(&radiance) {
+            let p = l as f64 * dw;
+            *power += p;
+            *moment += p * w;
         }
         self.solid_angle += dw;
     }
@@ -159,19 +159,15 @@ pub struct Conversion {
 pub fn convert(probe: &Probe, grid: &EnergyGrid, n: usize, intensity: Intensity) -> Conversion {
     let partition = crate::partition::median_cut(grid, n);
     let sums = region_sums(probe, grid, &partition.regions);
-    let mut lights_power = [0.0; 3];
-    for s in &sums {
-        for c in 0..3 {
-            lights_power[c] += s.power[c];
-        }
-    }
-    let probe_power = domain_power(probe, grid);
+    let lights_power = sums.iter().fold([0.0; 3], |acc, s| add_rgb(acc, s.power));
+    let probe_power = domain_power(probe, grid.domain);
     let lights = lights_from_sums(grid, &partition.regions, &sums, intensity, luminance(probe_power));
     Conversion { partition, lights, probe_power, lights_power }
 }
 
-/// `sum L dw` over the pixels inside the grid's domain, rows in parallel, summed in row order.
-pub fn domain_power(probe: &Probe, grid: &EnergyGrid) -> [f64; 3] {
+/// The probe's `sum L dw` per channel (CONVENTIONS section 3) over the pixels inside
+/// `domain`; rows in parallel, summed in row order (the same bits on any thread count).
+pub fn domain_power(probe: &Probe, domain: Domain) -> [f64; 3] {
     let geometry = PixelGeometry::new(probe);
     let rows: Vec<[f64; 3]> = (0..probe.height)
         .into_par_iter()
@@ -179,16 +175,20 @@ pub fn domain_power(probe: &Probe, grid: &EnergyGrid) -> [f64; 3] {
             let mut s = [0.0; 3];
             for x in 0..probe.width {
                 if let Some((dw, w)) = geometry.at(x, y)
-                    && grid.domain.contains(w)
+                    && domain.contains(w)
                 {
                     let p = probe.pixel(x, y);
-                    for c in 0..3 {
-                        s[c] += p[c] as f64 * dw;
-                    }
+                    s = add_rgb(s, [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw]);
                 }
             }
             s
         })
         .collect();
-    rows.iter().fold([0.0; 3], |a, r| [a[0] + r[0], a[1] + r[1], a[2] + r[2]])
+    rows.into_iter().fold([0.0; 3], add_rgb)
+}
+
+/// Channel-wise sum of two RGB triples.
+#[inline]
+pub fn add_rgb(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }

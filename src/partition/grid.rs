@@ -128,9 +128,7 @@ impl EnergyGrid {
     }
 
     fn direct_energy(&self, b: &CellBox) -> f64 {
-        (b.y0..b.y1)
-            .map(|y| self.energy[y * self.width + b.x0..y * self.width + b.x1].iter().sum::<f64>())
-            .sum()
+        (b.y0..b.y1).map(|y| self.energy[y * self.width + b.x0..y * self.width + b.x1].iter().sum::<f64>()).sum()
     }
 
     /// Whether box sums inside `b` must be computed cell by cell.

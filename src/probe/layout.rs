@@ -91,11 +91,7 @@ impl Layout {
             Layout::Angular => {
                 let (a, b) = angular_ab(x as f64 + 0.5, y as f64 + 0.5, w, h);
                 let r = a.hypot(b);
-                if r > 1.0 {
-                    0.0
-                } else {
-                    angular_jacobian(r) * (2.0 / w as f64) * (2.0 / h as f64)
-                }
+                if r > 1.0 { 0.0 } else { angular_jacobian(r) * (2.0 / w as f64) * (2.0 / h as f64) }
             }
         }
     }
@@ -112,11 +108,7 @@ impl Layout {
             Layout::Angular => {
                 let (a, b) = angular_ab(px, py, w, h);
                 let r = a.hypot(b);
-                if r > 1.0 {
-                    0.0
-                } else {
-                    angular_jacobian(r) * (2.0 / w as f64) * (2.0 / h as f64)
-                }
+                if r > 1.0 { 0.0 } else { angular_jacobian(r) * (2.0 / w as f64) * (2.0 / h as f64) }
             }
         }
     }

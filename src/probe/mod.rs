@@ -74,23 +74,6 @@ impl Probe {
         if self.solid_angle(x, y) > 0.0 { self.pixel(x, y) } else { [0.0; 3] }
     }
 
-    /// Total power-like sum `sum_p L_p dw_p` per channel (CONVENTIONS section 3), in f64.
-    pub fn total_power(&self) -> [f64; 3] {
-        let mut total = [0.0f64; 3];
-        for y in 0..self.height {
-            for x in 0..self.width {
-                let dw = self.solid_angle(x, y);
-                if dw > 0.0 {
-                    let p = self.pixel(x, y);
-                    for c in 0..3 {
-                        total[c] += p[c] as f64 * dw;
-                    }
-                }
-            }
-        }
-        total
-    }
-
     /// NaN, Inf and negative channel values among the pixels that carry light.
     pub fn bad_values(&self) -> BadValues {
         let mut bad = BadValues::default();
@@ -137,7 +120,7 @@ impl Probe {
     /// channel: the mark of a sun clipped when the map was stored as half.
     pub fn half_saturated_pixels(&self) -> usize {
         const HALF_MAX: f32 = 65504.0;
-        self.pixels.iter().filter(|p| p.iter().any(|&v| v == HALF_MAX)).count()
+        self.pixels.iter().filter(|p| p.contains(&HALF_MAX)).count()
     }
 }
 

@@ -54,7 +54,9 @@ pub enum ReadError {
     Corrupt { path: String, format: Format, detail: String },
     #[error("{path}: unsupported {format} file: {detail}")]
     Unsupported { path: String, format: Format, detail: String },
-    #[error("{path}: the image is {width}x{height}, which fits no layout; pass --layout latlong or --layout angular{hint}")]
+    #[error(
+        "{path}: the image is {width}x{height}, which fits no layout; pass --layout latlong or --layout angular{hint}"
+    )]
     LayoutUnknown { path: String, width: usize, height: usize, hint: &'static str },
     #[error("{path}: a {layout} map must be {shape}, but the image is {width}x{height}")]
     LayoutMismatch { path: String, layout: &'static str, shape: &'static str, width: usize, height: usize },
@@ -118,13 +120,9 @@ pub fn resolve_layout(path: &str, width: usize, height: usize, choice: LayoutCho
         // Any lat-long grid is usable (it is the partition grid itself); an angular map must be square.
         LayoutChoice::Fixed(Layout::LatLong) => Ok(Layout::LatLong),
         LayoutChoice::Fixed(Layout::Angular) if width == height => Ok(Layout::Angular),
-        LayoutChoice::Fixed(Layout::Angular) => Err(ReadError::LayoutMismatch {
-            path: path.to_string(),
-            layout: "angular",
-            shape: "square",
-            width,
-            height,
-        }),
+        LayoutChoice::Fixed(Layout::Angular) => {
+            Err(ReadError::LayoutMismatch { path: path.to_string(), layout: "angular", shape: "square", width, height })
+        }
     }
 }
 
@@ -151,8 +149,6 @@ pub(crate) fn check_dimensions(width: usize, height: usize) -> Result<(), Decode
     }
     match width.checked_mul(height) {
         Some(n) if n <= MAX_PIXELS => Ok(()),
-        _ => Err(DecodeError::Unsupported(format!(
-            "{width}x{height} is larger than the {MAX_PIXELS}-pixel limit"
-        ))),
+        _ => Err(DecodeError::Unsupported(format!("{width}x{height} is larger than the {MAX_PIXELS}-pixel limit"))),
     }
 }

@@ -26,10 +26,7 @@ pub(super) fn decode(bytes: &[u8]) -> Result<Decoded, DecodeError> {
     let needed = row_len * height * 4;
     let data = bytes.get(pos..).unwrap_or(&[]);
     if data.len() < needed {
-        return Err(DecodeError::Corrupt(format!(
-            "expected {needed} bytes of pixel data, found {}",
-            data.len()
-        )));
+        return Err(DecodeError::Corrupt(format!("expected {needed} bytes of pixel data, found {}", data.len())));
     }
     let little_endian = scale < 0.0;
     let value = |i: usize| {
@@ -42,11 +39,7 @@ pub(super) fn decode(bytes: &[u8]) -> Result<Decoded, DecodeError> {
         let src_row = (height - 1 - y) * row_len;
         for x in 0..width {
             let i = src_row + x * channels;
-            pixels[y * width + x] = if channels == 3 {
-                [value(i), value(i + 1), value(i + 2)]
-            } else {
-                [value(i); 3]
-            };
+            pixels[y * width + x] = if channels == 3 { [value(i), value(i + 1), value(i + 2)] } else { [value(i); 3] };
         }
     }
     // The |scale| is a unit hint, not a multiplier, in most writers; we leave values as stored.
