@@ -8,8 +8,8 @@
 //! - `|m|` measures concentration: with `--intensity moment` a channel's intensity is
 //!   `|R_c|`, `R_c = sum L_pc dw_p w_p`, exact for a normal that sees the whole region.
 
-use crate::partition::{CellBox, Domain, EnergyGrid, Partition};
-use crate::probe::{LUMINANCE_WEIGHTS, PixelGeometry, Probe, luminance};
+use crate::partition::{CellBox, EnergyGrid, Partition};
+use crate::probe::{LUMINANCE_WEIGHTS, Probe, luminance};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -75,19 +75,23 @@ impl RegionSums {
     }
 }
 
-/// Sum each region's source pixels of `probe` (in parallel over regions; each
-/// region's sum runs in a fixed order, so the result does not depend on threads).
-pub fn region_sums(probe: &Probe, grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums> {
-    let geometry = PixelGeometry::new(probe);
+/// Sum each region's source pixels (in parallel over regions; each region's sum
+/// runs in a fixed order, so the result does not depend on the thread count).
+pub fn region_sums(grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums> {
+    let (probe, geometry) = grid.probe();
     regions
         .par_iter()
         .map(|r| {
+            if grid.is_plain_latlong() {
+                return latlong_region_sums(probe, r);
+            }
             let mut sums = RegionSums::default();
             for cy in r.y0..r.y1 {
                 for cx in r.x0..r.x1 {
-                    grid.for_each_source_pixel(cx, cy, probe.width, |x, y| {
-                        let Some((dw, w)) = geometry.at(x, y) else { return };
-                        if grid.domain.contains(w) {
+                    grid.for_each_source_pixel(cx, cy, |x, y| {
+                        if let Some((dw, w)) = geometry.at(x, y)
+                            && grid.domain.contains(w)
+                        {
                             sums.add(probe.pixel(x, y), dw, w);
                         }
                     });
@@ -96,6 +100,37 @@ pub fn region_sums(probe: &Probe, grid: &EnergyGrid, regions: &[CellBox]) -> Vec
             sums
         })
         .collect()
+}
+
+/// [`region_sums`] for a box of a lat-long probe over the whole sphere, factored
+/// by rows: with `w = (sin t sin p, cos t, -sin t cos p)` and `dw` constant along a
+/// row, a row contributes `dw (sin t S_sin, cos t S, -sin t S_cos)` to the moment,
+/// where `S = sum L`, `S_sin = sum L sin p`, `S_cos = sum L cos p` over its pixels.
+fn latlong_region_sums(probe: &Probe, r: &CellBox) -> RegionSums {
+    let (w, h) = (probe.width, probe.height);
+    let pi = std::f64::consts::PI;
+    let columns: Vec<(f64, f64)> =
+        (r.x0..r.x1).map(|x| (2.0 * pi * ((x as f64 + 0.5) / w as f64 - 0.5)).sin_cos()).collect();
+    let mut sums = RegionSums::default();
+    for y in r.y0..r.y1 {
+        let (mut s, mut s_sin, mut s_cos) = ([0f64; 3], [0f64; 3], [0f64; 3]);
+        for (p, &(sp, cp)) in probe.pixels[y * w + r.x0..y * w + r.x1].iter().zip(&columns) {
+            for c in 0..3 {
+                let l = p[c] as f64;
+                s[c] += l;
+                s_sin[c] += l * sp;
+                s_cos[c] += l * cp;
+            }
+        }
+        let dw = crate::probe::layout::latlong_row_solid_angle(y, w, h);
+        let (st, ct) = (pi * (y as f64 + 0.5) / h as f64).sin_cos();
+        for c in 0..3 {
+            sums.power[c] += dw * s[c];
+            sums.moment[c] += dw * DVec3::new(st * s_sin[c], ct * s[c], -st * s_cos[c]);
+        }
+        sums.solid_angle += dw * r.width() as f64;
+    }
+    sums
 }
 
 /// Turn region sums into lights. `total_energy` is the probe's `sum Y dw` (for
@@ -155,36 +190,14 @@ pub struct Conversion {
     pub lights_power: [f64; 3],
 }
 
-/// Partition `probe` into `n` regions and make their lights.
-pub fn convert(probe: &Probe, grid: &EnergyGrid, n: usize, intensity: Intensity) -> Conversion {
+/// Partition the grid's probe into `n` regions and make their lights.
+pub fn convert(grid: &EnergyGrid, n: usize, intensity: Intensity) -> Conversion {
     let partition = crate::partition::median_cut(grid, n);
-    let sums = region_sums(probe, grid, &partition.regions);
+    let sums = region_sums(grid, &partition.regions);
     let lights_power = sums.iter().fold([0.0; 3], |acc, s| add_rgb(acc, s.power));
-    let probe_power = domain_power(probe, grid.domain);
+    let probe_power = grid.probe_power();
     let lights = lights_from_sums(grid, &partition.regions, &sums, intensity, luminance(probe_power));
     Conversion { partition, lights, probe_power, lights_power }
-}
-
-/// The probe's `sum L dw` per channel (CONVENTIONS section 3) over the pixels inside
-/// `domain`; rows in parallel, summed in row order (the same bits on any thread count).
-pub fn domain_power(probe: &Probe, domain: Domain) -> [f64; 3] {
-    let geometry = PixelGeometry::new(probe);
-    let rows: Vec<[f64; 3]> = (0..probe.height)
-        .into_par_iter()
-        .map(|y| {
-            let mut s = [0.0; 3];
-            for x in 0..probe.width {
-                if let Some((dw, w)) = geometry.at(x, y)
-                    && domain.contains(w)
-                {
-                    let p = probe.pixel(x, y);
-                    s = add_rgb(s, [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw]);
-                }
-            }
-            s
-        })
-        .collect();
-    rows.into_iter().fold([0.0; 3], add_rgb)
 }
 
 /// Channel-wise sum of two RGB triples.

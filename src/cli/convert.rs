@@ -57,7 +57,7 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     if grid.total() <= 0.0 {
         bail!("{}: the probe holds no light (every pixel that carries light is zero)", args.probe.display());
     }
-    let conversion = lights::convert(&probe, &grid, args.n as usize, args.intensity.into());
+    let conversion = lights::convert(&grid, args.n as usize, args.intensity.into());
     let t_cut = t1.elapsed();
     if let Some(s) = conversion.partition.shortfall {
         notes.push(format!("made {} lights, not {}: {s}", conversion.lights.len(), args.n));

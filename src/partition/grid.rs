@@ -1,13 +1,14 @@
 //! The grid that median cut partitions: one energy value (luminance x solid angle)
 //! per lat-long cell, with summed-area tables for O(1) box sums.
 //!
-//! A lat-long probe is its own grid (cell = pixel). An angular probe is splatted
-//! onto a lat-long grid of N x N/2 cells (about one cell per angular pixel at the
-//! centre): every valid angular pixel adds its whole energy to the cell its
-//! direction falls in, so the grid holds exactly the probe's energy, and the lights
-//! are later summed over the original pixels, so their directions are exact too.
+//! A lat-long probe is its own grid (cell = pixel), and its cell energies are
+//! computed from the pixels when needed rather than stored. An angular probe is
+//! splatted onto a lat-long grid of N x N/2 cells (about one cell per angular pixel
+//! at the centre): every valid angular pixel adds its whole energy to the cell its
+//! direction falls in, so the grid holds exactly the probe's energy; the lights are
+//! later summed over the original pixels, so their directions are exact too.
 
-use crate::probe::{Layout, Probe, pixel_luminance};
+use crate::probe::{Layout, PixelGeometry, Probe, pixel_luminance};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -55,40 +56,56 @@ impl Domain {
 /// How source pixels map to grid cells.
 #[derive(Debug)]
 enum CellSource {
-    /// Lat-long probe: cell (x, y) is pixel (x, y).
+    /// Lat-long probe: cell (x, y) is pixel (x, y); energies come from the pixels.
     Identity,
-    /// Angular probe: the pixels of cell `c` are `pixels[start[c]..start[c + 1]]`,
-    /// each stored as `y * width + x` of the angular image.
-    Splat { start: Vec<u32>, pixels: Vec<u32> },
+    /// Angular probe: cell energies are stored; the pixels of cell `c` are
+    /// `pixels[start[c]..start[c + 1]]`, each stored as `y * width + x` of the probe.
+    Splat { energy: Vec<f64>, start: Vec<u32>, pixels: Vec<u32> },
 }
 
-/// Energy per cell (f64: values from 1e-30 to 1e30 must survive) and its summed-area tables.
+/// Cell energies of a probe, their summed-area tables, and the probe's total power.
 #[derive(Debug)]
-pub struct EnergyGrid {
+pub struct EnergyGrid<'a> {
     pub width: usize,
     pub height: usize,
     pub domain: Domain,
-    energy: Vec<f64>,
-    /// `sat[(y) * (w+1) + x]` = energy of cells `[0, x) x [0, y)`, in f64.
-    sat: Vec<f64>,
-    /// The same for the number of cells with non-zero energy (exact integers).
-    count: Vec<u32>,
-    total: f64,
+    probe: &'a Probe,
+    geometry: PixelGeometry,
     source: CellSource,
+    /// `sat[y * (w+1) + x]` = energy of cells `[0, x) x [0, y)`, in f64.
+    sat: Vec<f64>,
+    /// The same for the number of cells with non-zero energy (exact integers);
+    /// `None` when every cell has energy (most real maps), where it is the box's area.
+    count: Option<Vec<u32>>,
+    total: f64,
+    /// The probe's `sum L dw` per channel inside the domain.
+    probe_power: [f64; 3],
 }
 
-impl EnergyGrid {
+impl<'a> EnergyGrid<'a> {
     /// Build the grid for `probe`, keeping only directions inside `domain`.
-    pub fn new(probe: &Probe, domain: Domain) -> Self {
-        let (width, height, energy, source) = match probe.layout {
+    pub fn new(probe: &'a Probe, domain: Domain) -> Self {
+        let geometry = PixelGeometry::new(probe);
+        let mut grid = match probe.layout {
             Layout::LatLong => {
-                let energy = latlong_energy(probe, domain);
-                (probe.width, probe.height, energy, CellSource::Identity)
+                let (w, h) = (probe.width, probe.height);
+                EnergyGrid {
+                    width: w,
+                    height: h,
+                    domain,
+                    probe,
+                    geometry,
+                    source: CellSource::Identity,
+                    sat: vec![0.0; (w + 1) * (h + 1)],
+                    count: None,
+                    total: 0.0,
+                    probe_power: [0.0; 3],
+                }
             }
-            Layout::Angular => splat_angular(probe, domain),
+            Layout::Angular => splat_angular(probe, geometry, domain),
         };
-        let (sat, count, total) = summed_area_tables(&energy, width, height);
-        EnergyGrid { width, height, domain, energy, sat, count, total, source }
+        grid.fill_tables();
+        grid
     }
 
     /// Whether the grid is the probe itself or a lat-long resampling of it.
@@ -96,21 +113,45 @@ impl EnergyGrid {
         matches!(self.source, CellSource::Splat { .. })
     }
 
-    /// Total energy in the grid (luminance x solid angle, sr-weighted).
+    /// Total energy in the grid (`sum Y dw` inside the domain).
     pub fn total(&self) -> f64 {
         self.total
+    }
+
+    /// The probe's `sum L dw` per channel over the pixels inside the domain,
+    /// summed independently of any partition.
+    pub fn probe_power(&self) -> [f64; 3] {
+        self.probe_power
+    }
+
+    /// The probe this grid was built from, and its tabulated pixel geometry.
+    pub fn probe(&self) -> (&'a Probe, &PixelGeometry) {
+        (self.probe, &self.geometry)
     }
 
     /// Energy of cell `(x, y)`.
     #[inline]
     pub fn cell_energy(&self, x: usize, y: usize) -> f64 {
-        self.energy[y * self.width + x]
+        match &self.source {
+            CellSource::Identity => self.pixel_energy(x, y),
+            CellSource::Splat { energy, .. } => energy[y * self.width + x],
+        }
+    }
+
+    /// `Y dw` of probe pixel `(x, y)`, 0 outside the domain.
+    #[inline]
+    fn pixel_energy(&self, x: usize, y: usize) -> f64 {
+        match self.geometry.at(x, y) {
+            Some((dw, d)) if self.domain.contains(d) => pixel_luminance(self.probe.pixel(x, y)) * dw,
+            _ => 0.0,
+        }
     }
 
     /// Number of cells with non-zero energy in box `b` (exact).
     #[inline]
     pub fn nonzero_cells(&self, b: &CellBox) -> u32 {
-        let s = |x: usize, y: usize| self.count[y * (self.width + 1) + x];
+        let Some(count) = &self.count else { return (b.width() * b.height()) as u32 };
+        let s = |x: usize, y: usize| count[y * (self.width + 1) + x];
         // Wrapping arithmetic: the result is exact although partial terms may underflow.
         s(b.x1, b.y1).wrapping_sub(s(b.x0, b.y1)).wrapping_sub(s(b.x1, b.y0)).wrapping_add(s(b.x0, b.y0))
     }
@@ -128,7 +169,7 @@ impl EnergyGrid {
     }
 
     fn direct_energy(&self, b: &CellBox) -> f64 {
-        (b.y0..b.y1).map(|y| self.energy[y * self.width + b.x0..y * self.width + b.x1].iter().sum::<f64>()).sum()
+        (b.y0..b.y1).map(|y| (b.x0..b.x1).map(|x| self.cell_energy(x, y)).sum::<f64>()).sum()
     }
 
     /// Whether box sums inside `b` must be computed cell by cell.
@@ -137,106 +178,206 @@ impl EnergyGrid {
     }
 
     /// Calls `f(x, y)` for every source pixel of the probe whose light lands in cell `(cx, cy)`.
-    pub fn for_each_source_pixel(&self, cx: usize, cy: usize, probe_width: usize, mut f: impl FnMut(usize, usize)) {
+    #[inline]
+    pub fn for_each_source_pixel(&self, cx: usize, cy: usize, mut f: impl FnMut(usize, usize)) {
         match &self.source {
             CellSource::Identity => f(cx, cy),
-            CellSource::Splat { start, pixels } => {
+            CellSource::Splat { start, pixels, .. } => {
                 let c = cy * self.width + cx;
+                let pw = self.probe.width;
                 for &p in &pixels[start[c] as usize..start[c + 1] as usize] {
-                    f(p as usize % probe_width, p as usize / probe_width);
+                    f(p as usize % pw, p as usize / pw);
                 }
             }
         }
     }
 
-    /// Direction of the centre of cell `(x, y)` (the grid is always lat-long).
+    /// Direction of continuous grid position `(x, y)` (the grid is always lat-long).
     pub fn cell_direction(&self, x: f64, y: f64) -> DVec3 {
         Layout::LatLong.direction_at(x, y, self.width, self.height).expect("lat-long covers the sphere")
     }
+
+    /// Fill the summed-area tables, the total and (for lat-long) the probe power.
+    ///
+    /// Rows are independent, so each row's prefix sums run in parallel; the
+    /// column accumulation then runs in parallel over bands of rows: local sums
+    /// per band, a sequential carry of each band's last row, and a parallel add.
+    fn fill_tables(&mut self) {
+        let (w, h) = (self.width, self.height);
+        let stride = w + 1;
+        let mut sat = std::mem::take(&mut self.sat);
+        let this = &*self;
+        let rows: Vec<([f64; 3], usize)> =
+            sat[stride..].par_chunks_mut(stride).enumerate().map(|(y, srow)| this.fill_row(y, srow)).collect();
+        accumulate_columns(&mut sat, stride, h);
+        self.total = sat[h * stride + w];
+        if matches!(self.source, CellSource::Identity) {
+            self.probe_power = rows.iter().fold([0.0; 3], |acc, r| crate::lights::add_rgb(acc, r.0));
+        }
+        self.sat = sat;
+        if rows.iter().any(|r| r.1 > 0) {
+            self.count = Some(self.count_table());
+        }
+    }
+
+    /// Prefix sums of row `y`'s energy into `srow[1..]`. Returns the row's
+    /// `sum L dw` (lat-long only: an angular probe's power is summed while
+    /// splatting) and how many of its cells have no energy.
+    fn fill_row(&self, y: usize, srow: &mut [f64]) -> ([f64; 3], usize) {
+        let mut s = 0f64;
+        let mut zeros = 0usize;
+        let mut push = |x: usize, e: f64| {
+            s += e;
+            zeros += (e <= 0.0) as usize;
+            srow[x + 1] = s;
+        };
+        let power = match (&self.source, self.domain) {
+            // The common case, kept tight: every pixel of a lat-long row has the same dw.
+            (CellSource::Identity, Domain::Sphere) => {
+                let dw = self.probe.layout.pixel_solid_angle(0, y, self.width, self.height);
+                let row = &self.probe.pixels[y * self.width..(y + 1) * self.width];
+                let mut sum = [0f64; 3];
+                for (x, p) in row.iter().enumerate() {
+                    sum = crate::lights::add_rgb(sum, [p[0] as f64, p[1] as f64, p[2] as f64]);
+                    push(x, pixel_luminance(*p) * dw);
+                }
+                sum.map(|v| v * dw)
+            }
+            (CellSource::Identity, _) => {
+                let mut power = [0f64; 3];
+                for x in 0..self.width {
+                    let e = self.pixel_energy(x, y);
+                    if e > 0.0 {
+                        let (dw, p) = (self.geometry.at(x, y).map_or(0.0, |g| g.0), self.probe.pixel(x, y));
+                        power = crate::lights::add_rgb(power, [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw]);
+                    }
+                    push(x, e);
+                }
+                power
+            }
+            (CellSource::Splat { energy, .. }, _) => {
+                for x in 0..self.width {
+                    push(x, energy[y * self.width + x]);
+                }
+                [0.0; 3]
+            }
+        };
+        (power, zeros)
+    }
+
+    /// Summed-area table of the number of cells with energy (built only for maps
+    /// that have empty cells).
+    fn count_table(&self) -> Vec<u32> {
+        let stride = self.width + 1;
+        let mut count = vec![0u32; stride * (self.height + 1)];
+        count[stride..].par_chunks_mut(stride).enumerate().for_each(|(y, crow)| {
+            let mut c = 0u32;
+            let plain = self.is_plain_latlong();
+            for x in 0..self.width {
+                let has = if plain {
+                    pixel_luminance(self.probe.pixel(x, y)) > 0.0
+                } else {
+                    self.cell_energy(x, y) > 0.0
+                };
+                c += has as u32;
+                crow[x + 1] = c;
+            }
+        });
+        accumulate_columns(&mut count, stride, self.height);
+        count
+    }
+
+    /// Whether cell (x, y) is pixel (x, y) of a lat-long probe with the whole sphere
+    /// in the domain: the case the hot loops specialise.
+    pub fn is_plain_latlong(&self) -> bool {
+        matches!((&self.source, self.domain), (CellSource::Identity, Domain::Sphere))
+    }
 }
 
-/// Energy per pixel of a lat-long probe: `Y * dw_row(y)`, zero outside `domain`.
-fn latlong_energy(probe: &Probe, domain: Domain) -> Vec<f64> {
-    let (w, h) = (probe.width, probe.height);
-    let mut energy = vec![0f64; w * h];
-    energy.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let dw = crate::probe::layout::latlong_row_solid_angle(y, w, h);
-        let src = &probe.pixels[y * w..(y + 1) * w];
-        for (x, (e, p)) in row.iter_mut().zip(src).enumerate() {
-            let inside = match domain {
-                Domain::Sphere => true,
-                Domain::Hemisphere(_) => domain.contains(probe.direction(x, y).unwrap_or(DVec3::ZERO)),
-            };
-            *e = if inside { pixel_luminance(*p) * dw } else { 0.0 };
+/// Turn per-row prefix sums (rows 1..=h of a `(h+1) x stride` table) into a
+/// summed-area table by adding each row to the next, in parallel bands.
+fn accumulate_columns<T>(table: &mut [T], stride: usize, h: usize)
+where
+    T: Copy + Send + Sync + std::ops::AddAssign,
+{
+    let rows = &mut table[stride..];
+    let band = h.div_ceil(rayon::current_num_threads().max(1)).max(1) * stride;
+    // 1. Within each band, accumulate down the rows.
+    rows.par_chunks_mut(band).for_each(|b| {
+        for r in 1..b.len() / stride {
+            let (above, below) = b.split_at_mut(r * stride);
+            below[..stride].iter_mut().zip(&above[(r - 1) * stride..]).for_each(|(v, &a)| *v += a);
         }
     });
-    energy
+    // 2. Carry: each band's last row gains the last rows of all bands above it.
+    let bands = rows.len().div_ceil(band);
+    let mut carries: Vec<Vec<T>> = Vec::with_capacity(bands);
+    for i in 1..bands {
+        let last = (i * band).min(rows.len()) - stride;
+        let mut carry = rows[last..last + stride].to_vec();
+        if let Some(prev) = carries.last() {
+            carry.iter_mut().zip(prev).for_each(|(v, &p)| *v += p);
+        }
+        carries.push(carry);
+    }
+    // 3. Add the carry into every row of the bands below.
+    rows.par_chunks_mut(band).skip(1).zip(carries.par_iter()).for_each(|(b, carry)| {
+        for row in b.chunks_mut(stride) {
+            row.iter_mut().zip(carry).for_each(|(v, &c)| *v += c);
+        }
+    });
 }
 
-/// Splat an angular probe onto an N x N/2 lat-long grid; also index which pixels went where.
-fn splat_angular(probe: &Probe, domain: Domain) -> (usize, usize, Vec<f64>, CellSource) {
+/// Splat an angular probe onto an N x N/2 lat-long grid, index which pixels went
+/// where, and sum the probe's power.
+fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> EnergyGrid<'_> {
     let gh = (probe.height / 2).max(1);
     let gw = 2 * gh;
-    let mut energy = vec![0f64; gw * gh];
-    let mut cell_of = vec![u32::MAX; probe.width * probe.height];
-    let mut per_cell = vec![0u32; gw * gh + 1];
-    for y in 0..probe.height {
-        for x in 0..probe.width {
-            let dw = probe.solid_angle(x, y);
-            let Some(d) = probe.direction(x, y) else { continue };
-            if dw <= 0.0 || !domain.contains(d) {
-                continue;
+    // Per pixel: its cell (u32::MAX for none) and solid angle; rows in parallel
+    // (the trigonometry is the cost). 16 bytes a pixel, dropped before returning.
+    let mut per_pixel = vec![(u32::MAX, 0f64); probe.width * probe.height];
+    per_pixel.par_chunks_mut(probe.width).enumerate().for_each(|(y, row)| {
+        for (x, slot) in row.iter_mut().enumerate() {
+            if let Some((dw, d)) = geometry.at(x, y)
+                && domain.contains(d)
+            {
+                let (cx, cy) = Layout::LatLong.pixel_of(d, gw, gh);
+                *slot = ((cy * gw + cx) as u32, dw);
             }
-            let (cx, cy) = Layout::LatLong.pixel_of(d, gw, gh);
-            let c = cy * gw + cx;
-            energy[c] += pixel_luminance(probe.pixel(x, y)) * dw;
-            cell_of[y * probe.width + x] = c as u32;
-            per_cell[c + 1] += 1;
+        }
+    });
+    let mut energy = vec![0f64; gw * gh];
+    let mut start = vec![0u32; gw * gh + 1];
+    let mut probe_power = [0.0; 3];
+    for (&(c, dw), p) in per_pixel.iter().zip(&probe.pixels) {
+        if c != u32::MAX {
+            energy[c as usize] += pixel_luminance(*p) * dw;
+            start[c as usize + 1] += 1;
+            probe_power = crate::lights::add_rgb(probe_power, [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw]);
         }
     }
     // Counting sort of the pixels by cell (CSR layout).
     for c in 0..gw * gh {
-        per_cell[c + 1] += per_cell[c];
+        start[c + 1] += start[c];
     }
-    let start = per_cell;
     let mut next = start.clone();
     let mut pixels = vec![0u32; start[gw * gh] as usize];
-    for (p, &c) in cell_of.iter().enumerate() {
+    for (p, &(c, _)) in per_pixel.iter().enumerate() {
         if c != u32::MAX {
             pixels[next[c as usize] as usize] = p as u32;
             next[c as usize] += 1;
         }
     }
-    (gw, gh, energy, CellSource::Splat { start, pixels })
-}
-
-/// Summed-area tables of energy (f64) and of the count of non-zero cells (u32),
-/// each `(w+1) x (h+1)` with a zero first row and column; and the total energy.
-fn summed_area_tables(energy: &[f64], w: usize, h: usize) -> (Vec<f64>, Vec<u32>, f64) {
-    let stride = w + 1;
-    let mut sat = vec![0f64; stride * (h + 1)];
-    let mut count = vec![0u32; stride * (h + 1)];
-    // Row prefix sums, rows in parallel...
-    sat[stride..].par_chunks_mut(stride).zip(count[stride..].par_chunks_mut(stride)).enumerate().for_each(
-        |(y, (srow, crow))| {
-            let (mut s, mut c) = (0f64, 0u32);
-            for (x, &e) in energy[y * w..(y + 1) * w].iter().enumerate() {
-                s += e;
-                c += (e > 0.0) as u32;
-                srow[x + 1] = s;
-                crow[x + 1] = c;
-            }
-        },
-    );
-    // ...then accumulate down the columns.
-    for y in 1..h {
-        let (above, rest) = sat.split_at_mut((y + 1) * stride);
-        let prev = &above[y * stride..];
-        rest[..stride].iter_mut().zip(prev).for_each(|(v, p)| *v += p);
-        let (above, rest) = count.split_at_mut((y + 1) * stride);
-        let prev = &above[y * stride..];
-        rest[..stride].iter_mut().zip(prev).for_each(|(v, p)| *v += p);
+    EnergyGrid {
+        width: gw,
+        height: gh,
+        domain,
+        probe,
+        geometry,
+        source: CellSource::Splat { energy, start, pixels },
+        sat: vec![0.0; (gw + 1) * (gh + 1)],
+        count: None,
+        total: 0.0,
+        probe_power,
     }
-    let total = energy.iter().sum();
-    (sat, count, total)
 }

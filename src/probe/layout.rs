@@ -62,7 +62,7 @@ impl Layout {
             Layout::Angular => {
                 let alpha = (-d.z).clamp(-1.0, 1.0).acos();
                 let r = alpha / PI;
-                let s = d.x.hypot(d.y);
+                let s = (d.x * d.x + d.y * d.y).sqrt();
                 let (a, b) = if s > 0.0 { (r * d.x / s, r * d.y / s) } else { (0.0, r) };
                 ((a + 1.0) * 0.5 * w as f64, (1.0 - b) * 0.5 * h as f64)
             }
@@ -81,6 +81,18 @@ impl Layout {
         (x, clamp(py, h))
     }
 
+    /// Whether pixel `(x, y)`'s centre lies on the map (inside an angular map's circle).
+    #[inline]
+    pub fn carries_light(self, x: usize, y: usize, w: usize, h: usize) -> bool {
+        match self {
+            Layout::LatLong => true,
+            Layout::Angular => {
+                let (a, b) = angular_ab(x as f64 + 0.5, y as f64 + 0.5, w, h);
+                a * a + b * b <= 1.0
+            }
+        }
+    }
+
     /// Solid angle (sr) of pixel `(x, y)`; 0 for pixels outside an angular map's circle.
     ///
     /// Lat-long uses the exact per-row band area, so the rows sum to 4*pi exactly;
@@ -90,7 +102,7 @@ impl Layout {
             Layout::LatLong => latlong_row_solid_angle(y, w, h),
             Layout::Angular => {
                 let (a, b) = angular_ab(x as f64 + 0.5, y as f64 + 0.5, w, h);
-                let r = a.hypot(b);
+                let r = (a * a + b * b).sqrt();
                 if r > 1.0 { 0.0 } else { angular_jacobian(r) * (2.0 / w as f64) * (2.0 / h as f64) }
             }
         }
@@ -107,7 +119,7 @@ impl Layout {
             }
             Layout::Angular => {
                 let (a, b) = angular_ab(px, py, w, h);
-                let r = a.hypot(b);
+                let r = (a * a + b * b).sqrt();
                 if r > 1.0 { 0.0 } else { angular_jacobian(r) * (2.0 / w as f64) * (2.0 / h as f64) }
             }
         }
@@ -138,7 +150,7 @@ fn angular_ab(px: f64, py: f64, w: usize, h: usize) -> (f64, f64) {
 
 /// Direction at angular-map coordinates `(a, b)`: `alpha = pi r` from -Z.
 fn angular_direction(a: f64, b: f64) -> Option<DVec3> {
-    let r = a.hypot(b);
+    let r = (a * a + b * b).sqrt();
     if r > 1.0 {
         return None;
     }

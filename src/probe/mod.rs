@@ -79,7 +79,7 @@ impl Probe {
         let mut bad = BadValues::default();
         for y in 0..self.height {
             for x in 0..self.width {
-                if self.solid_angle(x, y) == 0.0 {
+                if !self.layout.carries_light(x, y, self.width, self.height) {
                     continue;
                 }
                 let mut any = false;
@@ -167,11 +167,17 @@ impl PixelGeometry {
                 Some((dw, DVec3::new(st * sp, ct, -st * cp)))
             }
             Layout::Angular => {
-                let dw = self.layout.pixel_solid_angle(x, y, self.width, self.height);
-                if dw <= 0.0 {
+                // CONVENTIONS sections 1 and 2 with one square root and one sin_cos.
+                let a = 2.0 * (x as f64 + 0.5) / self.width as f64 - 1.0;
+                let b = 1.0 - 2.0 * (y as f64 + 0.5) / self.height as f64;
+                let r = (a * a + b * b).sqrt();
+                if r > 1.0 {
                     return None;
                 }
-                Some((dw, self.layout.pixel_direction(x, y, self.width, self.height)?))
+                let pixel_area = (2.0 / self.width as f64) * (2.0 / self.height as f64);
+                let (sa, ca) = (std::f64::consts::PI * r).sin_cos();
+                let dw = std::f64::consts::PI * sa / r * pixel_area;
+                (dw > 0.0).then(|| (dw, DVec3::new(a / r * sa, b / r * sa, -ca)))
             }
         }
     }

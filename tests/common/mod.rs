@@ -1,0 +1,108 @@
+//! Helpers shared by the integration tests: synthetic probes, the shared probe
+//! folder, and independent (naive) reference sums.
+#![allow(dead_code)]
+
+use glam::DVec3;
+use probecut::lights::{self, Conversion, Intensity};
+use probecut::partition::{Domain, EnergyGrid};
+use probecut::probe::{Layout, Probe};
+use std::path::PathBuf;
+
+/// `../shared/probes` beside the checkout (CI lays shared/ there), if present.
+pub fn shared_probes() -> Option<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/probes");
+    if dir.join("MANIFEST.md").exists() {
+        Some(dir)
+    } else {
+        eprintln!("skipping: ../shared/probes is not beside the checkout");
+        None
+    }
+}
+
+/// The probes shipped in the repository.
+pub fn shipped(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("probes").join(name)
+}
+
+pub fn constant(layout: Layout, w: usize, h: usize, value: [f32; 3]) -> Probe {
+    Probe { width: w, height: h, layout, pixels: vec![value; w * h] }
+}
+
+pub fn black(layout: Layout, w: usize, h: usize) -> Probe {
+    constant(layout, w, h, [0.0; 3])
+}
+
+/// Convert on the whole sphere.
+pub fn convert(probe: &Probe, n: usize) -> Conversion {
+    let grid = EnergyGrid::new(probe, Domain::Sphere);
+    lights::convert(&grid, n, Intensity::Sum)
+}
+
+/// `sum L dw` by the plainest loop there is, independent of the library's fast paths.
+pub fn naive_power(probe: &Probe) -> [f64; 3] {
+    let mut t = [0.0; 3];
+    for y in 0..probe.height {
+        for x in 0..probe.width {
+            let dw = probe.layout.pixel_solid_angle(x, y, probe.width, probe.height);
+            let p = probe.pixel(x, y);
+            for c in 0..3 {
+                t[c] += p[c] as f64 * dw;
+            }
+        }
+    }
+    t
+}
+
+pub fn total_rgb(c: &Conversion) -> [f64; 3] {
+    c.lights.iter().fold([0.0; 3], |a, l| [a[0] + l.rgb[0], a[1] + l.rgb[1], a[2] + l.rgb[2]])
+}
+
+pub fn rel(a: f64, b: f64) -> f64 {
+    if a == b { 0.0 } else { (a - b).abs() / a.abs().max(b.abs()) }
+}
+
+/// Angle between two unit vectors, in degrees.
+pub fn angle_deg(a: DVec3, b: DVec3) -> f64 {
+    a.dot(b).clamp(-1.0, 1.0).acos().to_degrees()
+}
+
+/// `count` directions spread evenly over the sphere (Fibonacci lattice).
+pub fn sphere_directions(count: usize) -> Vec<DVec3> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..count)
+        .map(|i| {
+            let y = 1.0 - 2.0 * (i as f64 + 0.5) / count as f64;
+            let r = (1.0 - y * y).sqrt();
+            let phi = golden * i as f64;
+            DVec3::new(r * phi.cos(), y, r * phi.sin())
+        })
+        .collect()
+}
+
+/// Luminance irradiance of the lights on a surface with normal `n`.
+pub fn lights_irradiance(c: &Conversion, n: DVec3) -> f64 {
+    c.lights.iter().map(|l| probecut::probe::luminance(l.rgb) * n.dot(l.direction).max(0.0)).sum()
+}
+
+/// Write a PFM (little-endian, rows bottom to top).
+pub fn write_pfm(path: &std::path::Path, w: usize, h: usize, pixels: &[[f32; 3]]) {
+    let mut bytes = format!("PF\n{w} {h}\n-1.0\n").into_bytes();
+    for y in (0..h).rev() {
+        for p in &pixels[y * w..(y + 1) * w] {
+            for v in p {
+                bytes.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+    }
+    std::fs::write(path, bytes).unwrap();
+}
+
+/// A tiny deterministic generator for test maps (no external state).
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    pub fn next_f64(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
