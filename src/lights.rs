@@ -205,3 +205,32 @@ pub fn convert(grid: &EnergyGrid, n: usize, intensity: Intensity) -> Conversion 
 pub fn add_rgb(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::probe::{Layout, PixelGeometry};
+
+    /// The row-factored lat-long sums equal the plain per-pixel sums.
+    #[test]
+    fn latlong_fast_path_matches_per_pixel_sums() {
+        let (w, h) = (48, 24);
+        let pixels = (0..w * h).map(|i| [(i % 7) as f32, (i % 5) as f32 * 0.5, 1.0]).collect();
+        let probe = Probe { width: w, height: h, layout: Layout::LatLong, pixels };
+        let geometry = PixelGeometry::new(&probe);
+        let r = CellBox { x0: 3, y0: 2, x1: 40, y1: 19 };
+        let fast = latlong_region_sums(&probe, &r);
+        let mut slow = RegionSums::default();
+        for y in r.y0..r.y1 {
+            for x in r.x0..r.x1 {
+                let (dw, d) = geometry.at(x, y).unwrap();
+                slow.add(probe.pixel(x, y), dw, d);
+            }
+        }
+        for c in 0..3 {
+            assert!((fast.power[c] - slow.power[c]).abs() < 1e-12 * slow.power[c]);
+            assert!((fast.moment[c] - slow.moment[c]).length() < 1e-12 * slow.power[c]);
+        }
+        assert!((fast.solid_angle - slow.solid_angle).abs() < 1e-12);
+    }
+}

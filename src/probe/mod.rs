@@ -174,10 +174,40 @@ impl PixelGeometry {
                 if r > 1.0 {
                     return None;
                 }
+                if r == 0.0 {
+                    // The centre pixel of an odd-sized map: the limits pi^2 and -Z.
+                    return Some((self.layout.pixel_solid_angle(x, y, self.width, self.height), DVec3::NEG_Z));
+                }
                 let pixel_area = (2.0 / self.width as f64) * (2.0 / self.height as f64);
                 let (sa, ca) = (std::f64::consts::PI * r).sin_cos();
                 let dw = std::f64::consts::PI * sa / r * pixel_area;
                 (dw > 0.0).then(|| (dw, DVec3::new(a / r * sa, b / r * sa, -ca)))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tabulated geometry is the layout's own formulas, pixel for pixel.
+    #[test]
+    fn pixel_geometry_matches_layout() {
+        for (layout, w, h) in [(Layout::LatLong, 64, 32), (Layout::Angular, 33, 33), (Layout::Angular, 1, 1)] {
+            let probe = Probe { width: w, height: h, layout, pixels: vec![[0.0; 3]; w * h] };
+            let g = PixelGeometry::new(&probe);
+            for y in 0..h {
+                for x in 0..w {
+                    let dw = probe.solid_angle(x, y);
+                    match g.at(x, y) {
+                        Some((gdw, d)) => {
+                            assert!((gdw - dw).abs() <= 1e-12 * dw, "{layout:?} ({x},{y})");
+                            assert!((d - probe.direction(x, y).unwrap()).length() < 1e-12);
+                        }
+                        None => assert_eq!(dw, 0.0),
+                    }
+                }
             }
         }
     }

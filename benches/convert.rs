@@ -1,0 +1,49 @@
+//! Decode alone, cut alone (grid + median cut + lights) and both, on the shipped
+//! 1024x512 quarry probe and the 3000x1500 studio probe of ../shared/probes.
+//! Run: `cargo bench --bench convert`. Figures go in docs/performance.md.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use probecut::lights::{self, Intensity};
+use probecut::partition::{Domain, EnergyGrid};
+use probecut::probe::read::{LayoutChoice, read_probe};
+use std::hint::black_box;
+use std::path::PathBuf;
+
+fn probes() -> Vec<(&'static str, PathBuf)> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut v = vec![("quarry_1024x512", root.join("probes/quarry_01_latlong.hdr"))];
+    let studio = root.join("../shared/probes/nv_default_studio_latlong.hdr");
+    if studio.exists() {
+        v.push(("studio_3000x1500", studio));
+    }
+    v.push(("quarry_angular_1024", root.join("probes/quarry_01_angular_derived.hdr")));
+    v
+}
+
+fn bench(c: &mut Criterion) {
+    for (name, path) in probes() {
+        let mut group = c.benchmark_group(name);
+        group.sample_size(20);
+        group.bench_function("decode", |b| b.iter(|| black_box(read_probe(&path, LayoutChoice::Auto).unwrap())));
+        let (probe, _) = read_probe(&path, LayoutChoice::Auto).unwrap();
+        for n in [64, 256] {
+            group.bench_function(format!("cut_{n}"), |b| {
+                b.iter(|| {
+                    let grid = EnergyGrid::new(&probe, Domain::Sphere);
+                    black_box(lights::convert(&grid, n, Intensity::Sum))
+                })
+            });
+            group.bench_function(format!("decode_and_cut_{n}"), |b| {
+                b.iter(|| {
+                    let (p, _) = read_probe(&path, LayoutChoice::Auto).unwrap();
+                    let grid = EnergyGrid::new(&p, Domain::Sphere);
+                    black_box(lights::convert(&grid, n, Intensity::Sum).lights.len())
+                })
+            });
+        }
+        group.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,73 @@
+//! Property tests over random and adversarial maps: energy conserved, no NaN,
+//! unit directions, the light count honoured or explained, determinism.
+
+mod common;
+
+use common::*;
+use probecut::lights::{self, Intensity};
+use probecut::partition::{CellBox, Domain, EnergyGrid, Shortfall};
+use probecut::probe::{Layout, Probe};
+use proptest::prelude::*;
+
+/// A random map: a sky spanning up to 60 orders of magnitude, some exact zeros,
+/// and a few hot spots up to 1e30.
+fn arb_probe() -> impl Strategy<Value = Probe> {
+    (any::<bool>(), 1usize..40, 1usize..24, any::<u64>(), 0.0f64..60.0, 0.0f64..0.9, 0usize..4).prop_map(
+        |(angular, w, h, seed, decades, zero_share, hot)| {
+            let (layout, w, h) = if angular { (Layout::Angular, w, w) } else { (Layout::LatLong, w, h) };
+            let mut rng = Lcg(seed);
+            let mut pixels: Vec<[f32; 3]> = (0..w * h)
+                .map(|_| {
+                    if rng.next_f64() < zero_share {
+                        [0.0; 3]
+                    } else {
+                        let v = 10f64.powf(-30.0 + decades * rng.next_f64()) as f32;
+                        [v, v * rng.next_f64() as f32, v * 0.5]
+                    }
+                })
+                .collect();
+            for _ in 0..hot {
+                let i = (rng.next_f64() * (w * h) as f64) as usize % (w * h);
+                pixels[i] = [1e30, 1e29, 1e28];
+            }
+            Probe { width: w, height: h, layout, pixels }
+        },
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn conversion_invariants(probe in arb_probe(), n in 1usize..3000) {
+        let grid = EnergyGrid::new(&probe, Domain::Sphere);
+        let c = lights::convert(&grid, n, Intensity::Sum);
+        let nonzero = grid.nonzero_cells(&CellBox { x0: 0, y0: 0, x1: grid.width, y1: grid.height }) as usize;
+
+        // Count: exactly n, or every non-zero cell has its own light and the shortfall says so.
+        prop_assert_eq!(c.lights.len(), n.min(nonzero));
+        match c.partition.shortfall {
+            None => prop_assert_eq!(c.lights.len(), n),
+            Some(Shortfall::NoEnergy) => prop_assert_eq!(nonzero, 0),
+            Some(Shortfall::TooFewNonZeroCells(k)) => prop_assert!(k == nonzero && k < n),
+        }
+
+        // Energy: the lights hold the probe's, per channel.
+        let naive = naive_power(&probe);
+        let lights_rgb = total_rgb(&c);
+        for ch in 0..3 {
+            prop_assert!(rel(lights_rgb[ch], naive[ch]) < 1e-9, "ch{} {} vs {}", ch, lights_rgb[ch], naive[ch]);
+        }
+
+        // Every number finite, every direction unit.
+        for l in &c.lights {
+            prop_assert!(l.direction.is_finite() && (l.direction.length() - 1.0).abs() < 1e-9);
+            prop_assert!(l.rgb.iter().all(|v| v.is_finite() && *v >= 0.0));
+            prop_assert!(l.energy > 0.0 && l.energy_fraction.is_finite() && l.solid_angle.is_finite());
+        }
+
+        // Deterministic: the same lights, bit for bit.
+        let again = lights::convert(&EnergyGrid::new(&probe, Domain::Sphere), n, Intensity::Sum);
+        prop_assert_eq!(&c.lights, &again.lights);
+    }
+}
