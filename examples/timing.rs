@@ -20,7 +20,7 @@ fn main() {
         let sums = probecut::lights::region_sums(&grid, &p.regions);
         let ts = t.elapsed();
         let t = Instant::now();
-        
+
         let tp = t.elapsed();
         println!("decode {:?} grid {:?} cut {:?} sums {:?} power {:?} ({})", td, tg, tc, ts, tp, sums.len());
     }

@@ -38,8 +38,11 @@ fn constant_white_angular_conserves_energy_and_is_near_four_pi() {
 fn single_hot_pixel_is_one_exact_light() {
     for layout in [Layout::LatLong, Layout::Angular] {
         let (w, h) = if layout == Layout::LatLong { (128, 64) } else { (96, 96) };
-        let spots: &[(usize, usize)] =
-            if layout == Layout::LatLong { &[(37, 20), (5, 0), (127, 63), (64, 32)] } else { &[(37, 20), (90, 50), (48, 48), (47, 47)] };
+        let spots: &[(usize, usize)] = if layout == Layout::LatLong {
+            &[(37, 20), (5, 0), (127, 63), (64, 32)]
+        } else {
+            &[(37, 20), (90, 50), (48, 48), (47, 47)]
+        };
         for &(x, y) in spots {
             let mut probe = black(layout, w, h);
             probe.pixels[y * w + x] = [3.0, 2.0, 0.5];
@@ -64,8 +67,11 @@ fn single_hot_pixel_is_one_exact_light() {
 /// matches CONVENTIONS sections 1 and 4, written out here independently.
 #[test]
 fn hot_pixel_direction_in_every_frame() {
-    let cases: [(Layout, usize, usize, usize, usize); 3] =
-        [(Layout::LatLong, 512, 256, 300, 70), (Layout::LatLong, 512, 256, 10, 200), (Layout::Angular, 300, 300, 200, 90)];
+    let cases: [(Layout, usize, usize, usize, usize); 3] = [
+        (Layout::LatLong, 512, 256, 300, 70),
+        (Layout::LatLong, 512, 256, 10, 200),
+        (Layout::Angular, 300, 300, 200, 90),
+    ];
     for (layout, w, h, x, y) in cases {
         let mut probe = black(layout, w, h);
         // A dim sky so that the light is a real region, not a lone pixel.

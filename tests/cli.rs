@@ -151,7 +151,10 @@ fn nan_inf_negative_refused_then_sanitized() {
     px[5] = [f32::NAN, 1.0, 1.0];
     px[9] = [f32::INFINITY, 1.0, -2.0];
     write_pfm(&p, 8, 4, &px);
-    fails_with(&["convert", p.to_str().unwrap()], "1 NaN, 1 Inf and 1 negative channel values (first at pixel x=5, y=0)");
+    fails_with(
+        &["convert", p.to_str().unwrap()],
+        "1 NaN, 1 Inf and 1 negative channel values (first at pixel x=5, y=0)",
+    );
     let out = probecut()
         .args(["convert", p.to_str().unwrap(), "--sanitize", "-n", "4", "--out-dir"])
         .arg(dir.path())
@@ -185,11 +188,8 @@ fn one_pixel_probe_reports_its_shortfall() {
     let mut px = vec![[0.0f32; 3]; 32 * 16];
     px[100] = [5.0; 3];
     write_pfm(&p, 32, 16, &px);
-    let out = probecut()
-        .args(["convert", p.to_str().unwrap(), "-n", "64", "--out-dir"])
-        .arg(dir.path())
-        .output()
-        .unwrap();
+    let out =
+        probecut().args(["convert", p.to_str().unwrap(), "-n", "64", "--out-dir"]).arg(dir.path()).output().unwrap();
     assert!(out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("1 lights (asked 64)") && err.contains("only 1 non-zero cell"), "{err}");

@@ -25,9 +25,7 @@ fn tokenize(text: &str) -> Vec<Token> {
     let mut chars = text.chars().peekable();
     while let Some(&c) = chars.peek() {
         match c {
-            '#' => {
-                while chars.next().is_some_and(|c| c != '\n') {}
-            }
+            '#' => while chars.next().is_some_and(|c| c != '\n') {},
             c if c.is_whitespace() => {
                 chars.next();
             }

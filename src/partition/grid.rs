@@ -274,11 +274,8 @@ impl<'a> EnergyGrid<'a> {
             let mut c = 0u32;
             let plain = self.is_plain_latlong();
             for x in 0..self.width {
-                let has = if plain {
-                    pixel_luminance(self.probe.pixel(x, y)) > 0.0
-                } else {
-                    self.cell_energy(x, y) > 0.0
-                };
+                let has =
+                    if plain { pixel_luminance(self.probe.pixel(x, y)) > 0.0 } else { self.cell_energy(x, y) > 0.0 };
                 c += has as u32;
                 crow[x + 1] = c;
             }
