@@ -6,6 +6,7 @@
 //! (a light per region) -> [`frame`] (probe, pbrt and Mitsuba axes) -> [`emit`]
 //! (pbrt snippets and JSON, written atomically).
 
+pub mod cull;
 pub mod emit;
 pub mod frame;
 pub mod lights;

@@ -31,6 +31,8 @@ pub struct Light {
     pub direction: DVec3,
     /// What pbrt's `L` gets (irradiance at normal incidence, per channel).
     pub rgb: [f64; 3],
+    /// The region's `sum L dw` per channel (equal to `rgb` for `Intensity::Sum`).
+    pub power: [f64; 3],
     /// Solid angle of the region (sr).
     pub solid_angle: f64,
     /// Luminance of the region's power `sum Y dw`.
@@ -171,6 +173,7 @@ fn light_from_region(grid: &EnergyGrid, r: &CellBox, s: &RegionSums, intensity: 
     Light {
         direction,
         rgb,
+        power: s.power,
         solid_angle: s.solid_angle,
         energy,
         energy_fraction: if total > 0.0 { energy / total } else { 0.0 },
@@ -184,20 +187,60 @@ fn light_from_region(grid: &EnergyGrid, r: &CellBox, s: &RegionSums, intensity: 
 pub struct Conversion {
     pub partition: Partition,
     pub lights: Vec<Light>,
-    /// The probe's total `sum L dw` per channel (inside the domain).
+    /// The whole probe's `sum L dw` per channel.
     pub probe_power: [f64; 3],
-    /// The lights' total power per channel (`sum L dw` over all regions).
+    /// The power of the regions behind `lights` (`sum L dw`, per channel).
     pub lights_power: [f64; 3],
+    /// Energy deliberately not in `lights`, and why. The bookkeeping is exact:
+    /// `lights_power + sum of left_out = probe_power`.
+    pub left_out: Vec<LeftOut>,
 }
 
-/// Partition the grid's probe into `n` regions and make their lights.
+/// A share of the probe's energy that the lights leave out.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct LeftOut {
+    /// Why, in a few words ("below the horizon of (0, 1, 0)").
+    pub reason: String,
+    /// How many lights were dropped for it (0 when the energy was never partitioned).
+    pub lights: usize,
+    /// Its `sum L dw` per channel.
+    pub power: [f64; 3],
+}
+
+impl Conversion {
+    /// Luminance of the lights' power over the probe's: 1 when nothing was left out.
+    pub fn energy_ratio(&self) -> f64 {
+        let p = luminance(self.probe_power);
+        if p > 0.0 { luminance(self.lights_power) / p } else { 0.0 }
+    }
+
+    /// Recompute `lights_power` and `energy_fraction` after lights were removed or merged.
+    pub fn refresh_totals(&mut self) {
+        self.lights_power = self.lights.iter().fold([0.0; 3], |a, l| add_rgb(a, l.power));
+        let total = luminance(self.probe_power);
+        for l in &mut self.lights {
+            l.energy_fraction = if total > 0.0 { l.energy / total } else { 0.0 };
+        }
+    }
+}
+
+/// Partition the grid's domain into `n` regions and make their lights. Energy
+/// outside the domain (below a hemisphere's horizon) is recorded as left out.
 pub fn convert(grid: &EnergyGrid, n: usize, intensity: Intensity) -> Conversion {
     let partition = crate::partition::median_cut(grid, n);
     let sums = region_sums(grid, &partition.regions);
     let lights_power = sums.iter().fold([0.0; 3], |acc, s| add_rgb(acc, s.power));
-    let probe_power = grid.probe_power();
+    let probe_power = add_rgb(grid.domain_power(), grid.outside_power());
     let lights = lights_from_sums(grid, &partition.regions, &sums, intensity, luminance(probe_power));
-    Conversion { partition, lights, probe_power, lights_power }
+    let mut left_out = Vec::new();
+    if let crate::partition::Domain::Hemisphere(n) = grid.domain {
+        left_out.push(LeftOut {
+            reason: format!("below the horizon of ({:.4}, {:.4}, {:.4}): not partitioned", n.x, n.y, n.z),
+            lights: 0,
+            power: grid.outside_power(),
+        });
+    }
+    Conversion { partition, lights, probe_power, lights_power, left_out }
 }
 
 /// Channel-wise sum of two RGB triples.

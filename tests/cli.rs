@@ -194,3 +194,37 @@ fn one_pixel_probe_reports_its_shortfall() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("1 lights (asked 64)") && err.contains("only 1 non-zero cell"), "{err}");
 }
+
+/// Writing to a device must write to it, not rename a file over it.
+#[cfg(unix)]
+#[test]
+fn writing_to_dev_null_keeps_it_a_device() {
+    use std::os::unix::fs::FileTypeExt;
+    let p = shipped("quarry_01_latlong.hdr");
+    let out = probecut()
+        .args(["convert", p.to_str().unwrap(), "-n", "4", "--pbrt", "/dev/null", "--json", "/dev/null"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::metadata("/dev/null").unwrap().file_type().is_char_device());
+}
+
+#[test]
+fn culling_flags_report_what_was_left_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = shipped("quarry_01_latlong.hdr");
+    let json = dir.path().join("c.json");
+    let out = probecut()
+        .args(["convert", p.to_str().unwrap(), "-n", "64", "--hemisphere", "+y", "--pbrt", "-", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("64 lights (asked 64)") && err.contains("left out 13."), "{err}");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("# note: left out"));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(j["left_out"].as_array().unwrap().len(), 1);
+    fails_with(&["convert", p.to_str().unwrap(), "--hemisphere", "0,0,0"], "is not an axis");
+    fails_with(&["convert", p.to_str().unwrap(), "--min-energy", "2"], "--min-energy takes a fraction");
+}

@@ -2,6 +2,8 @@
 
 use super::{FrameArg, IntensityArg, LayoutArg};
 use anyhow::{Context, bail};
+use glam::DVec3;
+use probecut::cull;
 use probecut::emit::{self, Document, GridInfo, SourceInfo};
 use probecut::lights::{self, Conversion};
 use probecut::partition::{Domain, EnergyGrid};
@@ -43,6 +45,20 @@ pub struct ConvertArgs {
     /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
     #[arg(long)]
     pub sanitize: bool,
+    /// Partition only the hemisphere above this normal (probe frame: +y is up), so that
+    /// all N lights land where a scene on a ground plane can see them. `+y`, `-x`, `0,1,0.2`...
+    #[arg(long, value_name = "AXIS", value_parser = super::parse_axis, allow_hyphen_values = true)]
+    pub hemisphere: Option<DVec3>,
+    /// Partition the whole sphere (Debevec's regions unchanged), then drop the lights below
+    /// the plane with this normal.
+    #[arg(long, value_name = "AXIS", value_parser = super::parse_axis, allow_hyphen_values = true)]
+    pub cull_below: Option<DVec3>,
+    /// Drop lights whose share of the probe's energy is below FRACTION (e.g. 0.001).
+    #[arg(long, value_name = "FRACTION")]
+    pub min_energy: Option<f64>,
+    /// With --min-energy: fold each dropped light's energy into its nearest kept light.
+    #[arg(long, requires = "min_energy")]
+    pub fold: bool,
 }
 
 pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
@@ -53,19 +69,40 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     check_values(&mut probe, &args, &mut notes)?;
 
     let t1 = Instant::now();
-    let grid = EnergyGrid::new(&probe, Domain::Sphere);
+    let domain = args.hemisphere.map_or(Domain::Sphere, Domain::Hemisphere);
+    let grid = EnergyGrid::new(&probe, domain);
     if grid.total() <= 0.0 {
-        bail!("{}: the probe holds no light (every pixel that carries light is zero)", args.probe.display());
+        if domain == Domain::Sphere {
+            bail!("{}: the probe holds no light (every pixel that carries light is zero)", args.probe.display());
+        }
+        bail!("{}: no light above the --hemisphere horizon", args.probe.display());
     }
-    let conversion = lights::convert(&grid, args.n as usize, args.intensity.into());
+    let mut conversion = lights::convert(&grid, args.n as usize, args.intensity.into());
+    if let Some(normal) = args.cull_below {
+        cull::cull_below(&mut conversion, normal);
+    }
+    if let Some(fraction) = args.min_energy {
+        if !(0.0..1.0).contains(&fraction) {
+            bail!("--min-energy takes a fraction in [0, 1), not {fraction}");
+        }
+        cull::drop_dim(&mut conversion, fraction, args.fold);
+    }
     let t_cut = t1.elapsed();
     if let Some(s) = conversion.partition.shortfall {
-        notes.push(format!("made {} lights, not {}: {s}", conversion.lights.len(), args.n));
+        notes.push(format!("made {} lights, not {}: {s}", conversion.partition.regions.len(), args.n));
+    }
+    let probe_energy = luminance(conversion.probe_power);
+    for l in &conversion.left_out {
+        let share = 100.0 * luminance(l.power) / probe_energy;
+        notes.push(match l.lights {
+            0 => format!("left out {share:.6}% of the probe's energy: {}", l.reason),
+            k => format!("left out {k} light{} holding {share:.6}% of the probe's energy: {}", plural(k), l.reason),
+        });
     }
     let doc = document(&args, &probe, &decoded, &grid, &conversion, notes);
     let written = write_outputs(&args, &doc)?;
 
-    let ratio = luminance(conversion.lights_power) / luminance(conversion.probe_power);
+    let ratio = conversion.energy_ratio();
     eprintln!(
         "{}: {} lights (asked {}), energy lights/probe {:.9}, {:.1} ms (decode {:.1} ms, cut {:.1} ms) -> {}",
         args.probe.display(),
@@ -155,6 +192,10 @@ fn write_outputs(args: &ConvertArgs, doc: &Document) -> anyhow::Result<Vec<Strin
         written.push(shown(path));
     }
     Ok(written)
+}
+
+fn plural(k: usize) -> &'static str {
+    if k == 1 { "" } else { "s" }
 }
 
 fn shown(p: &Path) -> String {

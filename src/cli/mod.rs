@@ -77,8 +77,45 @@ impl From<IntensityArg> for Intensity {
     }
 }
 
+/// An axis or normal: `+y`, `-x`, `z`, or three numbers `x,y,z` (normalised).
+pub fn parse_axis(s: &str) -> Result<glam::DVec3, String> {
+    use glam::DVec3;
+    let named = match s.trim().to_ascii_lowercase().as_str() {
+        "x" | "+x" => Some(DVec3::X),
+        "-x" => Some(DVec3::NEG_X),
+        "y" | "+y" => Some(DVec3::Y),
+        "-y" => Some(DVec3::NEG_Y),
+        "z" | "+z" => Some(DVec3::Z),
+        "-z" => Some(DVec3::NEG_Z),
+        _ => None,
+    };
+    if let Some(v) = named {
+        return Ok(v);
+    }
+    let parts: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("{s:?} is not an axis: use +x, -y, z... or three numbers x,y,z"))?;
+    match parts[..] {
+        [x, y, z] if DVec3::new(x, y, z).length() > 0.0 && DVec3::new(x, y, z).is_finite() => {
+            Ok(DVec3::new(x, y, z).normalize())
+        }
+        _ => Err(format!("{s:?} is not an axis: use +x, -y, z... or three non-zero numbers x,y,z")),
+    }
+}
+
 pub fn run() -> anyhow::Result<()> {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // Usage errors in one line, like every other error; --help and --version as clap prints them.
+        Err(e) if e.use_stderr() => {
+            let text = e.to_string();
+            let message: Vec<&str> = text.lines().take_while(|l| !l.trim().is_empty()).map(str::trim).collect();
+            anyhow::bail!("{} (see --help)", message.join(" ").trim_start_matches("error: "));
+        }
+        Err(e) => e.exit(),
+    };
     match cli.command {
         Command::Convert(args) => convert::run(args),
     }

@@ -18,6 +18,7 @@ struct JsonDocument<'a> {
     partition: JsonPartition<'a>,
     intensity: Intensity,
     lights_energy_rgb: [f64; 3],
+    left_out: &'a [crate::lights::LeftOut],
     notes: &'a [String],
     lights: Vec<JsonLight>,
 }
@@ -84,6 +85,7 @@ impl Emitter for Json {
             },
             intensity: doc.intensity,
             lights_energy_rgb: c.lights_power,
+            left_out: &c.left_out,
             notes: &doc.notes,
             lights,
         };

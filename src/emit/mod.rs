@@ -50,13 +50,23 @@ pub trait Emitter {
 }
 
 /// Write to `path` through a temporary file in the same directory, renamed into
-/// place only once complete; `-` writes to standard output.
+/// place only once complete; `-` writes to standard output. A path that exists and
+/// is not a regular file (`/dev/null`, a named pipe) is written directly: renaming
+/// over it would replace the device.
 pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
     if path.as_os_str() == "-" {
         let stdout = io::stdout();
         let mut lock = stdout.lock();
         fill(&mut lock)?;
         return lock.flush();
+    }
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+        if std::fs::metadata(path).is_ok_and(|m| m.is_dir()) {
+            return Err(io::Error::other("it is a directory"));
+        }
+        let mut out = io::BufWriter::new(std::fs::OpenOptions::new().write(true).open(path)?);
+        fill(&mut out)?;
+        return out.flush();
     }
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,

@@ -8,6 +8,7 @@
 //! direction falls in, so the grid holds exactly the probe's energy; the lights are
 //! later summed over the original pixels, so their directions are exact too.
 
+use crate::lights::add_rgb;
 use crate::probe::{Layout, PixelGeometry, Probe, pixel_luminance};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -78,8 +79,9 @@ pub struct EnergyGrid<'a> {
     /// `None` when every cell has energy (most real maps), where it is the box's area.
     count: Option<Vec<u32>>,
     total: f64,
-    /// The probe's `sum L dw` per channel inside the domain.
-    probe_power: [f64; 3],
+    /// The probe's `sum L dw` per channel inside the domain, and outside it.
+    domain_power: [f64; 3],
+    outside_power: [f64; 3],
 }
 
 impl<'a> EnergyGrid<'a> {
@@ -99,7 +101,8 @@ impl<'a> EnergyGrid<'a> {
                     sat: vec![0.0; (w + 1) * (h + 1)],
                     count: None,
                     total: 0.0,
-                    probe_power: [0.0; 3],
+                    domain_power: [0.0; 3],
+                    outside_power: [0.0; 3],
                 }
             }
             Layout::Angular => splat_angular(probe, geometry, domain),
@@ -120,8 +123,14 @@ impl<'a> EnergyGrid<'a> {
 
     /// The probe's `sum L dw` per channel over the pixels inside the domain,
     /// summed independently of any partition.
-    pub fn probe_power(&self) -> [f64; 3] {
-        self.probe_power
+    pub fn domain_power(&self) -> [f64; 3] {
+        self.domain_power
+    }
+
+    /// The probe's `sum L dw` per channel over the pixels outside the domain
+    /// (below the horizon): what a hemisphere partition leaves out.
+    pub fn outside_power(&self) -> [f64; 3] {
+        self.outside_power
     }
 
     /// The probe this grid was built from, and its tabulated pixel geometry.
@@ -207,23 +216,24 @@ impl<'a> EnergyGrid<'a> {
         let stride = w + 1;
         let mut sat = std::mem::take(&mut self.sat);
         let this = &*self;
-        let rows: Vec<([f64; 3], usize)> =
+        let rows: Vec<RowSums> =
             sat[stride..].par_chunks_mut(stride).enumerate().map(|(y, srow)| this.fill_row(y, srow)).collect();
         accumulate_columns(&mut sat, stride, h);
         self.total = sat[h * stride + w];
         if matches!(self.source, CellSource::Identity) {
-            self.probe_power = rows.iter().fold([0.0; 3], |acc, r| crate::lights::add_rgb(acc, r.0));
+            self.domain_power = rows.iter().fold([0.0; 3], |acc, r| add_rgb(acc, r.inside));
+            self.outside_power = rows.iter().fold([0.0; 3], |acc, r| add_rgb(acc, r.outside));
         }
         self.sat = sat;
-        if rows.iter().any(|r| r.1 > 0) {
+        if rows.iter().any(|r| r.empty_cells > 0) {
             self.count = Some(self.count_table());
         }
     }
 
     /// Prefix sums of row `y`'s energy into `srow[1..]`. Returns the row's
-    /// `sum L dw` (lat-long only: an angular probe's power is summed while
-    /// splatting) and how many of its cells have no energy.
-    fn fill_row(&self, y: usize, srow: &mut [f64]) -> ([f64; 3], usize) {
+    /// `sum L dw` inside and outside the domain (lat-long only: an angular probe's
+    /// power is summed while splatting) and how many of its cells have no energy.
+    fn fill_row(&self, y: usize, srow: &mut [f64]) -> RowSums {
         let mut s = 0f64;
         let mut zeros = 0usize;
         let mut push = |x: usize, e: f64| {
@@ -231,38 +241,42 @@ impl<'a> EnergyGrid<'a> {
             zeros += (e <= 0.0) as usize;
             srow[x + 1] = s;
         };
-        let power = match (&self.source, self.domain) {
+        let (inside, outside) = match (&self.source, self.domain) {
             // The common case, kept tight: every pixel of a lat-long row has the same dw.
             (CellSource::Identity, Domain::Sphere) => {
                 let dw = self.probe.layout.pixel_solid_angle(0, y, self.width, self.height);
                 let row = &self.probe.pixels[y * self.width..(y + 1) * self.width];
                 let mut sum = [0f64; 3];
                 for (x, p) in row.iter().enumerate() {
-                    sum = crate::lights::add_rgb(sum, [p[0] as f64, p[1] as f64, p[2] as f64]);
+                    sum = add_rgb(sum, [p[0] as f64, p[1] as f64, p[2] as f64]);
                     push(x, pixel_luminance(*p) * dw);
                 }
-                sum.map(|v| v * dw)
+                (sum.map(|v| v * dw), [0.0; 3])
             }
             (CellSource::Identity, _) => {
-                let mut power = [0f64; 3];
+                let (mut inside, mut outside) = ([0f64; 3], [0f64; 3]);
                 for x in 0..self.width {
-                    let e = self.pixel_energy(x, y);
-                    if e > 0.0 {
-                        let (dw, p) = (self.geometry.at(x, y).map_or(0.0, |g| g.0), self.probe.pixel(x, y));
-                        power = crate::lights::add_rgb(power, [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw]);
+                    let (dw, d) = self.geometry.at(x, y).expect("lat-long pixels all carry light");
+                    let p = self.probe.pixel(x, y);
+                    let power = [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw];
+                    if self.domain.contains(d) {
+                        inside = add_rgb(inside, power);
+                        push(x, pixel_luminance(p) * dw);
+                    } else {
+                        outside = add_rgb(outside, power);
+                        push(x, 0.0);
                     }
-                    push(x, e);
                 }
-                power
+                (inside, outside)
             }
             (CellSource::Splat { energy, .. }, _) => {
                 for x in 0..self.width {
                     push(x, energy[y * self.width + x]);
                 }
-                [0.0; 3]
+                ([0.0; 3], [0.0; 3])
             }
         };
-        (power, zeros)
+        RowSums { inside, outside, empty_cells: zeros }
     }
 
     /// Summed-area table of the number of cells with energy (built only for maps
@@ -289,6 +303,13 @@ impl<'a> EnergyGrid<'a> {
     pub fn is_plain_latlong(&self) -> bool {
         matches!((&self.source, self.domain), (CellSource::Identity, Domain::Sphere))
     }
+}
+
+/// What one row of the energy pass found.
+struct RowSums {
+    inside: [f64; 3],
+    outside: [f64; 3],
+    empty_cells: usize,
 }
 
 /// Turn per-row prefix sums (rows 1..=h of a `(h+1) x stride` table) into a
@@ -333,24 +354,34 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
     // Per pixel: its cell (u32::MAX for none) and solid angle; rows in parallel
     // (the trigonometry is the cost). 16 bytes a pixel, dropped before returning.
     let mut per_pixel = vec![(u32::MAX, 0f64); probe.width * probe.height];
+    // Pixels outside the domain keep the cell u32::MAX but their solid angle, so
+    // that their power is counted as left out.
     per_pixel.par_chunks_mut(probe.width).enumerate().for_each(|(y, row)| {
         for (x, slot) in row.iter_mut().enumerate() {
-            if let Some((dw, d)) = geometry.at(x, y)
-                && domain.contains(d)
-            {
-                let (cx, cy) = Layout::LatLong.pixel_of(d, gw, gh);
-                *slot = ((cy * gw + cx) as u32, dw);
+            if let Some((dw, d)) = geometry.at(x, y) {
+                *slot = if domain.contains(d) {
+                    let (cx, cy) = Layout::LatLong.pixel_of(d, gw, gh);
+                    ((cy * gw + cx) as u32, dw)
+                } else {
+                    (u32::MAX, dw)
+                };
             }
         }
     });
     let mut energy = vec![0f64; gw * gh];
     let mut start = vec![0u32; gw * gh + 1];
-    let mut probe_power = [0.0; 3];
+    let (mut domain_power, mut outside_power) = ([0.0; 3], [0.0; 3]);
     for (&(c, dw), p) in per_pixel.iter().zip(&probe.pixels) {
+        if dw <= 0.0 {
+            continue; // outside an angular map's circle: carries no light, whatever it holds
+        }
+        let power = [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw];
         if c != u32::MAX {
             energy[c as usize] += pixel_luminance(*p) * dw;
             start[c as usize + 1] += 1;
-            probe_power = crate::lights::add_rgb(probe_power, [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw]);
+            domain_power = add_rgb(domain_power, power);
+        } else {
+            outside_power = add_rgb(outside_power, power);
         }
     }
     // Counting sort of the pixels by cell (CSR layout).
@@ -375,6 +406,7 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
         sat: vec![0.0; (gw + 1) * (gh + 1)],
         count: None,
         total: 0.0,
-        probe_power,
+        domain_power,
+        outside_power,
     }
 }
