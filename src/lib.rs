@@ -12,3 +12,4 @@ pub mod frame;
 pub mod lights;
 pub mod partition;
 pub mod probe;
+pub mod synthetic;
