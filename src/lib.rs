@@ -9,5 +9,6 @@
 pub mod emit;
 pub mod frame;
 pub mod lights;
+pub mod overlay;
 pub mod partition;
 pub mod probe;

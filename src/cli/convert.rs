@@ -43,6 +43,8 @@ pub struct ConvertArgs {
     /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
     #[arg(long)]
     pub sanitize: bool,
+    #[command(flatten)]
+    pub overlay: super::overlay::OverlayArgs,
 }
 
 pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
@@ -63,7 +65,8 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
         notes.push(format!("made {} lights, not {}: {s}", conversion.lights.len(), args.n));
     }
     let doc = document(&args, &probe, &decoded, &grid, &conversion, notes);
-    let written = write_outputs(&args, &doc)?;
+    let mut written = write_outputs(&args, &doc)?;
+    written.extend(super::overlay::write_if_asked(&args.overlay, &probe, &grid, &conversion)?);
 
     let ratio = luminance(conversion.lights_power) / luminance(conversion.probe_power);
     eprintln!(

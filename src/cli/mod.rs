@@ -1,6 +1,7 @@
 //! Command-line definitions (clap) and dispatch to one module per subcommand.
 
 mod convert;
+mod overlay;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use probecut::frame::Frame;
@@ -19,6 +20,8 @@ struct Cli {
 enum Command {
     /// Convert a probe into N directional lights (pbrt snippet + JSON light list).
     Convert(convert::ConvertArgs),
+    /// Draw a conversion's region boxes and light centroids on the probe (PNG).
+    Overlay(overlay::OverlayCommand),
 }
 
 /// Probe layout on the command line.
@@ -81,6 +84,7 @@ pub fn run() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Convert(args) => convert::run(args),
+        Command::Overlay(args) => overlay::run(args),
     }
 }
 

@@ -1,0 +1,140 @@
+//! Debug overlays from the command line: `convert --overlay out.png` and the
+//! `overlay` subcommand, which recomputes the same (deterministic) conversion
+//! without writing the light files, so its numbers match a JSON made by
+//! `convert` with the same `-n`.
+
+use super::LayoutArg;
+use anyhow::{Context, bail};
+use clap::ValueEnum;
+use probecut::lights::{self, Conversion, Intensity};
+use probecut::overlay::{self, OverlayOptions, View};
+use probecut::partition::{Domain, EnergyGrid};
+use probecut::probe::Probe;
+use probecut::probe::read::read_probe;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The picture the overlay is drawn on.
+#[derive(Clone, Copy, Debug, Default, ValueEnum)]
+pub enum ViewArg {
+    /// The probe's own image (an angular probe stays angular; region boxes become curves).
+    #[default]
+    Probe,
+    /// Lat-long, the layout median cut works in (an angular probe is resampled).
+    Latlong,
+}
+
+/// How the overlay looks (shared by `convert --overlay` and `overlay`).
+#[derive(clap::Args, Debug)]
+pub struct StyleArgs {
+    /// Overlay width in pixels (height follows); large probes are box-filtered down. Default: the probe's width.
+    #[arg(long = "overlay-width", value_name = "PX", value_parser = clap::value_parser!(u32).range(16..=16384))]
+    pub width: Option<u32>,
+    /// Overlay exposure in stops (radiance x 2^stops). Default: automatic (log-average luminance).
+    #[arg(long = "overlay-exposure", visible_alias = "exposure", value_name = "STOPS", allow_negative_numbers = true)]
+    pub exposure: Option<f64>,
+    /// Number the lights on the overlay as in the JSON list (0 = brightest).
+    #[arg(long = "overlay-labels")]
+    pub labels: bool,
+    /// Image to draw on.
+    #[arg(long = "overlay-view", value_enum, default_value_t)]
+    pub view: ViewArg,
+}
+
+/// `convert`'s overlay flags.
+#[derive(clap::Args, Debug)]
+pub struct OverlayArgs {
+    /// Also write a PNG of the probe with every region's box and every light's centroid drawn on it.
+    #[arg(long, value_name = "PNG")]
+    pub overlay: Option<PathBuf>,
+    #[command(flatten)]
+    pub style: StyleArgs,
+}
+
+/// `probecut overlay`.
+#[derive(clap::Args, Debug)]
+pub struct OverlayCommand {
+    /// The probe: OpenEXR, Radiance .hdr or PFM.
+    pub probe: PathBuf,
+    /// Number of lights, as given to `convert`.
+    #[arg(short = 'n', long = "lights", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub n: u32,
+    #[arg(long, value_enum, default_value_t)]
+    pub layout: LayoutArg,
+    /// The PNG to write.
+    #[arg(short = 'o', long = "output", value_name = "PNG")]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub style: StyleArgs,
+}
+
+impl StyleArgs {
+    fn options(&self) -> OverlayOptions {
+        OverlayOptions {
+            width: self.width.map(|w| w as usize),
+            exposure: self.exposure,
+            labels: self.labels,
+            view: match self.view {
+                ViewArg::Probe => View::Probe,
+                ViewArg::Latlong => View::LatLong,
+            },
+        }
+    }
+}
+
+/// For `convert`: write the overlay if `--overlay` was given; returns the path written.
+pub fn write_if_asked(
+    args: &OverlayArgs,
+    probe: &Probe,
+    grid: &EnergyGrid,
+    conversion: &Conversion,
+) -> anyhow::Result<Option<String>> {
+    let Some(path) = &args.overlay else { return Ok(None) };
+    write(path, &args.style, probe, grid, conversion)?;
+    Ok(Some(path.display().to_string()))
+}
+
+fn write(
+    path: &Path,
+    style: &StyleArgs,
+    probe: &Probe,
+    grid: &EnergyGrid,
+    conversion: &Conversion,
+) -> anyhow::Result<overlay::Overlay> {
+    if path.as_os_str() == "-" {
+        bail!("the overlay is a PNG file: give it a path, not `-`");
+    }
+    overlay::write_overlay(path, probe, grid, conversion, &style.options())
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+pub fn run(args: OverlayCommand) -> anyhow::Result<()> {
+    let t0 = Instant::now();
+    let (mut probe, _) = read_probe(&args.probe, args.layout.into())?;
+    // `convert` refuses such probes unless given --sanitize, which does this; a
+    // picture is still useful, so do it and say so.
+    let bad = probe.sanitize();
+    if bad.total() > 0 {
+        eprintln!("note: replaced {} NaN, Inf or negative channel values with 0", bad.total());
+    }
+    let grid = EnergyGrid::new(&probe, Domain::Sphere);
+    if grid.total() <= 0.0 {
+        bail!("{}: the probe holds no light (every pixel that carries light is zero)", args.probe.display());
+    }
+    // The intensity rule changes only the lights' RGB, which the overlay does not draw.
+    let conversion = lights::convert(&probe, &grid, args.n as usize, Intensity::Sum);
+    let t1 = Instant::now();
+    let drawn = write(&args.output, &args.style, &probe, &grid, &conversion)?;
+    eprintln!(
+        "{}: {} lights, {}x{} overlay at {:+.2} stops, {:.1} ms (overlay {:.1} ms) -> {}",
+        args.probe.display(),
+        conversion.lights.len(),
+        drawn.image.width(),
+        drawn.image.height(),
+        drawn.exposure.stops,
+        t0.elapsed().as_secs_f64() * 1e3,
+        t1.elapsed().as_secs_f64() * 1e3,
+        args.output.display()
+    );
+    Ok(())
+}
