@@ -18,11 +18,12 @@ pub mod resample;
 pub mod tonemap;
 
 use crate::emit::write_atomic;
-use crate::lights::Conversion;
+use crate::lights::{Conversion, Light};
 use crate::partition::{CellBox, EnergyGrid};
 use crate::probe::{Layout, Probe};
 use draw::Canvas;
 use image::{Rgb, RgbImage};
+use std::collections::HashMap;
 use std::io;
 use std::path::Path;
 use tonemap::Exposure;
@@ -75,6 +76,8 @@ pub struct Style {
     /// Marker radius of the faintest light and of the brightest.
     pub marker_min: f64,
     pub marker_max: f64,
+    /// Smallest radius of a marker crowded by its neighbours.
+    pub marker_crowded: f64,
     /// Size of a font pixel of the labels.
     pub label_scale: i64,
 }
@@ -90,9 +93,10 @@ impl Style {
         // but never huge on a large image with few lights.
         let side = (width as f64 * height as f64 / lights.max(1) as f64).sqrt();
         let marker_max = (0.2 * side).min(size / 160.0).max(2.5 + k);
-        let marker_min = (0.4 * marker_max).max(1.5 + k);
+        let marker_crowded = 1.5 + k;
+        let marker_min = (0.4 * marker_max).max(marker_crowded);
         let label_scale = ((size / 512.0).round() as i64).max(1);
-        Style { line_radius, halo, marker_min, marker_max, label_scale }
+        Style { line_radius, halo, marker_min, marker_max, marker_crowded, label_scale }
     }
 
     /// Marker radius of a light with `energy` when the brightest has `max_energy`:
@@ -100,6 +104,44 @@ impl Style {
     pub fn marker_radius(&self, energy: f64, max_energy: f64) -> f64 {
         let t = if max_energy > 0.0 { (energy / max_energy).clamp(0.0, 1.0).sqrt() } else { 1.0 };
         self.marker_min + (self.marker_max - self.marker_min) * t
+    }
+
+    /// Marker radii of `lights` centred at `centres`: by energy, but at most
+    /// `CROWDING` x the distance to the nearest other light, so that the many lights
+    /// median cut puts on a softbox neither hide each other nor the small boxes
+    /// around them. A light holding well over an equal share (a sun in a single
+    /// cell: what the overlay is there to show) keeps its full size.
+    pub fn marker_radii(&self, lights: &[Light], centres: &[(f64, f64)]) -> Vec<f64> {
+        const CROWDING: f64 = 0.45;
+        const OUTSTANDING_SHARE: f64 = 2.0;
+        let max_energy = lights.iter().map(|l| l.energy).fold(0.0, f64::max);
+        // Only neighbours closer than `cell` can shrink a marker: bucket the centres
+        // so that a million lights do not need a million squared distances.
+        let cell = self.marker_max / CROWDING + 1.0;
+        let key = |&(x, y): &(f64, f64)| ((x / cell).floor() as i64, (y / cell).floor() as i64);
+        let mut buckets: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+        for (i, c) in centres.iter().enumerate() {
+            buckets.entry(key(c)).or_default().push(i);
+        }
+        lights
+            .iter()
+            .zip(centres)
+            .enumerate()
+            .map(|(i, (light, c))| {
+                let r = self.marker_radius(light.energy, max_energy);
+                if light.energy_fraction * lights.len() as f64 >= OUTSTANDING_SHARE {
+                    return r;
+                }
+                let (bx, by) = key(c);
+                let mut nearest = f64::INFINITY;
+                for b in (-1..=1).flat_map(|dy| (-1..=1).map(move |dx| (bx + dx, by + dy))) {
+                    for &j in buckets.get(&b).into_iter().flatten().filter(|&&j| j != i) {
+                        nearest = nearest.min((centres[j].0 - c.0).hypot(centres[j].1 - c.1));
+                    }
+                }
+                r.min((CROWDING * nearest).max(self.marker_crowded))
+            })
+            .collect()
     }
 
     /// How far from a light's centre pixel its marker may paint.
@@ -171,7 +213,6 @@ pub fn render_overlay(probe: &Probe, grid: &EnergyGrid, conversion: &Conversion,
     }
 
     let count = conversion.lights.len();
-    let max_energy = conversion.lights.iter().map(|l| l.energy).fold(0.0, f64::max);
     let centres: Vec<(f64, f64)> = conversion
         .lights
         .iter()
@@ -180,16 +221,16 @@ pub fn render_overlay(probe: &Probe, grid: &EnergyGrid, conversion: &Conversion,
             (x as f64 + 0.5, y as f64 + 0.5)
         })
         .collect();
+    let radii = style.marker_radii(&conversion.lights, &centres);
     // Faintest first, so the brightest lights (the ones that matter) stay on top.
-    for (light, &c) in conversion.lights.iter().zip(&centres).rev() {
-        let r = style.marker_radius(light.energy, max_energy);
+    for ((light, &c), &r) in conversion.lights.iter().zip(&centres).zip(&radii).rev() {
         canvas.disc(c, r + style.halo, DARK);
         canvas.disc(c, r, marker_colour(light.energy_fraction, count));
     }
     if options.labels {
-        for (i, (light, &(cx, cy))) in conversion.lights.iter().zip(&centres).enumerate().rev() {
+        for (i, (&(cx, cy), &r)) in centres.iter().zip(&radii).enumerate().rev() {
             let text = i.to_string();
-            let gap = style.marker_radius(light.energy, max_energy) + style.halo + style.label_scale as f64;
+            let gap = r + style.halo + style.label_scale as f64;
             let tw = draw::text_width(text.len(), style.label_scale) as f64;
             // Right of the marker, or left of it at the image's right edge.
             let x = if cx + gap + tw < w as f64 { cx + gap } else { cx - gap - tw };
@@ -221,7 +262,7 @@ pub fn write_png(path: &Path, image: &RgbImage) -> io::Result<()> {
     use image::ImageEncoder;
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
     write_atomic(path, |out| {
-        PngEncoder::new_with_quality(out, CompressionType::Best, FilterType::Adaptive)
+        PngEncoder::new_with_quality(out, CompressionType::Default, FilterType::Adaptive)
             .write_image(image.as_raw(), image.width(), image.height(), image::ExtendedColorType::Rgb8)
             .map_err(io::Error::other)
     })
@@ -343,6 +384,34 @@ mod tests {
         assert!(large.marker_max > small.marker_max);
         assert!(Style::new(1024, 512, 1024).marker_max < small.marker_max);
         assert!(small.marker_min < small.marker_max);
+    }
+
+    #[test]
+    fn crowded_markers_shrink_unless_outstanding_and_lone_ones_keep_their_size() {
+        let light = |energy: f64, fraction: f64| Light {
+            direction: glam::DVec3::NEG_Z,
+            rgb: [energy; 3],
+            solid_angle: 1.0,
+            energy,
+            energy_fraction: fraction,
+            concentration: 1.0,
+            region: CellBox { x0: 0, y0: 0, x1: 1, y1: 1 },
+        };
+        let style = Style::new(1024, 512, 4);
+        let lights = [light(1.0, 0.2), light(1.0, 0.2), light(1.0, 0.2), light(2.0, 0.4)];
+        let centres = [(100.0, 100.0), (104.0, 100.0), (600.0, 300.0), (102.0, 100.0)];
+        let radii = style.marker_radii(&lights, &centres);
+        let equal = style.marker_radius(1.0, 2.0);
+        assert_eq!(radii[0], (0.45f64 * 2.0).max(style.marker_crowded));
+        assert_eq!(radii[1], radii[0]);
+        assert_eq!(radii[2], equal, "alone");
+        // 0.4 of the energy among 4 lights is 1.6 shares: crowded too.
+        assert_eq!(radii[3], radii[0]);
+        // 0.7 of the energy among 4 lights is 2.8 shares.
+        let sun = [light(1.0, 0.1), light(7.0, 0.7), light(1.0, 0.1), light(1.0, 0.1)];
+        let radii = style.marker_radii(&sun, &centres);
+        assert_eq!(radii[1], style.marker_max, "a sun keeps its size");
+        assert!(radii[0] < radii[1]);
     }
 
     #[test]
