@@ -10,6 +10,7 @@ pub mod cull;
 pub mod emit;
 pub mod frame;
 pub mod lights;
+pub mod overlay;
 pub mod partition;
 pub mod probe;
 pub mod synthetic;

@@ -59,13 +59,33 @@ pub fn stability_cases() -> Vec<Case> {
     cases.push(Case { name: "one-pixel-ring", what: "zeros but one full row (a ring of latitude)", probe: ring });
     let mut meridian = sky_with_suns(LatLong, w, h, 0.0, &[]);
     (0..h).for_each(|y| meridian.pixels[y * w + 200] = [2.0; 3]);
-    cases.push(Case { name: "one-pixel-meridian", what: "zeros but one column (half a great circle)", probe: meridian });
+    cases.push(Case {
+        name: "one-pixel-meridian",
+        what: "zeros but one column (half a great circle)",
+        probe: meridian,
+    });
     let mut wide = sky_with_suns(LatLong, w, h, 1e-30, &[]);
     (0..w * h).step_by(7).for_each(|i| wide.pixels[i] = [1e30; 3]);
-    cases.push(Case { name: "1e-30-beside-1e30", what: "values of 1e-30 and 1e30 interleaved (f32 sums overflow)", probe: wide });
-    cases.push(Case { name: "1x1", what: "a single pixel (2:1 rule fails: 1:1 is angular)", probe: sky_with_suns(Angular, 1, 1, 1.0, &[]) });
-    cases.push(Case { name: "2x1", what: "two pixels, lat-long", probe: sky_with_suns(LatLong, 2, 1, 1.0, &[(0, 0, 3.0)]) });
-    cases.push(Case { name: "1x2", what: "one column of two pixels, lat-long by --layout", probe: sky_with_suns(LatLong, 1, 2, 1.0, &[]) });
+    cases.push(Case {
+        name: "1e-30-beside-1e30",
+        what: "values of 1e-30 and 1e30 interleaved (f32 sums overflow)",
+        probe: wide,
+    });
+    cases.push(Case {
+        name: "1x1",
+        what: "a single pixel (2:1 rule fails: 1:1 is angular)",
+        probe: sky_with_suns(Angular, 1, 1, 1.0, &[]),
+    });
+    cases.push(Case {
+        name: "2x1",
+        what: "two pixels, lat-long",
+        probe: sky_with_suns(LatLong, 2, 1, 1.0, &[(0, 0, 3.0)]),
+    });
+    cases.push(Case {
+        name: "1x2",
+        what: "one column of two pixels, lat-long by --layout",
+        probe: sky_with_suns(LatLong, 1, 2, 1.0, &[]),
+    });
     cases.push(Case {
         name: "tiny-4x2-many-lights",
         what: "8 pixels, more lights asked than pixels",
@@ -74,12 +94,22 @@ pub fn stability_cases() -> Vec<Case> {
     cases.push(Case {
         name: "five-nonzero-pixels",
         what: "zeros but 5 pixels: more lights asked than non-zero pixels",
-        probe: sky_with_suns(LatLong, 64, 32, 0.0, &[(1, 1, 1.0), (10, 5, 2.0), (20, 20, 3.0), (40, 30, 4.0), (63, 31, 5.0)]),
+        probe: sky_with_suns(
+            LatLong,
+            64,
+            32,
+            0.0,
+            &[(1, 1, 1.0), (10, 5, 2.0), (20, 20, 3.0), (40, 30, 4.0), (63, 31, 5.0)],
+        ),
     });
     let mut outside = sky_with_suns(Angular, 64, 64, 0.0, &[]);
     outside.pixels[0] = [100.0; 3];
     outside.pixels[63] = [100.0; 3];
-    cases.push(Case { name: "angular-light-outside-circle", what: "an angular map lit only outside its circle", probe: outside });
+    cases.push(Case {
+        name: "angular-light-outside-circle",
+        what: "an angular map lit only outside its circle",
+        probe: outside,
+    });
     cases.push(Case {
         name: "angular-sun",
         what: "an angular map with a 1e6 sun",

@@ -59,6 +59,8 @@ pub struct ConvertArgs {
     /// With --min-energy: fold each dropped light's energy into its nearest kept light.
     #[arg(long, requires = "min_energy")]
     pub fold: bool,
+    #[command(flatten)]
+    pub overlay: super::overlay::OverlayArgs,
 }
 
 pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
@@ -100,7 +102,8 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
         });
     }
     let doc = document(&args, &probe, &decoded, &grid, &conversion, notes);
-    let written = write_outputs(&args, &doc)?;
+    let mut written = write_outputs(&args, &doc)?;
+    written.extend(super::overlay::write_if_asked(&args.overlay, &probe, &grid, &conversion)?);
 
     let ratio = conversion.energy_ratio();
     eprintln!(
