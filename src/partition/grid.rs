@@ -17,6 +17,15 @@ use rayon::prelude::*;
 /// read from the summed-area table, whose absolute error is about 1e-16 x total.
 const SAT_RELATIVE_FLOOR: f64 = 1e-9;
 
+/// Rows per band of the summed-area table. The table is built band by band in
+/// parallel; the band height is fixed, not derived from the thread count, so that
+/// every table entry (and so every cut) is the same on any number of threads.
+const BAND_ROWS: usize = 64;
+
+/// Maps with at most this many empty cells list them instead of building a dense
+/// count table (18 MB for a 3000x1500 map whose only empty cells are its top row).
+const SPARSE_EMPTY_MAX: usize = 1 << 14;
+
 /// A half-open box of grid cells `[x0, x1) x [y0, y1)`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
 pub struct CellBox {
@@ -73,11 +82,14 @@ pub struct EnergyGrid<'a> {
     probe: &'a Probe,
     geometry: PixelGeometry,
     source: CellSource,
-    /// `sat[y * (w+1) + x]` = energy of cells `[0, x) x [0, y)`, in f64.
+    /// Band-local summed-area table: for `y` in band `k = (y - 1) / BAND_ROWS`,
+    /// `sat[y * (w+1) + x]` = energy of cells `[0, x) x [k * BAND_ROWS, y)`, in f64.
+    /// Row 0 is zero. The energy of `[0, x) x [0, y)` is that plus `carry`.
     sat: Vec<f64>,
-    /// The same for the number of cells with non-zero energy (exact integers);
-    /// `None` when every cell has energy (most real maps), where it is the box's area.
-    count: Option<Vec<u32>>,
+    /// `carry[k * (w+1) + x]` = energy of cells `[0, x) x [0, k * BAND_ROWS)`: one row per band.
+    carry: Vec<f64>,
+    /// Which cells have no energy, for exact non-empty tests.
+    occupancy: Occupancy,
     total: f64,
     /// The probe's `sum L dw` per channel inside the domain, and outside it.
     domain_power: [f64; 3],
@@ -98,8 +110,9 @@ impl<'a> EnergyGrid<'a> {
                     probe,
                     geometry,
                     source: CellSource::Identity,
-                    sat: vec![0.0; (w + 1) * (h + 1)],
-                    count: None,
+                    sat: Vec::new(),
+                    carry: Vec::new(),
+                    occupancy: Occupancy::Full,
                     total: 0.0,
                     domain_power: [0.0; 3],
                     outside_power: [0.0; 3],
@@ -159,10 +172,16 @@ impl<'a> EnergyGrid<'a> {
     /// Number of cells with non-zero energy in box `b` (exact).
     #[inline]
     pub fn nonzero_cells(&self, b: &CellBox) -> u32 {
-        let Some(count) = &self.count else { return (b.width() * b.height()) as u32 };
-        let s = |x: usize, y: usize| count[y * (self.width + 1) + x];
-        // Wrapping arithmetic: the result is exact although partial terms may underflow.
-        s(b.x1, b.y1).wrapping_sub(s(b.x0, b.y1)).wrapping_sub(s(b.x1, b.y0)).wrapping_add(s(b.x0, b.y0))
+        let area = (b.width() * b.height()) as u32;
+        match &self.occupancy {
+            Occupancy::Full => area,
+            Occupancy::Sparse { row_start, xs } => area - sparse_empty_cells(row_start, xs, b),
+            Occupancy::Dense(count) => {
+                let s = |x: usize, y: usize| count[y * (self.width + 1) + x];
+                // Wrapping arithmetic: the result is exact although partial terms may underflow.
+                s(b.x1, b.y1).wrapping_sub(s(b.x0, b.y1)).wrapping_sub(s(b.x1, b.y0)).wrapping_add(s(b.x0, b.y0))
+            }
+        }
     }
 
     /// Energy of box `b`: from the summed-area table, or cell by cell where the
@@ -173,8 +192,18 @@ impl<'a> EnergyGrid<'a> {
     }
 
     fn sat_energy(&self, b: &CellBox) -> f64 {
-        let s = |x: usize, y: usize| self.sat[y * (self.width + 1) + x];
+        let s = |x: usize, y: usize| self.sat_at(x, y);
         ((s(b.x1, b.y1) - s(b.x0, b.y1)) - (s(b.x1, b.y0) - s(b.x0, b.y0))).max(0.0)
+    }
+
+    /// Energy of cells `[0, x) x [0, y)`: the band-local entry plus its band's carry.
+    /// (The same sum a final "add the carry to every row" pass would store, without
+    /// that pass over the whole table.)
+    #[inline]
+    fn sat_at(&self, x: usize, y: usize) -> f64 {
+        let stride = self.width + 1;
+        let band = y.saturating_sub(1) / BAND_ROWS;
+        self.sat[y * stride + x] + self.carry[band * stride + x]
     }
 
     fn direct_energy(&self, b: &CellBox) -> f64 {
@@ -206,81 +235,148 @@ impl<'a> EnergyGrid<'a> {
         Layout::LatLong.direction_at(x, y, self.width, self.height).expect("lat-long covers the sphere")
     }
 
-    /// Fill the summed-area tables, the total and (for lat-long) the probe power.
+    /// Fill the summed-area table, the total and (for lat-long) the probe power.
     ///
-    /// Rows are independent, so each row's prefix sums run in parallel; the
-    /// column accumulation then runs in parallel over bands of rows: local sums
-    /// per band, a sequential carry of each band's last row, and a parallel add.
+    /// One pass over the cells, in parallel over fixed bands of `BAND_ROWS` rows:
+    /// each row's prefix sums are added to the row above (within the band) while
+    /// both are in cache, and the band's empty cells are listed. A sequential pass
+    /// over the bands' last rows then makes the carries (one row per band).
     fn fill_tables(&mut self) {
         let (w, h) = (self.width, self.height);
         let stride = w + 1;
-        let mut sat = std::mem::take(&mut self.sat);
+        let mut sat = vec![0f64; (h + 1) * stride];
         let this = &*self;
-        let rows: Vec<RowSums> =
-            sat[stride..].par_chunks_mut(stride).enumerate().map(|(y, srow)| this.fill_row(y, srow)).collect();
-        accumulate_columns(&mut sat, stride, h);
-        self.total = sat[h * stride + w];
-        if matches!(self.source, CellSource::Identity) {
-            self.domain_power = rows.iter().fold([0.0; 3], |acc, r| add_rgb(acc, r.inside));
-            self.outside_power = rows.iter().fold([0.0; 3], |acc, r| add_rgb(acc, r.outside));
+        let bands: Vec<(Vec<RowSums>, Vec<u32>)> = sat[stride..]
+            .par_chunks_mut(BAND_ROWS * stride)
+            .enumerate()
+            .map(|(k, band)| {
+                let mut rows = Vec::with_capacity(BAND_ROWS);
+                let mut empty = Vec::new();
+                let zero_row = vec![0f64; stride];
+                for i in 0..band.len() / stride {
+                    let (above, rest) = band.split_at_mut(i * stride);
+                    let above = if i == 0 { &zero_row[..] } else { &above[(i - 1) * stride..] };
+                    rows.push(this.fill_row(k * BAND_ROWS + i, &mut rest[..stride], above, &mut empty));
+                }
+                (rows, empty)
+            })
+            .collect();
+        let mut carry = vec![0f64; bands.len() * stride];
+        for k in 1..bands.len() {
+            let last = &sat[k * BAND_ROWS * stride..][..stride];
+            let (done, next) = carry.split_at_mut(k * stride);
+            let prev = &done[(k - 1) * stride..];
+            next[..stride].iter_mut().zip(prev.iter().zip(last)).for_each(|(c, (&p, &l))| *c = l + p);
         }
         self.sat = sat;
-        if rows.iter().any(|r| r.empty_cells > 0) {
-            self.count = Some(self.count_table());
+        self.carry = carry;
+        self.total = self.sat_at(w, h);
+        let rows = bands.iter().flat_map(|(rows, _)| rows);
+        if matches!(self.source, CellSource::Identity) {
+            self.domain_power = rows.clone().fold([0.0; 3], |acc, r| add_rgb(acc, r.inside));
+            self.outside_power = rows.clone().fold([0.0; 3], |acc, r| add_rgb(acc, r.outside));
         }
+        let empty_cells: usize = rows.map(|r| r.empty_cells).sum();
+        self.occupancy = if empty_cells == 0 {
+            Occupancy::Full
+        } else if empty_cells <= SPARSE_EMPTY_MAX {
+            let mut row_start = vec![0u32; h + 1];
+            let mut xs = Vec::with_capacity(empty_cells);
+            for &c in bands.iter().flat_map(|(_, e)| e) {
+                row_start[c as usize / w + 1] += 1;
+                xs.push(c % w as u32);
+            }
+            for y in 0..h {
+                row_start[y + 1] += row_start[y];
+            }
+            Occupancy::Sparse { row_start, xs }
+        } else {
+            Occupancy::Dense(self.count_table())
+        };
     }
 
-    /// Prefix sums of row `y`'s energy into `srow[1..]`. Returns the row's
-    /// `sum L dw` inside and outside the domain (lat-long only: an angular probe's
-    /// power is summed while splatting) and how many of its cells have no energy.
-    fn fill_row(&self, y: usize, srow: &mut [f64]) -> RowSums {
+    /// Row `y`: `srow[x + 1] = above[x + 1] + ` the prefix sum of the row's energy
+    /// up to cell `x`. Lists the row's empty cells in `empty` (as `y * w + x`, while
+    /// the list is short enough to be useful) and returns the row's `sum L dw`
+    /// inside and outside the domain (lat-long only: an angular probe's power is
+    /// summed while splatting) and how many of its cells have no energy.
+    ///
+    /// The loops keep their running sums in locals (a closure capturing them by
+    /// reference kept them in memory: twice as slow) and only count empty cells;
+    /// the rare rows that have some are scanned again to list them.
+    fn fill_row(&self, y: usize, srow: &mut [f64], above: &[f64], empty: &mut Vec<u32>) -> RowSums {
+        let w = self.width;
+        let out = srow[1..].iter_mut().zip(&above[1..]);
         let mut s = 0f64;
         let mut zeros = 0usize;
-        let mut push = |x: usize, e: f64| {
-            s += e;
-            zeros += (e <= 0.0) as usize;
-            srow[x + 1] = s;
-        };
         let (inside, outside) = match (&self.source, self.domain) {
             // The common case, kept tight: every pixel of a lat-long row has the same dw.
             (CellSource::Identity, Domain::Sphere) => {
                 let dw = self.probe.layout.pixel_solid_angle(0, y, self.width, self.height);
-                let row = &self.probe.pixels[y * self.width..(y + 1) * self.width];
+                let row = &self.probe.pixels[y * w..(y + 1) * w];
                 let mut sum = [0f64; 3];
-                for (x, p) in row.iter().enumerate() {
+                for (p, (o, &a)) in row.iter().zip(out) {
                     sum = add_rgb(sum, [p[0] as f64, p[1] as f64, p[2] as f64]);
-                    push(x, pixel_luminance(*p) * dw);
+                    let e = pixel_luminance(*p) * dw;
+                    s += e;
+                    zeros += (e <= 0.0) as usize;
+                    *o = s + a;
                 }
                 (sum.map(|v| v * dw), [0.0; 3])
             }
             (CellSource::Identity, _) => {
                 let (mut inside, mut outside) = ([0f64; 3], [0f64; 3]);
-                for x in 0..self.width {
-                    let (dw, d) = self.geometry.at(x, y).expect("lat-long pixels all carry light");
-                    let p = self.probe.pixel(x, y);
-                    let power = [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw];
-                    if self.domain.contains(d) {
-                        inside = add_rgb(inside, power);
-                        push(x, pixel_luminance(p) * dw);
-                    } else {
-                        outside = add_rgb(outside, power);
-                        push(x, 0.0);
-                    }
+                for (x, (o, &a)) in out.enumerate() {
+                    let e = self.row_pixel_energy(x, y, &mut inside, &mut outside);
+                    s += e;
+                    zeros += (e <= 0.0) as usize;
+                    *o = s + a;
                 }
                 (inside, outside)
             }
             (CellSource::Splat { energy, .. }, _) => {
-                for x in 0..self.width {
-                    push(x, energy[y * self.width + x]);
+                for (&e, (o, &a)) in energy[y * w..(y + 1) * w].iter().zip(out) {
+                    s += e;
+                    zeros += (e <= 0.0) as usize;
+                    *o = s + a;
                 }
                 ([0.0; 3], [0.0; 3])
             }
         };
+        if zeros > 0 && empty.len() <= SPARSE_EMPTY_MAX {
+            // Exactly the tests above: the same energies, computed the same way.
+            let (mut i, mut o) = ([0f64; 3], [0f64; 3]);
+            for x in 0..w {
+                let e = match &self.source {
+                    CellSource::Identity => self.row_pixel_energy(x, y, &mut i, &mut o),
+                    CellSource::Splat { energy, .. } => energy[y * w + x],
+                };
+                if e <= 0.0 && empty.len() <= SPARSE_EMPTY_MAX {
+                    empty.push((y * w + x) as u32);
+                }
+            }
+        }
         RowSums { inside, outside, empty_cells: zeros }
     }
 
+    /// `Y dw` of lat-long pixel `(x, y)` (0 outside the domain), adding its `L dw`
+    /// to `inside` or `outside`.
+    #[inline]
+    fn row_pixel_energy(&self, x: usize, y: usize, inside: &mut [f64; 3], outside: &mut [f64; 3]) -> f64 {
+        let (dw, d) = self.geometry.at(x, y).expect("lat-long pixels all carry light");
+        let p = self.probe.pixel(x, y);
+        let power = [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw];
+        if self.domain.contains(d) {
+            *inside = add_rgb(*inside, power);
+            pixel_luminance(p) * dw
+        } else {
+            *outside = add_rgb(*outside, power);
+            0.0
+        }
+    }
+
     /// Summed-area table of the number of cells with energy (built only for maps
-    /// that have empty cells).
+    /// with many empty cells).
     fn count_table(&self) -> Vec<u32> {
         let stride = self.width + 1;
         let mut count = vec![0u32; stride * (self.height + 1)];
@@ -303,6 +399,34 @@ impl<'a> EnergyGrid<'a> {
     pub fn is_plain_latlong(&self) -> bool {
         matches!((&self.source, self.domain), (CellSource::Identity, Domain::Sphere))
     }
+}
+
+/// Which cells of the grid have no energy.
+#[derive(Debug)]
+enum Occupancy {
+    /// Every cell has energy (most real maps): a box's count is its area.
+    Full,
+    /// A few empty cells, sorted by row then column: those of row `y` have columns
+    /// `xs[row_start[y]..row_start[y + 1]]`.
+    Sparse { row_start: Vec<u32>, xs: Vec<u32> },
+    /// Summed-area table of the number of non-empty cells (exact integers).
+    Dense(Vec<u32>),
+}
+
+/// Number of listed empty cells inside `b`: a scan of the rows' columns when they
+/// are few, else a binary search per row.
+fn sparse_empty_cells(row_start: &[u32], xs: &[u32], b: &CellBox) -> u32 {
+    let (lo, hi) = (row_start[b.y0] as usize, row_start[b.y1] as usize);
+    let (x0, x1) = (b.x0 as u32, b.x1 as u32);
+    if hi - lo <= 4 * b.height() {
+        return xs[lo..hi].iter().map(|&x| (x0 <= x && x < x1) as u32).sum();
+    }
+    (b.y0..b.y1)
+        .map(|y| {
+            let row = &xs[row_start[y] as usize..row_start[y + 1] as usize];
+            (row.partition_point(|&x| x < x1) - row.partition_point(|&x| x < x0)) as u32
+        })
+        .sum()
 }
 
 /// What one row of the energy pass found.
@@ -403,10 +527,87 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
         probe,
         geometry,
         source: CellSource::Splat { energy, start, pixels },
-        sat: vec![0.0; (gw + 1) * (gh + 1)],
-        count: None,
+        sat: Vec::new(),
+        carry: Vec::new(),
+        occupancy: Occupancy::Full,
         total: 0.0,
         domain_power,
         outside_power,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A lat-long map with `zeros` empty pixels scattered by a fixed generator.
+    fn probe_with_zeros(w: usize, h: usize, zeros: usize) -> Probe {
+        let mut pixels: Vec<[f32; 3]> = (0..w * h).map(|i| [1.0 + (i % 13) as f32, 0.5, (i % 7) as f32]).collect();
+        let mut state = 12345u64;
+        for _ in 0..zeros {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            pixels[(state >> 33) as usize % (w * h)] = [0.0; 3];
+        }
+        Probe { width: w, height: h, layout: Layout::LatLong, pixels }
+    }
+
+    /// Sparse, dense and full occupancy all give the exact count of non-zero cells,
+    /// and the banded table gives every box's energy.
+    #[test]
+    fn occupancy_and_banded_table_match_brute_force() {
+        // Three bands, the last one partial; 40 000 draws leave about 26 000 distinct zeros.
+        let (w, h) = (300, 150);
+        for zeros in [0, 40, 40_000] {
+            let probe = probe_with_zeros(w, h, zeros);
+            let grid = EnergyGrid::new(&probe, Domain::Sphere);
+            let kind = match grid.occupancy {
+                Occupancy::Full => "full",
+                Occupancy::Sparse { .. } => "sparse",
+                Occupancy::Dense(_) => "dense",
+            };
+            let expected = match zeros {
+                0 => "full",
+                40 => "sparse",
+                _ => "dense",
+            };
+            assert_eq!(kind, expected);
+            let mut state = 99u64;
+            let mut next = |n: usize| {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (state >> 33) as usize % n
+            };
+            for _ in 0..300 {
+                let (xa, xb) = (next(w + 1), next(w + 1));
+                let (ya, yb) = (next(h + 1), next(h + 1));
+                let b = CellBox { x0: xa.min(xb), x1: xa.max(xb), y0: ya.min(yb), y1: ya.max(yb) };
+                let brute = (b.y0..b.y1)
+                    .flat_map(|y| (b.x0..b.x1).map(move |x| (x, y)))
+                    .filter(|&(x, y)| grid.cell_energy(x, y) > 0.0)
+                    .count();
+                assert_eq!(grid.nonzero_cells(&b) as usize, brute, "{kind} {b:?}");
+                let direct = grid.direct_energy(&b);
+                assert!((grid.sat_energy(&b) - direct).abs() <= 1e-12 * grid.total(), "{kind} {b:?}");
+            }
+            assert!((grid.total() - grid.direct_energy(&CellBox { x0: 0, y0: 0, x1: w, y1: h })).abs() < 1e-12);
+        }
+    }
+
+    /// The table is the same, bit for bit, on any number of threads.
+    #[test]
+    fn table_does_not_depend_on_thread_count() {
+        let probe = probe_with_zeros(640, 320, 10);
+        let bits = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let grid = EnergyGrid::new(&probe, Domain::Sphere);
+                let b = CellBox { x0: 0, y0: 0, x1: grid.width, y1: grid.height };
+                let all: Vec<u64> = (0..=grid.height)
+                    .flat_map(|y| (0..=grid.width).map(move |x| (x, y)))
+                    .map(|(x, y)| grid.sat_at(x, y).to_bits())
+                    .collect();
+                (all, grid.nonzero_cells(&b))
+            })
+        };
+        assert_eq!(bits(1), bits(3));
     }
 }
