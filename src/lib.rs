@@ -11,3 +11,4 @@ pub mod frame;
 pub mod lights;
 pub mod partition;
 pub mod probe;
+pub mod render;

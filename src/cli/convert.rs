@@ -43,6 +43,8 @@ pub struct ConvertArgs {
     /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
     #[arg(long)]
     pub sanitize: bool,
+    #[command(flatten)]
+    pub check: super::check::CheckArgs,
 }
 
 pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
@@ -80,7 +82,8 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     for note in &doc.notes {
         eprintln!("note: {note}");
     }
-    Ok(())
+    let name = format!("{}-{}", args.probe.file_stem().unwrap_or_default().to_string_lossy(), args.n);
+    super::check::run(&args.check, &probe, &conversion.lights, &args.out_dir, &name)
 }
 
 /// Refuse (or with --sanitize, zero) NaN, Inf and negative pixels; warn about clipped halves.

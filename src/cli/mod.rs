@@ -1,6 +1,8 @@
 //! Command-line definitions (clap) and dispatch to one module per subcommand.
 
+mod check;
 mod convert;
+mod render;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use probecut::frame::Frame;
@@ -19,6 +21,8 @@ struct Cli {
 enum Command {
     /// Convert a probe into N directional lights (pbrt snippet + JSON light list).
     Convert(convert::ConvertArgs),
+    /// Render a scene under the probe (reference) or under its N lights.
+    Render(render::RenderArgs),
 }
 
 /// Probe layout on the command line.
@@ -81,6 +85,7 @@ pub fn run() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Convert(args) => convert::run(args),
+        Command::Render(args) => render::run(args),
     }
 }
 

@@ -1,0 +1,180 @@
+//! `probecut render`: render a scene under the probe or under its lights.
+
+use super::check::{SEED, print_report, write_pictures};
+use super::{IntensityArg, LayoutArg};
+use anyhow::bail;
+use clap::ValueEnum;
+use probecut::lights;
+use probecut::partition::{Domain, EnergyGrid};
+use probecut::probe::read::read_probe;
+use probecut::render::check::{self, default_cache_dir};
+use probecut::render::environment::EnvironmentLight;
+use probecut::render::scene::PRESETS;
+use probecut::render::{LightsEstimator, ProbeEstimator, Progress, Scene, render};
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum EstimatorArg {
+    /// Sum over the N median-cut lights, one shadow ray each (deterministic).
+    Lights,
+    /// The full probe: map and BSDF sampling combined by MIS.
+    Probe,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    /// The probe: OpenEXR, Radiance .hdr or PFM.
+    pub probe: PathBuf,
+    #[arg(long, value_enum, default_value_t = EstimatorArg::Probe)]
+    pub estimator: EstimatorArg,
+    /// Number of lights (lights estimator).
+    #[arg(short = 'n', long = "lights", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub n: u32,
+    #[arg(long, value_enum, default_value_t)]
+    pub intensity: IntensityArg,
+    /// Samples per pixel (probe estimator; each is one light and one BSDF sample).
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub spp: u32,
+    /// Seed of the probe estimator's random streams.
+    #[arg(long, default_value_t = SEED)]
+    pub seed: u64,
+    /// JSON scene file (docs/scenes.md).
+    #[arg(long, conflicts_with = "preset")]
+    pub scene: Option<PathBuf>,
+    /// Built-in scene.
+    #[arg(long, default_value = "sphere-on-plane", value_parser = clap::builder::PossibleValuesParser::new(PRESETS))]
+    pub preset: String,
+    /// Override the scene's image width (the height follows the aspect unless given).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub width: Option<u32>,
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub height: Option<u32>,
+    /// Output image, .png (sRGB) or .exr (linear). Default: probecut-out/<probe>-<scene>-<estimator>.png
+    #[arg(short = 'o', long)]
+    pub out: Option<PathBuf>,
+    /// Exposure in stops for PNG output (default: mean of the geometry to mid grey).
+    #[arg(long, allow_hyphen_values = true)]
+    pub exposure: Option<f64>,
+    /// With --estimator lights: also render the probe reference and print the check.
+    #[arg(long)]
+    pub compare: bool,
+    #[arg(long, value_enum, default_value_t)]
+    pub layout: LayoutArg,
+    /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
+    #[arg(long)]
+    pub sanitize: bool,
+}
+
+pub fn run(args: RenderArgs) -> anyhow::Result<()> {
+    let (mut probe, _) = read_probe(&args.probe, args.layout.into())?;
+    let bad = probe.bad_values();
+    if bad.total() > 0 {
+        if !args.sanitize {
+            bail!(
+                "{}: the probe has {} NaN, Inf or negative channel values; pass --sanitize to replace them with 0",
+                args.probe.display(),
+                bad.total()
+            );
+        }
+        probe.sanitize();
+    }
+    let (mut scene, scene_name) = match &args.scene {
+        Some(path) => (Scene::from_json_file(path)?, path.file_stem().map(|s| s.to_string_lossy().into_owned())),
+        None => (Scene::preset(&args.preset).expect("clap checked the preset"), Some(args.preset.clone())),
+    };
+    resize(&mut scene, args.width, args.height);
+    let stem = args.probe.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "probe".into());
+    let estimator_name = match args.estimator {
+        EstimatorArg::Lights => format!("lights{}", args.n),
+        EstimatorArg::Probe => format!("probe{}", args.spp),
+    };
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("probecut-out")
+            .join(format!("{stem}-{}-{estimator_name}.png", scene_name.as_deref().unwrap_or("scene")))
+    });
+    let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("png" | "exr")) {
+        bail!("--out {}: the output must end in .png or .exr", out.display());
+    }
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)?;
+    }
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let progress = Progress::new("render", h as u64, true);
+    let mut lights_for_compare = None;
+    let result = match args.estimator {
+        EstimatorArg::Lights => {
+            let grid = EnergyGrid::new(&probe, Domain::Sphere);
+            if grid.total() <= 0.0 {
+                bail!("{}: the probe holds no light", args.probe.display());
+            }
+            let conversion = lights::convert(&probe, &grid, args.n as usize, args.intensity.into());
+            let r = render(&scene, &probe, &LightsEstimator { lights: &conversion.lights }, &progress);
+            progress.finish();
+            eprintln!(
+                "lights estimator: {} lights, {w}x{h}, {} shadow rays in {:.3} s ({:.1} M rays/s)",
+                conversion.lights.len(),
+                r.shadow_rays,
+                r.seconds,
+                r.shadow_rays as f64 / r.seconds / 1e6
+            );
+            lights_for_compare = Some(conversion.lights);
+            r
+        }
+        EstimatorArg::Probe => {
+            let estimator =
+                ProbeEstimator { environment: EnvironmentLight::new(&probe), spp: args.spp, seed: args.seed };
+            let r = render(&scene, &probe, &estimator, &progress);
+            progress.finish();
+            let hits = r.hit.iter().filter(|&&h| h).count() as f64;
+            eprintln!(
+                "probe estimator: {w}x{h}, {} spp, {:.0} samples in {:.3} s ({:.2} M samples/s, {:.1} M shadow rays/s)",
+                args.spp,
+                hits * args.spp as f64,
+                r.seconds,
+                hits * args.spp as f64 / r.seconds / 1e6,
+                r.shadow_rays as f64 / r.seconds / 1e6
+            );
+            r
+        }
+    };
+    if ext.as_deref() == Some("exr") {
+        result.image.write_exr(&out)?;
+    } else {
+        let exposure = args.exposure.unwrap_or_else(|| result.image.auto_exposure(Some(&result.hit)));
+        result.image.to_picture(exposure).write_png(&out)?;
+    }
+    eprintln!("wrote {}", out.display());
+
+    if args.compare {
+        let Some(lights) = lights_for_compare else { bail!("--compare needs --estimator lights") };
+        let progress = Progress::new("reference", h as u64, true);
+        let report = check::check(
+            &probe,
+            &lights,
+            &scene,
+            args.spp.max(2),
+            args.seed,
+            default_cache_dir().as_deref(),
+            &progress,
+        );
+        progress.finish();
+        let dir = out.parent().filter(|d| !d.as_os_str().is_empty()).map(PathBuf::from).unwrap_or_else(|| ".".into());
+        let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let written = write_pictures(&report, &dir, &format!("{stem}-check"))?;
+        print_report(scene_name.as_deref().unwrap_or("scene"), &scene, &report, &written);
+    }
+    Ok(())
+}
+
+/// Apply --width/--height; one alone keeps the scene's aspect ratio.
+fn resize(scene: &mut Scene, width: Option<u32>, height: Option<u32>) {
+    let c = &mut scene.camera;
+    let aspect = c.width as f64 / c.height as f64;
+    match (width, height) {
+        (Some(w), Some(h)) => (c.width, c.height) = (w as usize, h as usize),
+        (Some(w), None) => (c.width, c.height) = (w as usize, ((w as f64 / aspect).round() as usize).max(1)),
+        (None, Some(h)) => (c.width, c.height) = (((h as f64 * aspect).round() as usize).max(1), h as usize),
+        (None, None) => {}
+    }
+}

@@ -1,0 +1,361 @@
+//! Checking a conversion by rendering: the lights' image against a converged
+//! probe reference (cached on disk), the reference's own noise beside it, and the
+//! noise-free irradiance of the lights against the map's on a set of normals.
+
+use super::Progress;
+use super::environment::EnvironmentLight;
+use super::estimate::{LightsEstimator, ProbeEstimator, Render, render};
+use super::image::{Image, Picture, heat_map};
+use super::scene::Scene;
+use crate::lights::Light;
+use crate::probe::{PixelGeometry, Probe, luminance};
+use glam::DVec3;
+use rayon::prelude::*;
+use std::hash::{Hash, Hasher};
+use std::path::{Path, PathBuf};
+
+/// Bump when the probe estimator or the cache layout changes: old references become misses.
+const CACHE_VERSION: u32 = 1;
+const CACHE_MAGIC: &[u8; 8] = b"PCUTREF1";
+
+/// How big an error is, over the pixels whose camera ray hit geometry.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct ImageError {
+    /// `sqrt(sum |test - ref|^2 / sum |ref|^2)` over hit pixels, RGB vectors.
+    pub rel_rmse: f64,
+    /// The same of the reference's own noise estimate against the reference.
+    pub noise_rel_rmse: f64,
+    /// Largest `|test - ref| / max(|ref|, floor)`, the floor being 1% of the RMS `|ref|`.
+    pub max_rel: f64,
+    pub max_at: (usize, usize),
+    /// The reference's noise at that pixel, relative in the same way.
+    pub noise_at_max: f64,
+    pub pixels: usize,
+}
+
+/// Per-pixel relative error `|test - ref| / max(|ref|, floor)` of the hit pixels
+/// (`None` elsewhere), and its floor. One definition for the summary and the map.
+pub fn relative_errors(test: &Image, reference: &Image, hit: &[bool]) -> (Vec<Option<f64>>, f64) {
+    let norm = |p: [f32; 3]| (p.iter().map(|&c| (c as f64) * (c as f64)).sum::<f64>()).sqrt();
+    let diff = |a: [f32; 3], b: [f32; 3]| norm([a[0] - b[0], a[1] - b[1], a[2] - b[2]]);
+    let (mut sum2, mut n) = (0.0, 0usize);
+    for (p, &h) in reference.data.iter().zip(hit) {
+        if h {
+            sum2 += norm(*p).powi(2);
+            n += 1;
+        }
+    }
+    let floor = 0.01 * (sum2 / n.max(1) as f64).sqrt();
+    let floor = if floor > 0.0 { floor } else { f64::MIN_POSITIVE };
+    let errors = (0..hit.len())
+        .map(|i| hit[i].then(|| diff(test.data[i], reference.data[i]) / norm(reference.data[i]).max(floor)))
+        .collect();
+    (errors, floor)
+}
+
+/// Compare `test` with `reference` (whose per-pixel standard error is `noise`).
+pub fn image_error(test: &Image, reference: &Image, noise: &Image, hit: &[bool]) -> ImageError {
+    let norm2 = |p: [f32; 3]| p.iter().map(|&c| (c as f64) * (c as f64)).sum::<f64>();
+    let (mut err2, mut noise2, mut ref2, mut pixels) = (0.0, 0.0, 0.0, 0);
+    for i in 0..hit.len() {
+        if hit[i] {
+            let (t, r) = (test.data[i], reference.data[i]);
+            err2 += norm2([t[0] - r[0], t[1] - r[1], t[2] - r[2]]);
+            noise2 += norm2(noise.data[i]);
+            ref2 += norm2(r);
+            pixels += 1;
+        }
+    }
+    let (errors, floor) = relative_errors(test, reference, hit);
+    let (mut max_rel, mut at) = (0.0, 0);
+    for (i, e) in errors.iter().enumerate() {
+        if let Some(e) = e
+            && *e > max_rel
+        {
+            max_rel = *e;
+            at = i;
+        }
+    }
+    let rel = |x: f64| if ref2 > 0.0 { (x / ref2).sqrt() } else { 0.0 };
+    let noise_at_max = norm2(noise.data[at]).sqrt() / norm2(reference.data[at]).sqrt().max(floor);
+    ImageError {
+        rel_rmse: rel(err2),
+        noise_rel_rmse: rel(noise2),
+        max_rel,
+        max_at: (at % test.width, at / test.width),
+        noise_at_max: if pixels > 0 { noise_at_max } else { 0.0 },
+        pixels,
+    }
+}
+
+/// The lights' irradiance against the map's on `normals` directions, no noise:
+/// map `E(n) = sum_p Y_p dw_p max(0, n . w_p)`, lights `sum_i Y_i max(0, n . w_i)`
+/// (luminance; CONVENTIONS section 3).
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct IrradianceError {
+    pub normals: usize,
+    /// `sqrt(sum (E_lights - E_map)^2 / sum E_map^2)`.
+    pub rel_rms: f64,
+    /// Largest `|E_lights - E_map| / max(E_map, 1% of the mean E_map)`.
+    pub max_rel: f64,
+    pub max_at: DVec3,
+    pub seconds: f64,
+}
+
+/// `n` directions spread evenly over the sphere (the Fibonacci lattice, Gonzalez 2010).
+pub fn fibonacci_sphere(n: usize) -> Vec<DVec3> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..n)
+        .map(|i| {
+            let y = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let r = (1.0 - y * y).sqrt();
+            let (s, c) = (golden * i as f64).sin_cos();
+            DVec3::new(r * c, y, r * s)
+        })
+        .collect()
+}
+
+pub fn irradiance_error(probe: &Probe, lights: &[Light], normals: usize) -> IrradianceError {
+    let t0 = std::time::Instant::now();
+    let dirs = fibonacci_sphere(normals);
+    // Structure of arrays in f32 of the pixels that carry light, for the vectorised sum.
+    let geometry = PixelGeometry::new(probe);
+    let (mut e, mut wx, mut wy, mut wz) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for y in 0..probe.height {
+        for x in 0..probe.width {
+            let Some((dw, w)) = geometry.at(x, y) else { continue };
+            let energy = crate::probe::pixel_luminance(probe.pixel(x, y)) * dw;
+            if energy > 0.0 {
+                e.push(energy as f32);
+                wx.push(w.x as f32);
+                wy.push(w.y as f32);
+                wz.push(w.z as f32);
+            }
+        }
+    }
+    // Zero padding to a whole number of lanes adds nothing to any sum.
+    for v in [&mut e, &mut wx, &mut wy, &mut wz] {
+        v.resize(v.len().next_multiple_of(LANES), 0.0);
+    }
+    let map: Vec<f64> = dirs.par_iter().map(|n| clamped_cosine_sum(&e, &wx, &wy, &wz, *n)).collect();
+    let lit: Vec<f64> =
+        dirs.iter().map(|n| lights.iter().map(|l| luminance(l.rgb) * n.dot(l.direction).max(0.0)).sum()).collect();
+    let mean = map.iter().sum::<f64>() / normals.max(1) as f64;
+    let floor = (0.01 * mean).max(f64::MIN_POSITIVE);
+    let (mut d2, mut m2, mut max_rel, mut max_at) = (0.0, 0.0, 0.0, DVec3::Y);
+    for i in 0..normals {
+        d2 += (lit[i] - map[i]).powi(2);
+        m2 += map[i].powi(2);
+        let r = (lit[i] - map[i]).abs() / map[i].max(floor);
+        if r > max_rel {
+            max_rel = r;
+            max_at = dirs[i];
+        }
+    }
+    IrradianceError {
+        normals,
+        rel_rms: if m2 > 0.0 { (d2 / m2).sqrt() } else { 0.0 },
+        max_rel,
+        max_at,
+        seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+const LANES: usize = 8;
+
+/// `sum_i e_i max(0, n . w_i)`, written with 8 independent f32 lanes so that the
+/// compiler vectorises it (a single running float sum cannot be reordered), each
+/// block of 4096 terms added into an f64 total.
+fn clamped_cosine_sum(e: &[f32], wx: &[f32], wy: &[f32], wz: &[f32], n: DVec3) -> f64 {
+    let (nx, ny, nz) = (n.x as f32, n.y as f32, n.z as f32);
+    let mut total = 0.0f64;
+    for start in (0..e.len()).step_by(4096) {
+        let end = (start + 4096).min(e.len());
+        let mut acc = [0.0f32; LANES];
+        let lanes = e[start..end]
+            .chunks_exact(LANES)
+            .zip(wx[start..end].chunks_exact(LANES))
+            .zip(wy[start..end].chunks_exact(LANES).zip(wz[start..end].chunks_exact(LANES)));
+        for ((e8, x8), (y8, z8)) in lanes {
+            for k in 0..LANES {
+                acc[k] += e8[k] * (nx * x8[k] + ny * y8[k] + nz * z8[k]).max(0.0);
+            }
+        }
+        total += acc.iter().map(|&v| v as f64).sum::<f64>();
+    }
+    total
+}
+
+/// A converged probe render and how it was made.
+#[derive(Clone, Debug)]
+pub struct Reference {
+    pub render: Render,
+    pub spp: u32,
+    /// Whether it came from the cache (then `render.seconds` is the original render's time).
+    pub cached: bool,
+}
+
+/// The reference cache directory: `$PROBECUT_CACHE_DIR`, else `$XDG_CACHE_HOME/probecut`,
+/// else `~/.cache/probecut`; `None` if none can be named.
+pub fn default_cache_dir() -> Option<PathBuf> {
+    let var = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty()).map(PathBuf::from);
+    var("PROBECUT_CACHE_DIR")
+        .or_else(|| var("XDG_CACHE_HOME").map(|d| d.join("probecut")))
+        .or_else(|| var("HOME").map(|d| d.join(".cache").join("probecut")))
+}
+
+/// Cache key: the probe's contents, the scene, the samples, the seed and the format version.
+pub fn reference_key(probe: &Probe, scene: &Scene, spp: u32, seed: u64) -> u64 {
+    // SipHash with fixed keys: stable for a given build. A change of Rust release
+    // could change it, which only costs a cache miss.
+    #[allow(deprecated)]
+    let mut h = std::hash::SipHasher::new_with_keys(0x7072_6f62_6563_7574, CACHE_VERSION as u64);
+    (probe.width, probe.height, probe.layout.name()).hash(&mut h);
+    h.write(bytemuck::cast_slice(&probe.pixels));
+    scene.to_json().hash(&mut h);
+    (spp, seed).hash(&mut h);
+    h.finish()
+}
+
+fn cache_path(dir: &Path, key: u64) -> PathBuf {
+    dir.join(format!("reference-{key:016x}.bin"))
+}
+
+/// Read a cached reference; anything unexpected is a miss.
+fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> Option<Render> {
+    let bytes = std::fs::read(path).ok()?;
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let header = 8 + 8 + 4 + 4 + 4 + 8 + 8;
+    if bytes.len() != header + w * h * 24 + w * h || &bytes[..8] != CACHE_MAGIC {
+        return None;
+    }
+    let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().unwrap());
+    let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
+    if u64_at(8) != key || u32_at(16) as usize != w || u32_at(20) as usize != h || u32_at(24) != spp {
+        return None;
+    }
+    let (seconds, shadow_rays) = (f64::from_bits(u64_at(28)), u64_at(36));
+    let floats: Vec<f32> =
+        bytes[header..header + w * h * 24].chunks_exact(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
+    let to_image =
+        |f: &[f32]| Image { width: w, height: h, data: f.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect() };
+    let image = to_image(&floats[..w * h * 3]);
+    let noise = to_image(&floats[w * h * 3..]);
+    let hit = bytes[header + w * h * 24..].iter().map(|&b| b != 0).collect();
+    Some(Render { image, noise, hit, shadow_rays, seconds })
+}
+
+fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    crate::emit::write_atomic(path, |out| {
+        out.write_all(CACHE_MAGIC)?;
+        out.write_all(&key.to_le_bytes())?;
+        out.write_all(&(r.image.width as u32).to_le_bytes())?;
+        out.write_all(&(r.image.height as u32).to_le_bytes())?;
+        out.write_all(&spp.to_le_bytes())?;
+        out.write_all(&r.seconds.to_bits().to_le_bytes())?;
+        out.write_all(&r.shadow_rays.to_le_bytes())?;
+        for p in r.image.data.iter().chain(&r.noise.data) {
+            out.write_all(bytemuck::cast_slice(p))?;
+        }
+        out.write_all(&r.hit.iter().map(|&h| h as u8).collect::<Vec<_>>())
+    })?;
+    Ok(())
+}
+
+/// The reference for `scene` under `probe`: from `cache_dir` if there, else rendered
+/// (and stored there). A cache that cannot be written is reported in `notes`.
+pub fn reference(
+    probe: &Probe,
+    scene: &Scene,
+    spp: u32,
+    seed: u64,
+    cache_dir: Option<&Path>,
+    progress: &Progress,
+    notes: &mut Vec<String>,
+) -> Reference {
+    let key = reference_key(probe, scene, spp, seed);
+    if let Some(dir) = cache_dir
+        && let Some(render) = load_reference(&cache_path(dir, key), key, scene, spp)
+    {
+        return Reference { render, spp, cached: true };
+    }
+    progress.reset(&format!("reference ({spp} spp)"), scene.camera.height as u64);
+    let estimator = ProbeEstimator { environment: EnvironmentLight::new(probe), spp, seed };
+    let r = render(scene, probe, &estimator, progress);
+    if let Some(dir) = cache_dir
+        && let Err(e) = store_reference(&cache_path(dir, key), key, &r, spp)
+    {
+        notes.push(format!("could not cache the reference in {}: {e:#}", dir.display()));
+    }
+    Reference { render: r, spp, cached: false }
+}
+
+/// Everything one check found.
+#[derive(Clone, Debug)]
+pub struct CheckReport {
+    pub reference: Reference,
+    pub lights: Render,
+    pub image: ImageError,
+    pub irradiance: IrradianceError,
+    pub notes: Vec<String>,
+}
+
+/// Render `scene` under the lights and under the probe and compare.
+pub fn check(
+    probe: &Probe,
+    lights: &[Light],
+    scene: &Scene,
+    spp: u32,
+    seed: u64,
+    cache_dir: Option<&Path>,
+    progress: &Progress,
+) -> CheckReport {
+    let mut notes = Vec::new();
+    let reference = reference(probe, scene, spp, seed, cache_dir, progress, &mut notes);
+    progress.reset(&format!("{} lights", lights.len()), scene.camera.height as u64);
+    let lights_render = render(scene, probe, &LightsEstimator { lights }, progress);
+    let r = &reference.render;
+    let image = image_error(&lights_render.image, &r.image, &r.noise, &r.hit);
+    let irradiance = irradiance_error(probe, lights, 300);
+    CheckReport { reference, lights: lights_render, image, irradiance, notes }
+}
+
+/// The smallest of 1%, 2%, 5%, 10%, ... at or above the 99th percentile of `errors`,
+/// so that a few outliers do not wash out the map.
+pub fn error_scale(errors: &[Option<f64>]) -> f64 {
+    let mut v: Vec<f64> = errors.iter().flatten().copied().filter(|e| e.is_finite()).collect();
+    if v.is_empty() {
+        return 0.01;
+    }
+    v.sort_by(f64::total_cmp);
+    let p99 = v[((v.len() - 1) as f64 * 0.99) as usize];
+    let mut scale = 0.01;
+    for step in [2.0, 2.5, 2.0].iter().cycle() {
+        if scale >= p99 || scale > 1e6 {
+            break;
+        }
+        scale *= step;
+    }
+    scale
+}
+
+/// reference | lights | relative error map (with its scale), side by side; both
+/// renders tone-mapped with the reference's exposure.
+pub fn composite(report: &CheckReport, exposure: Option<f64>) -> Picture {
+    let r = &report.reference.render;
+    let exposure = exposure.unwrap_or_else(|| r.image.auto_exposure(Some(&r.hit)));
+    let (errors, _) = relative_errors(&report.lights.image, &r.image, &r.hit);
+    // Small check images are enlarged (by whole pixels) to at least 192 rows.
+    let zoom = 192usize.div_ceil(r.image.height).max(1);
+    let map = heat_map(r.image.width, r.image.height, &errors, error_scale(&errors), zoom);
+    let gap = 4;
+    let (w, h) = (r.image.width * zoom, r.image.height * zoom);
+    let mut pic = Picture::new(2 * (w + gap) + map.width, h.max(map.height), [0, 0, 0]);
+    pic.blit(&r.image.to_picture(exposure).upscale(zoom), 0, 0);
+    pic.blit(&report.lights.image.to_picture(exposure).upscale(zoom), w + gap, 0);
+    pic.blit(&map, 2 * (w + gap), 0);
+    pic
+}

@@ -1,0 +1,216 @@
+//! The two estimators of direct lighting at the first hit, and the pixel loop
+//! they share. Camera rays that miss see the probe; there are no indirect bounces.
+//!
+//! - [`LightsEstimator`]: `sum_i f(wo, w_i) L_i max(0, n . w_i) V(w_i)` over the
+//!   directional lights, one shadow ray each: deterministic.
+//! - [`ProbeEstimator`]: the full map, by one light sample and one BSDF sample per
+//!   sample, combined with the power heuristic (Veach 1997; pbrt's `EstimateDirect`
+//!   in `shared/seed/`), on randomly shifted R4 points seeded per pixel, so that
+//!   the image is the same bits whatever the number of threads.
+
+use super::Progress;
+use super::bsdf::Rgb;
+use super::environment::EnvironmentLight;
+use super::geometry::ShadingFrame;
+use super::image::Image;
+use super::sampling::{Pcg32, R4, power_heuristic};
+use super::scene::{Hit, Scene};
+use crate::lights::Light;
+use crate::probe::Probe;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// What shading one camera hit returns: radiance, and for the probe estimator the
+/// two half-sample means (for the noise estimate).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PixelValue {
+    pub radiance: Rgb,
+    /// Mean of the first half of the samples minus mean of the second half.
+    pub half_difference: Rgb,
+    pub shadow_rays: u64,
+}
+
+/// A direct-lighting estimator at a camera hit.
+pub trait Estimator: Sync {
+    fn shade(&self, scene: &Scene, hit: &Hit, wo: DVec3, pixel: u64) -> PixelValue;
+}
+
+/// A rendered image with what it cost.
+#[derive(Clone, Debug)]
+pub struct Render {
+    pub image: Image,
+    /// `|first half - second half| / 2` per pixel for sampled estimators (the
+    /// standard error of the mean, from one pair of halves), zero otherwise.
+    pub noise: Image,
+    /// Pixels whose camera ray hit geometry.
+    pub hit: Vec<bool>,
+    pub shadow_rays: u64,
+    pub seconds: f64,
+}
+
+/// Render `scene` under `probe` with `estimator`, in parallel over rows.
+pub fn render(scene: &Scene, probe: &Probe, estimator: &dyn Estimator, progress: &Progress) -> Render {
+    let t0 = std::time::Instant::now();
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let rays = scene.camera.rays();
+    let rows: Vec<Vec<(PixelValue, bool)>> = (0..h)
+        .into_par_iter()
+        .map(|y| {
+            let row = (0..w)
+                .map(|x| {
+                    let ray = rays.ray(x, y);
+                    match scene.intersect(&ray) {
+                        Some(hit) => (estimator.shade(scene, &hit, -ray.d, (y * w + x) as u64), true),
+                        None => {
+                            let p = probe.radiance_towards(ray.d);
+                            let radiance = [p[0] as f64, p[1] as f64, p[2] as f64];
+                            (PixelValue { radiance, ..Default::default() }, false)
+                        }
+                    }
+                })
+                .collect();
+            progress.inc(1);
+            row
+        })
+        .collect();
+    let mut image = Image::new(w, h);
+    let mut noise = Image::new(w, h);
+    let mut hit = Vec::with_capacity(w * h);
+    let mut shadow_rays = 0;
+    for (i, (v, is_hit)) in rows.into_iter().flatten().enumerate() {
+        image.data[i] = v.radiance.map(|c| c as f32);
+        noise.data[i] = v.half_difference.map(|c| (c * 0.5).abs() as f32);
+        hit.push(is_hit);
+        shadow_rays += v.shadow_rays;
+    }
+    Render { image, noise, hit, shadow_rays, seconds: t0.elapsed().as_secs_f64() }
+}
+
+/// `f(wo, wi)` for world-space directions at hit `h`, with the frame built only
+/// when the material needs one.
+#[inline]
+fn bsdf_f(scene: &Scene, h: &Hit, frame: &Option<ShadingFrame>, wo: DVec3, wi: DVec3) -> Rgb {
+    let m = &scene.objects[h.object].material;
+    match frame {
+        Some(f) => m.f(f.to_local(wo), f.to_local(wi)),
+        None => m.f(DVec3::new(0.0, 0.0, h.n.dot(wo)), DVec3::new(0.0, 0.0, h.n.dot(wi))),
+    }
+}
+
+fn frame_for(scene: &Scene, h: &Hit) -> Option<ShadingFrame> {
+    (!scene.objects[h.object].material.is_diffuse()).then(|| ShadingFrame::from_z(h.n))
+}
+
+/// Directional lights, summed exactly.
+pub struct LightsEstimator<'a> {
+    pub lights: &'a [Light],
+}
+
+impl Estimator for LightsEstimator<'_> {
+    #[inline]
+    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, _pixel: u64) -> PixelValue {
+        let frame = frame_for(scene, h);
+        let origin = Scene::spawn_origin(h);
+        let mut sum = [0.0; 3];
+        let mut rays = 0;
+        for light in self.lights {
+            let cos = h.n.dot(light.direction);
+            if cos <= 0.0 {
+                continue;
+            }
+            let f = bsdf_f(scene, h, &frame, wo, light.direction);
+            if f == [0.0; 3] {
+                continue;
+            }
+            rays += 1;
+            if scene.occluded(origin, light.direction) {
+                continue;
+            }
+            for c in 0..3 {
+                sum[c] += f[c] * light.rgb[c] * cos;
+            }
+        }
+        PixelValue { radiance: sum, half_difference: [0.0; 3], shadow_rays: rays }
+    }
+}
+
+/// The full probe, by multiple importance sampling of the map and the BSDF.
+pub struct ProbeEstimator<'a> {
+    pub environment: EnvironmentLight<'a>,
+    /// Samples per pixel; each takes one light and one BSDF sample (two shadow rays).
+    pub spp: u32,
+    pub seed: u64,
+}
+
+impl ProbeEstimator<'_> {
+    /// pbrt's `EstimateDirect` for one environment light (shared/seed/), one sample.
+    /// `wo` is local to `frame`.
+    #[inline]
+    fn estimate_direct(&self, scene: &Scene, h: &Hit, frame: &ShadingFrame, wo: DVec3, u: [f64; 4]) -> (Rgb, u64) {
+        let material = &scene.objects[h.object].material;
+        let origin = Scene::spawn_origin(h);
+        let mut ld = [0.0; 3];
+        let mut rays = 0;
+        let (u_light, u_bsdf) = ([u[0], u[1]], [u[2], u[3]]);
+
+        // Sample the light, weight against the BSDF's density for the same direction.
+        if let Some(ls) = self.environment.sample_li(u_light) {
+            let wi = frame.to_local(ls.wi);
+            let f = material.f(wo, wi);
+            if f != [0.0; 3] {
+                rays += 1;
+                if !scene.occluded(origin, ls.wi) {
+                    let weight = power_heuristic(ls.pdf, material.pdf(wo, wi)) / ls.pdf;
+                    for c in 0..3 {
+                        ld[c] += f[c] * ls.radiance[c] * wi.z * weight;
+                    }
+                }
+            }
+        }
+
+        // Sample the BSDF, weight against the light's density for the same direction.
+        if let Some(bs) = material.sample_f(wo, u_bsdf) {
+            let wi = frame.from_local(bs.wi);
+            rays += 1;
+            if !scene.occluded(origin, wi) {
+                let li = self.environment.radiance(wi);
+                if li != [0.0; 3] {
+                    let weight = power_heuristic(bs.pdf, self.environment.pdf(wi)) / bs.pdf;
+                    for c in 0..3 {
+                        ld[c] += bs.f[c] * li[c] * bs.wi.z * weight;
+                    }
+                }
+            }
+        }
+        (ld, rays)
+    }
+}
+
+impl Estimator for ProbeEstimator<'_> {
+    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64) -> PixelValue {
+        let frame = ShadingFrame::from_z(h.n);
+        let wo = frame.to_local(wo);
+        // Each half of the samples is an R4 point set with its own random shift from
+        // the pixel's PCG32 stream: unbiased, far less noisy than independent points
+        // for the smooth parts of the integrand, and two independent halves.
+        let mut rng = Pcg32::new(pixel, self.seed);
+        let spp = self.spp.max(1);
+        let first = spp.div_ceil(2);
+        let (mut a, mut b) = ([0.0; 3], [0.0; 3]);
+        let mut rays = 0;
+        for (half, n, acc) in [(R4::new(&mut rng), first, &mut a), (R4::new(&mut rng), spp - first, &mut b)] {
+            for i in 0..n {
+                let (ld, r) = self.estimate_direct(scene, h, &frame, wo, half.point(i));
+                rays += r;
+                for c in 0..3 {
+                    acc[c] += ld[c];
+                }
+            }
+        }
+        let radiance = [0, 1, 2].map(|c| (a[c] + b[c]) / spp as f64);
+        let second = spp - first;
+        let half_difference =
+            if second == 0 { [0.0; 3] } else { [0, 1, 2].map(|c| a[c] / first as f64 - b[c] / second as f64) };
+        PixelValue { radiance, half_difference, shadow_rays: rays }
+    }
+}

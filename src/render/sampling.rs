@@ -1,0 +1,271 @@
+//! Random numbers and sampling routines, named as in pbrt-v4 ("Physically Based
+//! Rendering", 4th edition, sections 2.3 (`SampleUniformDiskPolar`,
+//! `SampleCosineHemisphere`), A.1 (`PiecewiseConstant1D`/`2D`), B.2 (`RNG`, PCG32),
+//! and 2.2.2 (`PowerHeuristic`)).
+
+use glam::DVec3;
+use std::f64::consts::PI;
+
+/// PCG32 (O'Neill 2014), the generator pbrt-v4 uses: a 64-bit LCG state with a
+/// permuted 32-bit output. One independent stream per pixel makes renders
+/// reproducible and independent of how pixels are spread over threads.
+#[derive(Clone, Debug)]
+pub struct Pcg32 {
+    state: u64,
+    inc: u64,
+}
+
+const PCG32_MULT: u64 = 0x5851_f42d_4c95_7f2d;
+
+impl Pcg32 {
+    /// pbrt-v4's `RNG::SetSequence(sequence, offset)`: `sequence` selects the stream.
+    pub fn new(sequence: u64, offset: u64) -> Self {
+        let mut rng = Pcg32 { state: 0, inc: (sequence << 1) | 1 };
+        rng.next_u32();
+        rng.state = rng.state.wrapping_add(offset);
+        rng.next_u32();
+        rng
+    }
+
+    #[inline]
+    pub fn next_u32(&mut self) -> u32 {
+        let old = self.state;
+        self.state = old.wrapping_mul(PCG32_MULT).wrapping_add(self.inc);
+        let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
+        let rot = (old >> 59) as u32;
+        xorshifted.rotate_right(rot)
+    }
+
+    /// Uniform in [0, 1) with 53 bits of resolution (two draws).
+    #[inline]
+    pub fn uniform(&mut self) -> f64 {
+        let bits = ((self.next_u32() as u64) << 32 | self.next_u32() as u64) >> 11;
+        bits as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    #[inline]
+    pub fn uniform2(&mut self) -> [f64; 2] {
+        [self.uniform(), self.uniform()]
+    }
+}
+
+/// Roberts' R4 low-discrepancy sequence ("The unreasonable effectiveness of
+/// quasirandom sequences", 2018): point `i` is `frac(shift + (i + 1) alpha)` with
+/// `alpha_j = 1 / phi^j`, `phi` the real root of `x^5 = x + 1`. A uniform random
+/// `shift` (Cranley-Patterson rotation) keeps every point uniform, so estimates stay
+/// unbiased, and two independently shifted sets give independent estimates.
+#[derive(Clone, Copy, Debug)]
+pub struct R4 {
+    shift: [f64; 4],
+}
+
+const R4_ALPHA: [f64; 4] = [0.8566748838545029, 0.733891856627126, 0.6287067210378086, 0.53859725722361];
+
+impl R4 {
+    pub fn new(rng: &mut Pcg32) -> Self {
+        R4 { shift: [rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform()] }
+    }
+
+    #[inline]
+    pub fn point(&self, i: u32) -> [f64; 4] {
+        let k = (i + 1) as f64;
+        [0, 1, 2, 3].map(|j| {
+            let v = self.shift[j] + k * R4_ALPHA[j];
+            // frac, kept below 1 against rounding.
+            (v - v.floor()).min(1.0 - f64::EPSILON / 2.0)
+        })
+    }
+}
+
+/// The power heuristic with beta = 2 (Veach 1997; pbrt-v4 eq. 2.15) for one sample
+/// from each of two strategies with densities `f_pdf` (the one used) and `g_pdf`.
+#[inline]
+pub fn power_heuristic(f_pdf: f64, g_pdf: f64) -> f64 {
+    let (f, g) = (f_pdf * f_pdf, g_pdf * g_pdf);
+    if f.is_infinite() {
+        return 1.0;
+    }
+    if f + g == 0.0 { 0.0 } else { f / (f + g) }
+}
+
+/// Uniform point on the unit disk by the polar map (pbrt-v4 `SampleUniformDiskPolar`).
+#[inline]
+pub fn sample_uniform_disk_polar(u: [f64; 2]) -> (f64, f64) {
+    let r = u[0].sqrt();
+    let (s, c) = (2.0 * PI * u[1]).sin_cos();
+    (r * c, r * s)
+}
+
+/// Cosine-weighted direction about +z (Malley's method, pbrt-v4 `SampleCosineHemisphere`);
+/// its density is `cos(theta) / pi`.
+#[inline]
+pub fn sample_cosine_hemisphere(u: [f64; 2]) -> DVec3 {
+    let (x, y) = sample_uniform_disk_polar(u);
+    DVec3::new(x, y, (1.0 - x * x - y * y).max(0.0).sqrt())
+}
+
+/// A piecewise-constant density on [0, 1] with `func.len()` equal cells
+/// (pbrt-v4 `PiecewiseConstant1D`), sampled by inverting its CDF.
+#[derive(Clone, Debug)]
+pub struct PiecewiseConstant1D {
+    func: Vec<f64>,
+    cdf: Vec<f64>,
+    func_int: f64,
+}
+
+impl PiecewiseConstant1D {
+    /// `func` must be non-negative and finite; an all-zero function samples uniformly
+    /// (as pbrt does) but has pdf 0.
+    pub fn new(func: Vec<f64>) -> Self {
+        let n = func.len();
+        assert!(n > 0, "PiecewiseConstant1D needs at least one cell");
+        let mut cdf = vec![0.0; n + 1];
+        for i in 1..=n {
+            cdf[i] = cdf[i - 1] + func[i - 1] / n as f64;
+        }
+        let func_int = cdf[n];
+        if func_int == 0.0 {
+            for (i, c) in cdf.iter_mut().enumerate() {
+                *c = i as f64 / n as f64;
+            }
+        } else {
+            for c in &mut cdf {
+                *c /= func_int;
+            }
+        }
+        PiecewiseConstant1D { func, cdf, func_int }
+    }
+
+    pub fn size(&self) -> usize {
+        self.func.len()
+    }
+
+    /// `integral over [0, 1]` of the function.
+    pub fn integral(&self) -> f64 {
+        self.func_int
+    }
+
+    /// `(x in [0, 1), pdf(x), cell)` for `u` in [0, 1).
+    #[inline]
+    pub fn sample(&self, u: f64) -> (f64, f64, usize) {
+        // The last cdf entry <= u (pbrt's FindInterval), clamped to a valid cell.
+        let o = self.cdf.partition_point(|&c| c <= u).saturating_sub(1).min(self.size() - 1);
+        let width = self.cdf[o + 1] - self.cdf[o];
+        let du = if width > 0.0 { (u - self.cdf[o]) / width } else { 0.0 };
+        let pdf = if self.func_int > 0.0 { self.func[o] / self.func_int } else { 0.0 };
+        // Keep x inside cell o even when rounding pushes (o + du) / n to its upper edge.
+        let x = ((o as f64 + du) / self.size() as f64).min((o as f64 + 1.0) / self.size() as f64 - f64::EPSILON);
+        (x, pdf, o)
+    }
+}
+
+/// A piecewise-constant density on [0, 1]^2 over an `nu x nv` grid (pbrt-v4
+/// `PiecewiseConstant2D`): a marginal density over rows `v` and one conditional
+/// density over `u` per row.
+#[derive(Clone, Debug)]
+pub struct PiecewiseConstant2D {
+    conditional_v: Vec<PiecewiseConstant1D>,
+    marginal: PiecewiseConstant1D,
+}
+
+impl PiecewiseConstant2D {
+    /// `func[v * nu + u]`, row-major like an image.
+    pub fn new(func: &[f64], nu: usize, nv: usize) -> Self {
+        assert_eq!(func.len(), nu * nv);
+        let conditional_v: Vec<_> = func.chunks_exact(nu).map(|row| PiecewiseConstant1D::new(row.to_vec())).collect();
+        let marginal = PiecewiseConstant1D::new(conditional_v.iter().map(|c| c.integral()).collect());
+        PiecewiseConstant2D { conditional_v, marginal }
+    }
+
+    pub fn integral(&self) -> f64 {
+        self.marginal.integral()
+    }
+
+    /// `((u, v), pdf over [0,1]^2, (cell u, cell v))`.
+    #[inline]
+    pub fn sample(&self, u: [f64; 2]) -> ([f64; 2], f64, (usize, usize)) {
+        let (v, pdf_v, iv) = self.marginal.sample(u[1]);
+        let (x, pdf_u, iu) = self.conditional_v[iv].sample(u[0]);
+        ([x, v], pdf_u * pdf_v, (iu, iv))
+    }
+
+    /// Density over [0,1]^2 in cell `(iu, iv)`.
+    #[inline]
+    pub fn pdf_cell(&self, iu: usize, iv: usize) -> f64 {
+        let int = self.marginal.integral();
+        if int > 0.0 { self.conditional_v[iv].func[iu] / int } else { 0.0 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pcg32_matches_reference_stream() {
+        // pcg32-global demo output for seed 42, sequence 54 (pcg-random.org, pcg32_srandom_r(42, 54)).
+        let mut rng = Pcg32::new(54, 42);
+        let got: Vec<u32> = (0..6).map(|_| rng.next_u32()).collect();
+        assert_eq!(got, [0xa15c02b7, 0x7b47f409, 0xba1d3330, 0x83d2f293, 0xbfa4784b, 0xcbed606e]);
+    }
+
+    #[test]
+    fn piecewise_1d_pdf_and_cells() {
+        let d = PiecewiseConstant1D::new(vec![0.0, 1.0, 3.0, 0.0]);
+        assert!((d.integral() - 1.0).abs() < 1e-15);
+        let (x, pdf, o) = d.sample(0.1);
+        assert_eq!(o, 1);
+        assert!((pdf - 1.0).abs() < 1e-15 && (0.25..0.5).contains(&x));
+        let (x, pdf, o) = d.sample(0.999);
+        assert_eq!(o, 2);
+        assert!((pdf - 3.0).abs() < 1e-15 && (0.5..0.75).contains(&x));
+        // Zero-weight cells are never chosen, even at u = 0.
+        assert_eq!(d.sample(0.0).2, 1);
+    }
+
+    #[test]
+    fn piecewise_2d_histogram_matches_function() {
+        let func = [1.0, 2.0, 0.0, 5.0, 0.5, 1.5];
+        let d = PiecewiseConstant2D::new(&func, 3, 2);
+        let total: f64 = func.iter().sum();
+        let mut rng = Pcg32::new(1, 2);
+        let mut counts = [0usize; 6];
+        let n = 200_000;
+        for _ in 0..n {
+            let (p, pdf, (iu, iv)) = d.sample(rng.uniform2());
+            assert_eq!(((p[0] * 3.0) as usize, (p[1] * 2.0) as usize), (iu, iv));
+            assert!((pdf - d.pdf_cell(iu, iv)).abs() < 1e-12);
+            counts[iv * 3 + iu] += 1;
+        }
+        for i in 0..6 {
+            let expect = func[i] / total;
+            assert!((counts[i] as f64 / n as f64 - expect).abs() < 0.005, "cell {i}");
+            // pdf over [0,1]^2 times the cell's area is its probability.
+            assert!((d.pdf_cell(i % 3, i / 3) / 6.0 - expect).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn r4_points_fill_the_unit_cube_evenly() {
+        let seq = R4::new(&mut Pcg32::new(0, 0));
+        let mut counts = [0usize; 16];
+        for i in 0..1600 {
+            let p = seq.point(i);
+            assert!(p.iter().all(|v| (0.0..1.0).contains(v)));
+            counts[(p[0] * 2.0) as usize * 8
+                + (p[1] * 2.0) as usize * 4
+                + (p[2] * 2.0) as usize * 2
+                + (p[3] * 2.0) as usize] += 1;
+        }
+        // Low discrepancy: every one of the 16 sub-cubes holds very nearly 100 points.
+        assert!(counts.iter().all(|&c| (95..=105).contains(&c)), "{counts:?}");
+    }
+
+    #[test]
+    fn power_heuristic_limits() {
+        assert_eq!(power_heuristic(1.0, 0.0), 1.0);
+        assert_eq!(power_heuristic(0.0, 1.0), 0.0);
+        assert!((power_heuristic(1.0, 1.0) - 0.5).abs() < 1e-15);
+        assert_eq!(power_heuristic(0.0, 0.0), 0.0);
+    }
+}
