@@ -57,8 +57,8 @@ pub fn relative_errors(test: &Image, reference: &Image, hit: &[bool]) -> (Vec<Op
 pub fn image_error(test: &Image, reference: &Image, noise: &Image, hit: &[bool]) -> ImageError {
     let norm2 = |p: [f32; 3]| p.iter().map(|&c| (c as f64) * (c as f64)).sum::<f64>();
     let (mut err2, mut noise2, mut ref2, mut pixels) = (0.0, 0.0, 0.0, 0);
-    for i in 0..hit.len() {
-        if hit[i] {
+    for (i, _) in hit.iter().enumerate().filter(|(_, h)| **h) {
+        {
             let (t, r) = (test.data[i], reference.data[i]);
             err2 += norm2([t[0] - r[0], t[1] - r[1], t[2] - r[2]]);
             noise2 += norm2(noise.data[i]);

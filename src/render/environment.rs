@@ -111,8 +111,8 @@ mod tests {
                 let Some(s) = env.sample_li(rng.uniform2()) else { continue };
                 let pdf = env.pdf(s.wi);
                 assert!((pdf - s.pdf).abs() <= 1e-6 * s.pdf, "{layout:?}: {pdf} vs {}", s.pdf);
-                for c in 0..3 {
-                    est[c] += s.radiance[c] / s.pdf / n as f64;
+                for (e, l) in est.iter_mut().zip(s.radiance) {
+                    *e += l / s.pdf / n as f64;
                 }
             }
             for c in 0..3 {

@@ -246,19 +246,19 @@ mod tests {
     }
 
     #[test]
-    fn r4_points_fill_the_unit_cube_evenly() {
+    fn r4_light_and_bsdf_pairs_fill_the_unit_square_evenly() {
+        // The estimator uses (u0, u1) for the light and (u2, u3) for the BSDF: each
+        // pair must be far more even than random points (which give about 25 +- 5 per cell).
         let seq = R4::new(&mut Pcg32::new(0, 0));
-        let mut counts = [0usize; 16];
-        for i in 0..1600 {
-            let p = seq.point(i);
-            assert!(p.iter().all(|v| (0.0..1.0).contains(v)));
-            counts[(p[0] * 2.0) as usize * 8
-                + (p[1] * 2.0) as usize * 4
-                + (p[2] * 2.0) as usize * 2
-                + (p[3] * 2.0) as usize] += 1;
+        for (j, k) in [(0, 1), (2, 3)] {
+            let mut counts = [0usize; 64];
+            for i in 0..1600 {
+                let p = seq.point(i);
+                assert!(p.iter().all(|v| (0.0..1.0).contains(v)));
+                counts[(p[j] * 8.0) as usize * 8 + (p[k] * 8.0) as usize] += 1;
+            }
+            assert!(counts.iter().all(|&c| (20..=30).contains(&c)), "({j}, {k}): {counts:?}");
         }
-        // Low discrepancy: every one of the 16 sub-cubes holds very nearly 100 points.
-        assert!(counts.iter().all(|&c| (95..=105).contains(&c)), "{counts:?}");
     }
 
     #[test]

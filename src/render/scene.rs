@@ -107,7 +107,7 @@ impl Scene {
             o.material.validate().map_err(err)?;
             match &mut o.shape {
                 Shape::Sphere { center, radius } => {
-                    if !center.is_finite() || !(*radius > 0.0 && radius.is_finite()) {
+                    if !(center.is_finite() && *radius > 0.0 && radius.is_finite()) {
                         return Err(err(format!("sphere needs a finite center and a radius > 0 (got {radius})")));
                     }
                 }
@@ -117,7 +117,7 @@ impl Scene {
                     }
                     *normal = normal.normalize();
                     if let Some(r) = radius
-                        && !(*r > 0.0)
+                        && (r.is_nan() || *r <= 0.0)
                     {
                         return Err(err(format!("plane radius {r} is not > 0")));
                     }
