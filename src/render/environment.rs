@@ -1,15 +1,15 @@
 //! The probe as a light: radiance lookup, and importance sampling of directions
 //! proportional to luminance x solid angle (pbrt-v3's `InfiniteAreaLight`, pbrt-v4's
-//! `ImageInfiniteLight`, generalised to any [`Layout`] through its Jacobian).
+//! `ImageInfiniteLight`, generalised to any [`Layout`](crate::probe::Layout) through its Jacobian).
 //!
 //! A piecewise-constant 2D density over the image picks a continuous image position
 //! `(px, py)` (pixel units) with density `p_img = func(pixel) / sum(func)` per square
 //! pixel; the direction seen there then has density over solid angle
-//! `p_img / |d omega / d(px, py)|` ([`Layout::jacobian_at`]). This is exact for
+//! `p_img / |d omega / d(px, py)|` ([`crate::probe::Layout::jacobian_at`]). This is exact for
 //! lat-long and angular maps alike: no assumption about how rows map to angles.
 
 use super::sampling::PiecewiseConstant2D;
-use crate::probe::{Layout, PixelGeometry, Probe, pixel_luminance};
+use crate::probe::{PixelGeometry, Probe, pixel_luminance};
 use glam::DVec3;
 
 pub struct EnvironmentLight<'a> {
@@ -41,11 +41,24 @@ impl<'a> EnvironmentLight<'a> {
         EnvironmentLight { probe, distribution: PiecewiseConstant2D::new(&func, w, h) }
     }
 
-    /// Radiance arriving from direction `wi` (nearest pixel, as everywhere in probecut).
+    /// Radiance arriving from direction `wi` (the nearest pixel, as
+    /// [`Probe::radiance_towards`]) and the density over solid angle with which
+    /// [`EnvironmentLight::sample_li`] picks `wi`, from one pixel lookup: a BSDF
+    /// sample needs both.
     #[inline]
-    pub fn radiance(&self, wi: DVec3) -> [f64; 3] {
-        let p = self.probe.radiance_towards(wi);
-        [p[0] as f64, p[1] as f64, p[2] as f64]
+    pub fn radiance_and_pdf(&self, wi: DVec3) -> ([f64; 3], f64) {
+        let (w, h) = (self.probe.width, self.probe.height);
+        let layout = self.probe.layout;
+        let (ix, iy) = layout.pixel_of(wi, w, h);
+        let pdf_cell = self.distribution.pdf_cell(ix, iy);
+        // func = luminance x solid angle is 0 exactly where the pixel carries no
+        // light (all channels 0, or outside an angular map's circle).
+        if pdf_cell <= 0.0 {
+            return ([0.0; 3], 0.0);
+        }
+        let (px, py) = layout.position_of(wi, w, h);
+        let p = self.probe.pixel(ix, iy);
+        ([p[0] as f64, p[1] as f64, p[2] as f64], self.pdf_at(pdf_cell, px, py).unwrap_or(0.0))
     }
 
     /// pbrt's `Sample_Li`: a direction with density over solid angle, or `None` when
@@ -67,11 +80,7 @@ impl<'a> EnvironmentLight<'a> {
     /// Density over solid angle with which [`EnvironmentLight::sample_li`] picks `wi`.
     #[inline]
     pub fn pdf(&self, wi: DVec3) -> f64 {
-        let (w, h) = (self.probe.width, self.probe.height);
-        let layout = self.probe.layout;
-        let (px, py) = layout.position_of(wi, w, h);
-        let (ix, iy) = layout.pixel_of(wi, w, h);
-        self.pdf_at(self.distribution.pdf_cell(ix, iy), px, py).unwrap_or(0.0)
+        self.radiance_and_pdf(wi).1
     }
 
     /// `p_uv` is a density over the unit square; over square pixels it is `p_uv / (w h)`.
@@ -81,20 +90,35 @@ impl<'a> EnvironmentLight<'a> {
         let jacobian = self.probe.layout.jacobian_at(px, py, w, h);
         (jacobian > 0.0 && pdf_uv > 0.0).then(|| pdf_uv / (w * h) as f64 / jacobian)
     }
-
-    pub fn layout(&self) -> Layout {
-        self.probe.layout
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::probe::Layout;
     use crate::render::sampling::Pcg32;
 
     fn gradient_probe(layout: Layout, w: usize, h: usize) -> Probe {
         let pixels = (0..w * h).map(|i| [1.0 + (i % w) as f32, 0.5, 2.0 + (i / w) as f32 * 0.1]).collect();
         Probe { width: w, height: h, layout, pixels }
+    }
+
+    #[test]
+    fn radiance_is_the_nearest_pixel_like_the_background() {
+        for (layout, w, h) in [(Layout::LatLong, 32, 16), (Layout::Angular, 32, 32)] {
+            let probe = gradient_probe(layout, w, h);
+            let env = EnvironmentLight::new(&probe);
+            let mut rng = Pcg32::new(5, 6);
+            for _ in 0..2000 {
+                let u = rng.uniform2();
+                let z = 1.0 - 2.0 * u[0];
+                let r = (1.0 - z * z).sqrt();
+                let (s, c) = (2.0 * std::f64::consts::PI * u[1]).sin_cos();
+                let d = DVec3::new(r * c, r * s, z);
+                let expect = probe.radiance_towards(d).map(|v| v as f64);
+                assert_eq!(env.radiance_and_pdf(d).0, expect, "{layout:?} {d}");
+            }
+        }
     }
 
     #[test]

@@ -173,9 +173,9 @@ impl ProbeEstimator<'_> {
             let wi = frame.from_local(bs.wi);
             rays += 1;
             if !scene.occluded(origin, wi) {
-                let li = self.environment.radiance(wi);
+                let (li, light_pdf) = self.environment.radiance_and_pdf(wi);
                 if li != [0.0; 3] {
-                    let weight = power_heuristic(bs.pdf, self.environment.pdf(wi)) / bs.pdf;
+                    let weight = power_heuristic(bs.pdf, light_pdf) / bs.pdf;
                     for c in 0..3 {
                         ld[c] += bs.f[c] * li[c] * bs.wi.z * weight;
                     }

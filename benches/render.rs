@@ -1,0 +1,55 @@
+//! Renderer throughput: shadow rays per second of the lights estimator and samples
+//! per second of the probe estimator, on the sphere-on-plane preset (160x120).
+//! Uses the quarry probe from ../shared/probes when present, else a synthetic sky.
+//! Run: `cargo bench --bench render`.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use probecut::lights::{self, Intensity};
+use probecut::partition::{Domain, EnergyGrid};
+use probecut::probe::read::{LayoutChoice, read_probe};
+use probecut::probe::{Layout, Probe};
+use probecut::render::environment::EnvironmentLight;
+use probecut::render::{LightsEstimator, ProbeEstimator, Progress, Scene, render};
+use std::path::Path;
+
+fn probe() -> Probe {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/probes/quarry_01_latlong.hdr");
+    if let Ok((p, _)) = read_probe(&path, LayoutChoice::Auto) {
+        return p;
+    }
+    eprintln!("{} absent: using a synthetic 1024x512 sky with a sun", path.display());
+    let (w, h) = (1024, 512);
+    let mut pixels: Vec<[f32; 3]> =
+        (0..w * h).map(|i| if i / w < h / 2 { [0.4, 0.6, 1.0] } else { [0.2, 0.18, 0.15] }).collect();
+    pixels[227 * w + 614] = [60000.0, 55000.0, 50000.0];
+    Probe { width: w, height: h, layout: Layout::LatLong, pixels }
+}
+
+fn bench(c: &mut Criterion) {
+    let probe = probe();
+    let scene = Scene::preset("sphere-on-plane").unwrap();
+    let grid = EnergyGrid::new(&probe, Domain::Sphere);
+    let mut group = c.benchmark_group("render");
+    group.sample_size(10);
+    for n in [64, 256] {
+        let lights = lights::convert(&probe, &grid, n, Intensity::Sum).lights;
+        let estimator = LightsEstimator { lights: &lights };
+        let rays = render(&scene, &probe, &estimator, &Progress::hidden()).shadow_rays;
+        group.throughput(Throughput::Elements(rays));
+        group.bench_function(format!("lights estimator, {n} lights (shadow rays)"), |b| {
+            b.iter(|| render(&scene, &probe, &estimator, &Progress::hidden()))
+        });
+    }
+    let spp = 16;
+    let estimator = ProbeEstimator { environment: EnvironmentLight::new(&probe), spp, seed: 0 };
+    let r = render(&scene, &probe, &estimator, &Progress::hidden());
+    let samples = r.hit.iter().filter(|h| **h).count() as u64 * spp as u64;
+    group.throughput(Throughput::Elements(samples));
+    group.bench_function(format!("probe estimator, {spp} spp (samples)"), |b| {
+        b.iter(|| render(&scene, &probe, &estimator, &Progress::hidden()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
