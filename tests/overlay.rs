@@ -37,7 +37,7 @@ fn spots(layout: Layout, width: usize, height: usize) -> Probe {
     Probe { width, height, layout, pixels }
 }
 
-fn convert(probe: &Probe, n: usize) -> (EnergyGrid, Conversion) {
+fn convert(probe: &Probe, n: usize) -> (EnergyGrid<'_>, Conversion) {
     let grid = EnergyGrid::new(probe, Domain::Sphere);
     let conversion = lights::convert(&grid, n, Intensity::Sum);
     (grid, conversion)
