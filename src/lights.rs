@@ -227,7 +227,12 @@ impl Conversion {
 /// Partition the grid's domain into `n` regions and make their lights. Energy
 /// outside the domain (below a hemisphere's horizon) is recorded as left out.
 pub fn convert(grid: &EnergyGrid, n: usize, intensity: Intensity) -> Conversion {
-    let partition = crate::partition::median_cut(grid, n);
+    convert_with(grid, n, intensity, crate::partition::Method::MedianCut)
+}
+
+/// [`convert`] with a choice of partitioning method.
+pub fn convert_with(grid: &EnergyGrid, n: usize, intensity: Intensity, method: crate::partition::Method) -> Conversion {
+    let partition = crate::partition::partition(grid, n, method);
     let sums = region_sums(grid, &partition.regions);
     let lights_power = sums.iter().fold([0.0; 3], |acc, s| add_rgb(acc, s.power));
     let probe_power = add_rgb(grid.domain_power(), grid.outside_power());

@@ -5,7 +5,7 @@ mod common;
 
 use common::*;
 use probecut::lights::{self, Intensity};
-use probecut::partition::{CellBox, Domain, EnergyGrid, Shortfall};
+use probecut::partition::{CellBox, Domain, EnergyGrid, Method, Shortfall};
 use probecut::probe::{Layout, Probe};
 use proptest::prelude::*;
 
@@ -39,9 +39,10 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
 
     #[test]
-    fn conversion_invariants(probe in arb_probe(), n in 1usize..3000) {
+    fn conversion_invariants(probe in arb_probe(), n in 1usize..3000, variance in any::<bool>()) {
+        let method = if variance { Method::Variance } else { Method::MedianCut };
         let grid = EnergyGrid::new(&probe, Domain::Sphere);
-        let c = lights::convert(&grid, n, Intensity::Sum);
+        let c = lights::convert_with(&grid, n, Intensity::Sum, method);
         let nonzero = grid.nonzero_cells(&CellBox { x0: 0, y0: 0, x1: grid.width, y1: grid.height }) as usize;
 
         // Count: exactly n, or every non-zero cell has its own light and the shortfall says so.
@@ -67,7 +68,7 @@ proptest! {
         }
 
         // Deterministic: the same lights, bit for bit.
-        let again = lights::convert(&EnergyGrid::new(&probe, Domain::Sphere), n, Intensity::Sum);
+        let again = lights::convert_with(&EnergyGrid::new(&probe, Domain::Sphere), n, Intensity::Sum, method);
         prop_assert_eq!(&c.lights, &again.lights);
     }
 }

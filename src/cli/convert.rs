@@ -24,6 +24,9 @@ pub struct ConvertArgs {
     /// How a light's intensity is derived from its region.
     #[arg(long, value_enum, default_value_t)]
     pub intensity: IntensityArg,
+    /// How regions are cut: Debevec's median cut, or variance minimisation (Viriyothai & Debevec 2009).
+    #[arg(long, value_enum, default_value_t)]
+    pub method: super::MethodArg,
     /// Axes of the output directions.
     #[arg(long, value_enum, default_value_t)]
     pub frame: FrameArg,
@@ -79,7 +82,7 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
         }
         bail!("{}: no light above the --hemisphere horizon", args.probe.display());
     }
-    let mut conversion = lights::convert(&grid, args.n as usize, args.intensity.into());
+    let mut conversion = lights::convert_with(&grid, args.n as usize, args.intensity.into(), args.method.into());
     if let Some(normal) = args.cull_below {
         cull::cull_below(&mut conversion, normal);
     }

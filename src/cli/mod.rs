@@ -80,6 +80,24 @@ impl From<IntensityArg> for Intensity {
     }
 }
 
+#[derive(Clone, Copy, Debug, Default, ValueEnum)]
+pub enum MethodArg {
+    /// Split the longest side at half the energy (Debevec 2005).
+    #[default]
+    MedianCut,
+    /// Split where the larger half's variance of direction is least (Viriyothai & Debevec 2009).
+    Variance,
+}
+
+impl From<MethodArg> for probecut::partition::Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::MedianCut => probecut::partition::Method::MedianCut,
+            MethodArg::Variance => probecut::partition::Method::Variance,
+        }
+    }
+}
+
 /// An axis or normal: `+y`, `-x`, `z`, or three numbers `x,y,z` (normalised).
 pub fn parse_axis(s: &str) -> Result<glam::DVec3, String> {
     use glam::DVec3;

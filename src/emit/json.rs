@@ -77,7 +77,7 @@ impl Emitter for Json {
             frame: doc.frame.name(),
             probe: JsonProbe { source: &doc.source, energy_rgb: c.probe_power },
             partition: JsonPartition {
-                method: "median-cut",
+                method: c.partition.method.name(),
                 requested: c.partition.requested,
                 made: c.lights.len(),
                 shortfall: c.partition.shortfall.map(|s| s.to_string()),

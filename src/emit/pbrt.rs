@@ -45,7 +45,8 @@ impl Emitter for Pbrt {
         )?;
         writeln!(
             out,
-            "# median cut: {} regions asked, {} lights made; intensity {:?}",
+            "# {}: {} regions asked, {} lights made; intensity {:?}",
+            c.partition.method.name(),
             c.partition.requested,
             c.lights.len(),
             doc.intensity

@@ -17,14 +17,38 @@
 //! non-zero cells, and [`Partition::shortfall`] says so.
 
 pub mod grid;
+mod variance;
 
 pub use grid::{CellBox, Domain, EnergyGrid};
 
+/// How a region is cut in two.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Debevec 2005: across the longest side, at half the energy.
+    #[default]
+    MedianCut,
+    /// Viriyothai & Debevec 2009: the cut, along either axis, that minimises the
+    /// larger of the two halves' energy-weighted variances of direction.
+    Variance,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::MedianCut => "median-cut",
+            Method::Variance => "variance",
+        }
+    }
+}
+
+use rayon::prelude::*;
 use std::collections::BinaryHeap;
 
 /// The regions median cut produced and, if there are fewer than asked for, why.
 #[derive(Clone, Debug)]
 pub struct Partition {
+    pub method: Method,
     pub regions: Vec<CellBox>,
     pub requested: usize,
     pub shortfall: Option<Shortfall>,
@@ -52,44 +76,47 @@ impl std::fmt::Display for Shortfall {
 
 /// Median cut of `grid` into `n >= 1` regions (fewer only when the map forces it).
 pub fn median_cut(grid: &EnergyGrid, n: usize) -> Partition {
+    partition(grid, n, Method::MedianCut)
+}
+
+/// Partition `grid` into `n >= 1` regions with `method` (the same tree and budget
+/// rules for both methods; only the cut differs).
+pub fn partition(grid: &EnergyGrid, n: usize, method: Method) -> Partition {
     assert!(n >= 1, "median_cut needs n >= 1");
     let whole = CellBox { x0: 0, y0: 0, x1: grid.width, y1: grid.height };
     if grid.nonzero_cells(&whole) == 0 {
-        return Partition { regions: Vec::new(), requested: n, shortfall: Some(Shortfall::NoEnergy) };
+        return Partition { method, regions: Vec::new(), requested: n, shortfall: Some(Shortfall::NoEnergy) };
     }
     let mut regions = vec![tighten(grid, whole)];
 
-    // Full binary passes while a whole pass fits the budget.
+    // Full binary passes while a whole pass fits the budget; the regions of a pass
+    // split independently, so in parallel (collected in order: deterministic).
     while regions.len() * 2 <= n {
-        let mut next = Vec::with_capacity(regions.len() * 2);
-        let mut split_any = false;
-        for r in &regions {
-            match split(grid, r) {
-                Some((a, b)) => {
-                    next.push(a);
-                    next.push(b);
-                    split_any = true;
-                }
-                None => next.push(*r),
-            }
-        }
-        regions = next;
-        if !split_any {
+        let halves: Vec<Option<(CellBox, CellBox)>> = regions.par_iter().map(|r| split(grid, r, method)).collect();
+        if halves.iter().all(Option::is_none) {
             break;
         }
+        regions = regions
+            .iter()
+            .zip(halves)
+            .flat_map(|(r, h)| match h {
+                Some((a, b)) => vec![a, b],
+                None => vec![*r],
+            })
+            .collect();
     }
 
     // The rest of the budget: always split the most energetic splittable region.
     if regions.len() < n {
-        regions = split_most_energetic(grid, regions, n);
+        regions = split_most_energetic(grid, regions, n, method);
     }
     let shortfall = (regions.len() < n).then_some(Shortfall::TooFewNonZeroCells(regions.len()));
-    Partition { regions, requested: n, shortfall }
+    Partition { method, regions, requested: n, shortfall }
 }
 
 /// Greedy splitting until `n` regions or none can be split. Ties go to the region
 /// made first, so the result does not depend on anything but the map.
-fn split_most_energetic(grid: &EnergyGrid, regions: Vec<CellBox>, n: usize) -> Vec<CellBox> {
+fn split_most_energetic(grid: &EnergyGrid, regions: Vec<CellBox>, n: usize, method: Method) -> Vec<CellBox> {
     // Heap entries: (energy bits, -order, slot). Non-negative f64s order like their bits.
     let mut slots: Vec<Option<CellBox>> = Vec::with_capacity(n);
     let mut heap = BinaryHeap::new();
@@ -108,7 +135,7 @@ fn split_most_energetic(grid: &EnergyGrid, regions: Vec<CellBox>, n: usize) -> V
     while live < n {
         let Some((_, _, slot)) = heap.pop() else { break };
         let r = slots[slot].take().expect("a region is split once");
-        let (a, b) = split(grid, &r).expect("regions in the heap are splittable");
+        let (a, b) = split(grid, &r, method).expect("regions in the heap are splittable");
         push(&mut slots, &mut heap, a);
         push(&mut slots, &mut heap, b);
         live += 1;
@@ -118,20 +145,25 @@ fn split_most_energetic(grid: &EnergyGrid, regions: Vec<CellBox>, n: usize) -> V
 
 /// Which way a cut runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Axis {
+pub(crate) enum Axis {
     /// Cut at a column: the halves are left and right.
     X,
     /// Cut at a row: the halves are top and bottom.
     Y,
 }
 
-/// Split `r` across its longest side at half its energy; `None` for a single cell.
-fn split(grid: &EnergyGrid, r: &CellBox) -> Option<(CellBox, CellBox)> {
+/// Split `r` in two by `method`; `None` for a single non-empty cell.
+fn split(grid: &EnergyGrid, r: &CellBox, method: Method) -> Option<(CellBox, CellBox)> {
     if grid.nonzero_cells(r) < 2 {
         return None;
     }
-    let axis = longest_axis(grid, r);
-    let cut = balanced_cut(grid, r, axis);
+    let (axis, cut) = match method {
+        Method::MedianCut => {
+            let axis = longest_axis(grid, r);
+            (axis, balanced_cut(grid, r, axis))
+        }
+        Method::Variance => variance::best_cut(grid, r),
+    };
     let (a, b) = match axis {
         Axis::X => (CellBox { x1: cut, ..*r }, CellBox { x0: cut, ..*r }),
         Axis::Y => (CellBox { y1: cut, ..*r }, CellBox { y0: cut, ..*r }),
