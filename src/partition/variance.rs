@@ -41,9 +41,12 @@ fn variance(e: f64, m: DVec3) -> f64 {
     if e > 0.0 { (e - m.length_squared() / e).max(0.0) } else { 0.0 }
 }
 
+/// `(sum E, sum E w)` over one column or row of a region.
+type Marginal = Vec<(f64, DVec3)>;
+
 /// Per column and per row of `r`: `(sum E, sum E w)` over the cells, with `w` the
 /// cell centre's direction.
-fn marginals(grid: &EnergyGrid, r: &CellBox) -> (Vec<(f64, DVec3)>, Vec<(f64, DVec3)>) {
+fn marginals(grid: &EnergyGrid, r: &CellBox) -> (Marginal, Marginal) {
     let pi = std::f64::consts::PI;
     // The grid is lat-long: w = (sin t sin p, cos t, -sin t cos p), tabulated per column and row.
     let phi: Vec<(f64, f64)> =
