@@ -18,11 +18,7 @@ fn probe() -> Probe {
         return p;
     }
     eprintln!("{} absent: using a synthetic 1024x512 sky with a sun", path.display());
-    let (w, h) = (1024, 512);
-    let mut pixels: Vec<[f32; 3]> =
-        (0..w * h).map(|i| if i / w < h / 2 { [0.4, 0.6, 1.0] } else { [0.2, 0.18, 0.15] }).collect();
-    pixels[227 * w + 614] = [60000.0, 55000.0, 50000.0];
-    Probe { width: w, height: h, layout: Layout::LatLong, pixels }
+    probecut::synthetic::sky_with_suns(Layout::LatLong, 1024, 512, 0.5, &[(614, 227, 60000.0)])
 }
 
 fn bench(c: &mut Criterion) {
@@ -32,7 +28,7 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("render");
     group.sample_size(10);
     for n in [64, 256] {
-        let lights = lights::convert(&probe, &grid, n, Intensity::Sum).lights;
+        let lights = lights::convert(&grid, n, Intensity::Sum).lights;
         let estimator = LightsEstimator { lights: &lights };
         let rays = render(&scene, &probe, &estimator, &Progress::hidden()).shadow_rays;
         group.throughput(Throughput::Elements(rays));

@@ -6,9 +6,12 @@
 //! (a light per region) -> [`frame`] (probe, pbrt and Mitsuba axes) -> [`emit`]
 //! (pbrt snippets and JSON, written atomically).
 
+pub mod cull;
 pub mod emit;
 pub mod frame;
 pub mod lights;
+pub mod overlay;
 pub mod partition;
 pub mod probe;
 pub mod render;
+pub mod synthetic;

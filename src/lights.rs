@@ -8,8 +8,8 @@
 //! - `|m|` measures concentration: with `--intensity moment` a channel's intensity is
 //!   `|R_c|`, `R_c = sum L_pc dw_p w_p`, exact for a normal that sees the whole region.
 
-use crate::partition::{CellBox, Domain, EnergyGrid, Partition};
-use crate::probe::{LUMINANCE_WEIGHTS, PixelGeometry, Probe, luminance};
+use crate::partition::{CellBox, EnergyGrid, Partition};
+use crate::probe::{LUMINANCE_WEIGHTS, Probe, luminance};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -31,6 +31,8 @@ pub struct Light {
     pub direction: DVec3,
     /// What pbrt's `L` gets (irradiance at normal incidence, per channel).
     pub rgb: [f64; 3],
+    /// The region's `sum L dw` per channel (equal to `rgb` for `Intensity::Sum`).
+    pub power: [f64; 3],
     /// Solid angle of the region (sr).
     pub solid_angle: f64,
     /// Luminance of the region's power `sum Y dw`.
@@ -75,19 +77,23 @@ impl RegionSums {
     }
 }
 
-/// Sum each region's source pixels of `probe` (in parallel over regions; each
-/// region's sum runs in a fixed order, so the result does not depend on threads).
-pub fn region_sums(probe: &Probe, grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums> {
-    let geometry = PixelGeometry::new(probe);
+/// Sum each region's source pixels (in parallel over regions; each region's sum
+/// runs in a fixed order, so the result does not depend on the thread count).
+pub fn region_sums(grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums> {
+    let (probe, geometry) = grid.probe();
     regions
         .par_iter()
         .map(|r| {
+            if grid.is_plain_latlong() {
+                return latlong_region_sums(probe, r);
+            }
             let mut sums = RegionSums::default();
             for cy in r.y0..r.y1 {
                 for cx in r.x0..r.x1 {
-                    grid.for_each_source_pixel(cx, cy, probe.width, |x, y| {
-                        let Some((dw, w)) = geometry.at(x, y) else { return };
-                        if grid.domain.contains(w) {
+                    grid.for_each_source_pixel(cx, cy, |x, y| {
+                        if let Some((dw, w)) = geometry.at(x, y)
+                            && grid.domain.contains(w)
+                        {
                             sums.add(probe.pixel(x, y), dw, w);
                         }
                     });
@@ -96,6 +102,37 @@ pub fn region_sums(probe: &Probe, grid: &EnergyGrid, regions: &[CellBox]) -> Vec
             sums
         })
         .collect()
+}
+
+/// [`region_sums`] for a box of a lat-long probe over the whole sphere, factored
+/// by rows: with `w = (sin t sin p, cos t, -sin t cos p)` and `dw` constant along a
+/// row, a row contributes `dw (sin t S_sin, cos t S, -sin t S_cos)` to the moment,
+/// where `S = sum L`, `S_sin = sum L sin p`, `S_cos = sum L cos p` over its pixels.
+fn latlong_region_sums(probe: &Probe, r: &CellBox) -> RegionSums {
+    let (w, h) = (probe.width, probe.height);
+    let pi = std::f64::consts::PI;
+    let columns: Vec<(f64, f64)> =
+        (r.x0..r.x1).map(|x| (2.0 * pi * ((x as f64 + 0.5) / w as f64 - 0.5)).sin_cos()).collect();
+    let mut sums = RegionSums::default();
+    for y in r.y0..r.y1 {
+        let (mut s, mut s_sin, mut s_cos) = ([0f64; 3], [0f64; 3], [0f64; 3]);
+        for (p, &(sp, cp)) in probe.pixels[y * w + r.x0..y * w + r.x1].iter().zip(&columns) {
+            for c in 0..3 {
+                let l = p[c] as f64;
+                s[c] += l;
+                s_sin[c] += l * sp;
+                s_cos[c] += l * cp;
+            }
+        }
+        let dw = crate::probe::layout::latlong_row_solid_angle(y, w, h);
+        let (st, ct) = (pi * (y as f64 + 0.5) / h as f64).sin_cos();
+        for c in 0..3 {
+            sums.power[c] += dw * s[c];
+            sums.moment[c] += dw * DVec3::new(st * s_sin[c], ct * s[c], -st * s_cos[c]);
+        }
+        sums.solid_angle += dw * r.width() as f64;
+    }
+    sums
 }
 
 /// Turn region sums into lights. `total_energy` is the probe's `sum Y dw` (for
@@ -136,6 +173,7 @@ fn light_from_region(grid: &EnergyGrid, r: &CellBox, s: &RegionSums, intensity: 
     Light {
         direction,
         rgb,
+        power: s.power,
         solid_angle: s.solid_angle,
         energy,
         energy_fraction: if total > 0.0 { energy / total } else { 0.0 },
@@ -149,46 +187,98 @@ fn light_from_region(grid: &EnergyGrid, r: &CellBox, s: &RegionSums, intensity: 
 pub struct Conversion {
     pub partition: Partition,
     pub lights: Vec<Light>,
-    /// The probe's total `sum L dw` per channel (inside the domain).
+    /// The whole probe's `sum L dw` per channel.
     pub probe_power: [f64; 3],
-    /// The lights' total power per channel (`sum L dw` over all regions).
+    /// The power of the regions behind `lights` (`sum L dw`, per channel).
     pub lights_power: [f64; 3],
+    /// Energy deliberately not in `lights`, and why. The bookkeeping is exact:
+    /// `lights_power + sum of left_out = probe_power`.
+    pub left_out: Vec<LeftOut>,
 }
 
-/// Partition `probe` into `n` regions and make their lights.
-pub fn convert(probe: &Probe, grid: &EnergyGrid, n: usize, intensity: Intensity) -> Conversion {
-    let partition = crate::partition::median_cut(grid, n);
-    let sums = region_sums(probe, grid, &partition.regions);
+/// A share of the probe's energy that the lights leave out.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct LeftOut {
+    /// Why, in a few words ("below the horizon of (0, 1, 0)").
+    pub reason: String,
+    /// How many lights were dropped for it (0 when the energy was never partitioned).
+    pub lights: usize,
+    /// Its `sum L dw` per channel.
+    pub power: [f64; 3],
+}
+
+impl Conversion {
+    /// Luminance of the lights' power over the probe's: 1 when nothing was left out.
+    pub fn energy_ratio(&self) -> f64 {
+        let p = luminance(self.probe_power);
+        if p > 0.0 { luminance(self.lights_power) / p } else { 0.0 }
+    }
+
+    /// Recompute `lights_power` and `energy_fraction` after lights were removed or merged.
+    pub fn refresh_totals(&mut self) {
+        self.lights_power = self.lights.iter().fold([0.0; 3], |a, l| add_rgb(a, l.power));
+        let total = luminance(self.probe_power);
+        for l in &mut self.lights {
+            l.energy_fraction = if total > 0.0 { l.energy / total } else { 0.0 };
+        }
+    }
+}
+
+/// Partition the grid's domain into `n` regions and make their lights. Energy
+/// outside the domain (below a hemisphere's horizon) is recorded as left out.
+pub fn convert(grid: &EnergyGrid, n: usize, intensity: Intensity) -> Conversion {
+    convert_with(grid, n, intensity, crate::partition::Method::MedianCut)
+}
+
+/// [`convert`] with a choice of partitioning method.
+pub fn convert_with(grid: &EnergyGrid, n: usize, intensity: Intensity, method: crate::partition::Method) -> Conversion {
+    let partition = crate::partition::partition(grid, n, method);
+    let sums = region_sums(grid, &partition.regions);
     let lights_power = sums.iter().fold([0.0; 3], |acc, s| add_rgb(acc, s.power));
-    let probe_power = domain_power(probe, grid.domain);
+    let probe_power = add_rgb(grid.domain_power(), grid.outside_power());
     let lights = lights_from_sums(grid, &partition.regions, &sums, intensity, luminance(probe_power));
-    Conversion { partition, lights, probe_power, lights_power }
-}
-
-/// The probe's `sum L dw` per channel (CONVENTIONS section 3) over the pixels inside
-/// `domain`; rows in parallel, summed in row order (the same bits on any thread count).
-pub fn domain_power(probe: &Probe, domain: Domain) -> [f64; 3] {
-    let geometry = PixelGeometry::new(probe);
-    let rows: Vec<[f64; 3]> = (0..probe.height)
-        .into_par_iter()
-        .map(|y| {
-            let mut s = [0.0; 3];
-            for x in 0..probe.width {
-                if let Some((dw, w)) = geometry.at(x, y)
-                    && domain.contains(w)
-                {
-                    let p = probe.pixel(x, y);
-                    s = add_rgb(s, [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw]);
-                }
-            }
-            s
-        })
-        .collect();
-    rows.into_iter().fold([0.0; 3], add_rgb)
+    let mut left_out = Vec::new();
+    if let crate::partition::Domain::Hemisphere(n) = grid.domain {
+        left_out.push(LeftOut {
+            reason: format!("below the horizon of ({:.4}, {:.4}, {:.4}): not partitioned", n.x, n.y, n.z),
+            lights: 0,
+            power: grid.outside_power(),
+        });
+    }
+    Conversion { partition, lights, probe_power, lights_power, left_out }
 }
 
 /// Channel-wise sum of two RGB triples.
 #[inline]
 pub fn add_rgb(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::probe::{Layout, PixelGeometry};
+
+    /// The row-factored lat-long sums equal the plain per-pixel sums.
+    #[test]
+    fn latlong_fast_path_matches_per_pixel_sums() {
+        let (w, h) = (48, 24);
+        let pixels = (0..w * h).map(|i| [(i % 7) as f32, (i % 5) as f32 * 0.5, 1.0]).collect();
+        let probe = Probe { width: w, height: h, layout: Layout::LatLong, pixels };
+        let geometry = PixelGeometry::new(&probe);
+        let r = CellBox { x0: 3, y0: 2, x1: 40, y1: 19 };
+        let fast = latlong_region_sums(&probe, &r);
+        let mut slow = RegionSums::default();
+        for y in r.y0..r.y1 {
+            for x in r.x0..r.x1 {
+                let (dw, d) = geometry.at(x, y).unwrap();
+                slow.add(probe.pixel(x, y), dw, d);
+            }
+        }
+        for c in 0..3 {
+            assert!((fast.power[c] - slow.power[c]).abs() < 1e-12 * slow.power[c]);
+            assert!((fast.moment[c] - slow.moment[c]).length() < 1e-12 * slow.power[c]);
+        }
+        assert!((fast.solid_angle - slow.solid_angle).abs() < 1e-12);
+    }
 }

@@ -43,7 +43,7 @@ fn lights_render(scene: &Scene, probe: &Probe, lights: &[Light]) -> Render {
 
 fn convert(probe: &Probe, n: usize) -> Vec<Light> {
     let grid = EnergyGrid::new(probe, Domain::Sphere);
-    lights::convert(probe, &grid, n, Intensity::Sum).lights
+    lights::convert(&grid, n, Intensity::Sum).lights
 }
 
 fn hit_values(r: &Render) -> Vec<[f32; 3]> {

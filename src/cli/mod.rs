@@ -2,6 +2,7 @@
 
 mod check;
 mod convert;
+mod overlay;
 mod render;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -21,6 +22,8 @@ struct Cli {
 enum Command {
     /// Convert a probe into N directional lights (pbrt snippet + JSON light list).
     Convert(convert::ConvertArgs),
+    /// Draw a conversion's region boxes and light centroids on the probe (PNG).
+    Overlay(overlay::OverlayCommand),
     /// Render a scene under the probe (reference) or under its N lights.
     Render(render::RenderArgs),
 }
@@ -81,10 +84,66 @@ impl From<IntensityArg> for Intensity {
     }
 }
 
+#[derive(Clone, Copy, Debug, Default, ValueEnum)]
+pub enum MethodArg {
+    /// Split the longest side at half the energy (Debevec 2005).
+    #[default]
+    MedianCut,
+    /// Split where the larger half's variance of direction is least (Viriyothai & Debevec 2009).
+    Variance,
+}
+
+impl From<MethodArg> for probecut::partition::Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::MedianCut => probecut::partition::Method::MedianCut,
+            MethodArg::Variance => probecut::partition::Method::Variance,
+        }
+    }
+}
+
+/// An axis or normal: `+y`, `-x`, `z`, or three numbers `x,y,z` (normalised).
+pub fn parse_axis(s: &str) -> Result<glam::DVec3, String> {
+    use glam::DVec3;
+    let named = match s.trim().to_ascii_lowercase().as_str() {
+        "x" | "+x" => Some(DVec3::X),
+        "-x" => Some(DVec3::NEG_X),
+        "y" | "+y" => Some(DVec3::Y),
+        "-y" => Some(DVec3::NEG_Y),
+        "z" | "+z" => Some(DVec3::Z),
+        "-z" => Some(DVec3::NEG_Z),
+        _ => None,
+    };
+    if let Some(v) = named {
+        return Ok(v);
+    }
+    let parts: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("{s:?} is not an axis: use +x, -y, z... or three numbers x,y,z"))?;
+    match parts[..] {
+        [x, y, z] if DVec3::new(x, y, z).length() > 0.0 && DVec3::new(x, y, z).is_finite() => {
+            Ok(DVec3::new(x, y, z).normalize())
+        }
+        _ => Err(format!("{s:?} is not an axis: use +x, -y, z... or three non-zero numbers x,y,z")),
+    }
+}
+
 pub fn run() -> anyhow::Result<()> {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // Usage errors in one line, like every other error; --help and --version as clap prints them.
+        Err(e) if e.use_stderr() => {
+            let text = e.to_string();
+            let message: Vec<&str> = text.lines().take_while(|l| !l.trim().is_empty()).map(str::trim).collect();
+            anyhow::bail!("{} (see --help)", message.join(" ").trim_start_matches("error: "));
+        }
+        Err(e) => e.exit(),
+    };
     match cli.command {
         Command::Convert(args) => convert::run(args),
+        Command::Overlay(args) => overlay::run(args),
         Command::Render(args) => render::run(args),
     }
 }

@@ -108,7 +108,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             if grid.total() <= 0.0 {
                 bail!("{}: the probe holds no light", args.probe.display());
             }
-            let conversion = lights::convert(&probe, &grid, args.n as usize, args.intensity.into());
+            let conversion = lights::convert(&grid, args.n as usize, args.intensity.into());
             let r = render(&scene, &probe, &LightsEstimator { lights: &conversion.lights }, &progress);
             progress.finish();
             eprintln!(

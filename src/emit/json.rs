@@ -18,6 +18,7 @@ struct JsonDocument<'a> {
     partition: JsonPartition<'a>,
     intensity: Intensity,
     lights_energy_rgb: [f64; 3],
+    left_out: &'a [crate::lights::LeftOut],
     notes: &'a [String],
     lights: Vec<JsonLight>,
 }
@@ -76,7 +77,7 @@ impl Emitter for Json {
             frame: doc.frame.name(),
             probe: JsonProbe { source: &doc.source, energy_rgb: c.probe_power },
             partition: JsonPartition {
-                method: "median-cut",
+                method: c.partition.method.name(),
                 requested: c.partition.requested,
                 made: c.lights.len(),
                 shortfall: c.partition.shortfall.map(|s| s.to_string()),
@@ -84,6 +85,7 @@ impl Emitter for Json {
             },
             intensity: doc.intensity,
             lights_energy_rgb: c.lights_power,
+            left_out: &c.left_out,
             notes: &doc.notes,
             lights,
         };

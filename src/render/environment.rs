@@ -127,7 +127,7 @@ mod tests {
         for (layout, w, h) in [(Layout::LatLong, 32, 16), (Layout::Angular, 32, 32)] {
             let probe = gradient_probe(layout, w, h);
             let env = EnvironmentLight::new(&probe);
-            let power = crate::lights::domain_power(&probe, crate::partition::Domain::Sphere);
+            let power = crate::partition::EnergyGrid::new(&probe, crate::partition::Domain::Sphere).domain_power();
             let mut rng = Pcg32::new(3, 4);
             let n = 200_000;
             let mut est = [0.0; 3];

@@ -7,7 +7,7 @@
 //!   importance sampling of the probe for any layout;
 //! - [`estimate`]: the lights and probe estimators and the pixel loop;
 //! - [`image`]: EXR/PNG output, tone mapping, false-colour error maps;
-//! - [`check`]: errors, the noise-free irradiance check, the reference cache.
+//! - [`mod@check`]: errors, the noise-free irradiance check, the reference cache.
 
 pub mod bsdf;
 pub mod camera;

@@ -189,7 +189,7 @@ impl PiecewiseConstant2D {
         ([x, v], pdf_u * pdf_v, (iu, iv))
     }
 
-    /// Density over [0,1]^2 in cell `(iu, iv)`.
+    /// Density over `[0,1]^2` in cell `(iu, iv)`.
     #[inline]
     pub fn pdf_cell(&self, iu: usize, iv: usize) -> f64 {
         let int = self.marginal.integral();
