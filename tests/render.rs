@@ -321,6 +321,15 @@ mod cli {
                 .success();
             assert!(out.exists());
         }
+        let compared = Command::cargo_bin("probecut")
+            .unwrap()
+            .env("PROBECUT_CACHE_DIR", dir.path().join("cache"))
+            .args(["render", probe.to_str().unwrap(), "--estimator", "lights", "--compare", "--spp", "4"])
+            .args(["--width", "24", "--out", dir.path().join("c.png").to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(compared.status.success() && String::from_utf8_lossy(&compared.stderr).contains("rel RMSE"));
+        assert!(dir.path().join("c-check.png").exists());
         let exr = read_probe(&dir.path().join("b.exr"), LayoutChoice::Fixed(Layout::LatLong)).unwrap().0;
         assert_eq!((exr.width, exr.height), (24, 18));
         let bad = Command::cargo_bin("probecut")

@@ -66,6 +66,9 @@ pub struct RenderArgs {
 }
 
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
+    if args.compare && args.estimator != EstimatorArg::Lights {
+        bail!("--compare needs --estimator lights");
+    }
     let (mut probe, _) = read_probe(&args.probe, args.layout.into())?;
     let bad = probe.bad_values();
     if bad.total() > 0 {
@@ -147,7 +150,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     eprintln!("wrote {}", out.display());
 
     if args.compare {
-        let Some(lights) = lights_for_compare else { bail!("--compare needs --estimator lights") };
+        let lights = lights_for_compare.expect("--compare was checked to come with --estimator lights");
         let progress = Progress::new("reference", h as u64, true);
         let report = check::check(
             &probe,
