@@ -13,4 +13,5 @@ pub mod lights;
 pub mod overlay;
 pub mod partition;
 pub mod probe;
+pub mod render;
 pub mod synthetic;

@@ -24,6 +24,9 @@ pub struct ConvertArgs {
     /// How a light's intensity is derived from its region.
     #[arg(long, value_enum, default_value_t)]
     pub intensity: IntensityArg,
+    /// How regions are cut: Debevec's median cut, or variance minimisation (Viriyothai & Debevec 2009).
+    #[arg(long, value_enum, default_value_t)]
+    pub method: super::MethodArg,
     /// Axes of the output directions.
     #[arg(long, value_enum, default_value_t)]
     pub frame: FrameArg,
@@ -61,6 +64,8 @@ pub struct ConvertArgs {
     pub fold: bool,
     #[command(flatten)]
     pub overlay: super::overlay::OverlayArgs,
+    #[command(flatten)]
+    pub check: super::check::CheckArgs,
 }
 
 pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
@@ -79,7 +84,7 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
         }
         bail!("{}: no light above the --hemisphere horizon", args.probe.display());
     }
-    let mut conversion = lights::convert(&grid, args.n as usize, args.intensity.into());
+    let mut conversion = lights::convert_with(&grid, args.n as usize, args.intensity.into(), args.method.into());
     if let Some(normal) = args.cull_below {
         cull::cull_below(&mut conversion, normal);
     }
@@ -120,7 +125,8 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     for note in &doc.notes {
         eprintln!("note: {note}");
     }
-    Ok(())
+    let name = format!("{}-{}", args.probe.file_stem().unwrap_or_default().to_string_lossy(), args.n);
+    super::check::run(&args.check, &probe, &conversion.lights, &args.out_dir, &name)
 }
 
 /// Refuse (or with --sanitize, zero) NaN, Inf and negative pixels; warn about clipped halves.

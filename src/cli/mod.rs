@@ -1,7 +1,9 @@
 //! Command-line definitions (clap) and dispatch to one module per subcommand.
 
+mod check;
 mod convert;
 mod overlay;
+mod render;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use probecut::frame::Frame;
@@ -22,6 +24,8 @@ enum Command {
     Convert(convert::ConvertArgs),
     /// Draw a conversion's region boxes and light centroids on the probe (PNG).
     Overlay(overlay::OverlayCommand),
+    /// Render a scene under the probe (reference) or under its N lights.
+    Render(render::RenderArgs),
 }
 
 /// Probe layout on the command line.
@@ -80,6 +84,24 @@ impl From<IntensityArg> for Intensity {
     }
 }
 
+#[derive(Clone, Copy, Debug, Default, ValueEnum)]
+pub enum MethodArg {
+    /// Split the longest side at half the energy (Debevec 2005).
+    #[default]
+    MedianCut,
+    /// Split where the larger half's variance of direction is least (Viriyothai & Debevec 2009).
+    Variance,
+}
+
+impl From<MethodArg> for probecut::partition::Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::MedianCut => probecut::partition::Method::MedianCut,
+            MethodArg::Variance => probecut::partition::Method::Variance,
+        }
+    }
+}
+
 /// An axis or normal: `+y`, `-x`, `z`, or three numbers `x,y,z` (normalised).
 pub fn parse_axis(s: &str) -> Result<glam::DVec3, String> {
     use glam::DVec3;
@@ -122,6 +144,7 @@ pub fn run() -> anyhow::Result<()> {
     match cli.command {
         Command::Convert(args) => convert::run(args),
         Command::Overlay(args) => overlay::run(args),
+        Command::Render(args) => render::run(args),
     }
 }
 
