@@ -244,7 +244,7 @@ impl<'a> EnergyGrid<'a> {
     fn fill_tables(&mut self) {
         let (w, h) = (self.width, self.height);
         let stride = w + 1;
-        let mut sat = vec![0f64; (h + 1) * stride];
+        let mut sat = crate::probe::read::zeroed(0f64, (h + 1) * stride);
         let this = &*self;
         let bands: Vec<(Vec<RowSums>, Vec<u32>)> = sat[stride..]
             .par_chunks_mut(BAND_ROWS * stride)
@@ -379,7 +379,7 @@ impl<'a> EnergyGrid<'a> {
     /// with many empty cells).
     fn count_table(&self) -> Vec<u32> {
         let stride = self.width + 1;
-        let mut count = vec![0u32; stride * (self.height + 1)];
+        let mut count = crate::probe::read::zeroed(0u32, stride * (self.height + 1));
         count[stride..].par_chunks_mut(stride).enumerate().for_each(|(y, crow)| {
             let mut c = 0u32;
             let plain = self.is_plain_latlong();

@@ -25,7 +25,7 @@ pub(super) fn decode(bytes: &[u8]) -> std::result::Result<Decoded, DecodeError> 
             full.rsplit('.').next() == Some(name)
         })
     };
-    let mut pixels = vec![[0f32; 3]; width * height];
+    let mut pixels = super::zeroed([0f32; 3], width * height);
     match (find("R"), find("G"), find("B"), find("Y")) {
         (Some(r), Some(g), Some(b), _) => {
             for (c, ch) in [r, g, b].into_iter().enumerate() {

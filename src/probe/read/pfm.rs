@@ -33,7 +33,7 @@ pub(super) fn decode(bytes: &[u8]) -> Result<Decoded, DecodeError> {
         let b = [data[4 * i], data[4 * i + 1], data[4 * i + 2], data[4 * i + 3]];
         if little_endian { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) }
     };
-    let mut pixels = vec![[0f32; 3]; width * height];
+    let mut pixels = super::zeroed([0f32; 3], width * height);
     for y in 0..height {
         // File rows run bottom to top.
         let src_row = (height - 1 - y) * row_len;

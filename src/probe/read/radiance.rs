@@ -12,7 +12,7 @@ pub(super) fn decode(bytes: &[u8]) -> Result<Decoded, DecodeError> {
     let meta = decoder.metadata();
     let (width, height) = (meta.width as usize, meta.height as usize);
     check_dimensions(width, height)?;
-    let mut pixels = vec![[0f32; 3]; width * height];
+    let mut pixels = super::zeroed([0f32; 3], width * height);
     decoder.read_image(bytemuck::cast_slice_mut(&mut pixels)).map_err(|e| DecodeError::Corrupt(e.to_string()))?;
 
     let mut notes = Vec::new();
