@@ -11,6 +11,7 @@ pub(crate) use bulk::zeroed;
 
 use super::{Layout, Probe};
 use std::fmt;
+use std::io::{BufReader, Read};
 use std::path::Path;
 
 /// Largest image we agree to decode (pixels): 16k x 8k and a little more.
@@ -87,14 +88,29 @@ pub fn sniff(head: &[u8]) -> Option<Format> {
 }
 
 /// Decode an image file of any supported format.
+///
+/// PFM is streamed from the file (it is as large as the decoded image); the
+/// compressed formats are read whole and decoded from memory.
 pub fn read_image(path: &Path) -> Result<Decoded, ReadError> {
     let shown = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| ReadError::Io { path: shown.clone(), source })?;
-    let format = sniff(&bytes).ok_or_else(|| ReadError::UnknownFormat { path: shown.clone() })?;
+    let io = |source| ReadError::Io { path: shown.clone(), source };
+    let mut file = std::fs::File::open(path).map_err(io)?;
+    let mut head = Vec::with_capacity(4);
+    (&mut file).take(4).read_to_end(&mut head).map_err(io)?;
+    let format = sniff(&head).ok_or_else(|| ReadError::UnknownFormat { path: shown.clone() })?;
     let result = match format {
-        Format::OpenExr => exr::decode(&bytes),
-        Format::Radiance => radiance::decode(&bytes),
-        Format::Pfm => pfm::decode(&bytes),
+        Format::Pfm => pfm::decode(BufReader::new(std::io::Cursor::new(head).chain(file))),
+        _ => {
+            let mut bytes = head;
+            if let Ok(meta) = file.metadata() {
+                bytes.reserve_exact(meta.len() as usize);
+            }
+            file.read_to_end(&mut bytes).map_err(io)?;
+            match format {
+                Format::OpenExr => exr::decode(&bytes),
+                _ => radiance::decode(&bytes),
+            }
+        }
     };
     result.map_err(|e| e.into_read_error(shown, format))
 }
