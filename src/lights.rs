@@ -80,7 +80,7 @@ impl RegionSums {
 /// Sum each region's source pixels (in parallel; each region's sum runs in a
 /// fixed order, so the result does not depend on the thread count).
 pub fn region_sums(grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums> {
-    let (probe, geometry) = grid.probe();
+    let probe = grid.probe().0;
     if grid.is_plain_latlong() {
         return latlong_sums_by_rows(probe, regions);
     }
@@ -91,7 +91,7 @@ pub fn region_sums(grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums> {
             for cy in r.y0..r.y1 {
                 for cx in r.x0..r.x1 {
                     grid.for_each_source_pixel(cx, cy, |x, y| {
-                        if let Some((dw, w)) = geometry.at(x, y)
+                        if let Some((dw, w)) = grid.pixel_geometry(x, y)
                             && grid.domain.contains(w)
                         {
                             sums.add(probe.pixel(x, y), dw, w);

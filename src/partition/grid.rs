@@ -81,6 +81,8 @@ pub struct EnergyGrid<'a> {
     pub domain: Domain,
     probe: &'a Probe,
     geometry: PixelGeometry,
+    /// For an angular probe, its per-pixel trigonometry tabulated by symmetry.
+    angular: Option<AngularTrig>,
     source: CellSource,
     /// Band-local summed-area table: for `y` in band `k = (y - 1) / BAND_ROWS`,
     /// `sat[y * (w+1) + x]` = energy of cells `[0, x) x [k * BAND_ROWS, y)`, in f64.
@@ -109,6 +111,7 @@ impl<'a> EnergyGrid<'a> {
                     domain,
                     probe,
                     geometry,
+                    angular: None,
                     source: CellSource::Identity,
                     sat: Vec::new(),
                     carry: Vec::new(),
@@ -213,6 +216,17 @@ impl<'a> EnergyGrid<'a> {
     /// Whether box sums inside `b` must be computed cell by cell.
     pub fn needs_direct_sums(&self, b: &CellBox) -> bool {
         self.sat_energy(b) < self.total * SAT_RELATIVE_FLOOR
+    }
+
+    /// `(solid angle, direction)` of probe pixel `(x, y)`, `None` if it carries no
+    /// light: [`PixelGeometry::at`], bit for bit, but from the symmetry table for
+    /// angular probes.
+    #[inline]
+    pub fn pixel_geometry(&self, x: usize, y: usize) -> Option<(f64, DVec3)> {
+        match &self.angular {
+            Some(t) => t.at(x, y, &self.geometry),
+            None => self.geometry.at(x, y),
+        }
     }
 
     /// Calls `f(x, y)` for every source pixel of the probe whose light lands in cell `(cx, cy)`.
@@ -470,42 +484,131 @@ where
     });
 }
 
+/// `sin(pi r), cos(pi r)` of an N x N angular map's pixels, tabulated over one
+/// quadrant. `r = sqrt(a^2 + b^2)` with `a` from the column and `b = -a` of the row
+/// (exactly: IEEE subtraction is symmetric), so `r(x, y) = r(y, x)` bit for bit, and
+/// where the column coordinates are mirror images (`|a(N-1-x)| = |a(x)|`, exact for
+/// N a power of two) so are the quadrants. The trigonometry (two thirds of an
+/// angular conversion) then runs for an eighth of the pixels, once, and both the
+/// splat and the region sums read it. Every other step is [`PixelGeometry::at`]'s
+/// arithmetic, so the results are its bits.
+#[derive(Debug)]
+struct AngularTrig {
+    n: usize,
+    /// Folded size: columns and rows `0..m` stand for all of them.
+    m: usize,
+    /// `(sin(pi r), cos(pi r))` at folded `(i, j)`, `j * m + i`.
+    table: Vec<(f64, f64)>,
+}
+
+impl AngularTrig {
+    /// `None` unless the map is square with mirror-exact coordinates (otherwise the
+    /// table would be as large as the image; the caller computes per pixel).
+    fn new(w: usize, h: usize) -> Option<Self> {
+        let n = w;
+        if w != h || n < 2 {
+            return None;
+        }
+        let coord = |x: usize| 2.0 * (x as f64 + 0.5) / n as f64 - 1.0;
+        if !(0..n).all(|x| coord(n - 1 - x).abs() == coord(x).abs()) {
+            return None;
+        }
+        let m = n.div_ceil(2);
+        let mut table = vec![(0f64, 0f64); m * m];
+        // Row j, columns i <= j computed (in parallel over rows); the rest mirrored after.
+        table.par_chunks_mut(m).enumerate().for_each(|(j, row)| {
+            let b = coord(j);
+            for (i, slot) in row.iter_mut().enumerate().take(j + 1) {
+                let a = coord(i);
+                let r = (a * a + b * b).sqrt();
+                if r <= 1.0 {
+                    *slot = (std::f64::consts::PI * r).sin_cos();
+                }
+            }
+        });
+        for j in 0..m {
+            for i in j + 1..m {
+                table[j * m + i] = table[i * m + j];
+            }
+        }
+        Some(AngularTrig { n, m, table })
+    }
+
+    /// [`PixelGeometry::at`] for pixel `(x, y)` with the table's sine and cosine.
+    #[inline]
+    fn at(&self, x: usize, y: usize, geometry: &PixelGeometry) -> Option<(f64, DVec3)> {
+        let n = self.n as f64;
+        let a = 2.0 * (x as f64 + 0.5) / n - 1.0;
+        let b = 1.0 - 2.0 * (y as f64 + 0.5) / n;
+        let r = (a * a + b * b).sqrt();
+        if r > 1.0 {
+            return None;
+        }
+        if r == 0.0 {
+            return geometry.at(x, y);
+        }
+        let fold = |v: usize| v.min(self.n - 1 - v);
+        let (sa, ca) = self.table[fold(y) * self.m + fold(x)];
+        let pixel_area = (2.0 / n) * (2.0 / n);
+        let dw = std::f64::consts::PI * sa / r * pixel_area;
+        (dw > 0.0).then(|| (dw, DVec3::new(a / r * sa, b / r * sa, -ca)))
+    }
+}
+
+/// Rows of an angular probe whose geometry is computed at once while splatting.
+const SPLAT_BAND_ROWS: usize = 32;
+
 /// Splat an angular probe onto an N x N/2 lat-long grid, index which pixels went
 /// where, and sum the probe's power.
 fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> EnergyGrid<'_> {
     let gh = (probe.height / 2).max(1);
     let gw = 2 * gh;
-    // Per pixel: its cell (u32::MAX for none) and solid angle; rows in parallel
-    // (the trigonometry is the cost). 16 bytes a pixel, dropped before returning.
-    let mut per_pixel = vec![(u32::MAX, 0f64); probe.width * probe.height];
-    // Pixels outside the domain keep the cell u32::MAX but their solid angle, so
-    // that their power is counted as left out.
-    per_pixel.par_chunks_mut(probe.width).enumerate().for_each(|(y, row)| {
-        for (x, slot) in row.iter_mut().enumerate() {
-            if let Some((dw, d)) = geometry.at(x, y) {
-                *slot = if domain.contains(d) {
-                    let (cx, cy) = Layout::LatLong.pixel_of(d, gw, gh);
-                    ((cy * gw + cx) as u32, dw)
-                } else {
-                    (u32::MAX, dw)
-                };
-            }
-        }
-    });
+    // Per pixel: its cell (u32::MAX for none), kept for the counting sort below.
+    // The solid angles are only needed for the sums, so they go through a buffer of
+    // one band of rows: each band's trigonometry (the cost) runs in parallel, then
+    // its pixels are summed in order. (A (cell, dw) pair per pixel was 16 bytes a
+    // pixel, more than the image itself.)
+    let pw = probe.width;
+    let trig = AngularTrig::new(probe.width, probe.height);
+    let at = |x: usize, y: usize| match &trig {
+        Some(t) => t.at(x, y, &geometry),
+        None => geometry.at(x, y),
+    };
+    let mut cells = vec![u32::MAX; pw * probe.height];
+    let mut dws = vec![0f64; SPLAT_BAND_ROWS * pw];
     let mut energy = vec![0f64; gw * gh];
     let mut start = vec![0u32; gw * gh + 1];
     let (mut domain_power, mut outside_power) = ([0.0; 3], [0.0; 3]);
-    for (&(c, dw), p) in per_pixel.iter().zip(&probe.pixels) {
-        if dw <= 0.0 {
-            continue; // outside an angular map's circle: carries no light, whatever it holds
-        }
-        let power = [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw];
-        if c != u32::MAX {
-            energy[c as usize] += pixel_luminance(*p) * dw;
-            start[c as usize + 1] += 1;
-            domain_power = add_rgb(domain_power, power);
-        } else {
-            outside_power = add_rgb(outside_power, power);
+    for (band, band_cells) in cells.chunks_mut(SPLAT_BAND_ROWS * pw).enumerate() {
+        let dws = &mut dws[..band_cells.len()];
+        // Pixels outside the domain keep the cell u32::MAX but their solid angle, so
+        // that their power is counted as left out; outside the circle dw stays 0.
+        band_cells.par_chunks_mut(pw).zip(dws.par_chunks_mut(pw)).enumerate().for_each(|(i, (crow, drow))| {
+            let y = band * SPLAT_BAND_ROWS + i;
+            for (x, (cell, dw_out)) in crow.iter_mut().zip(drow.iter_mut()).enumerate() {
+                *dw_out = 0.0;
+                if let Some((dw, d)) = at(x, y) {
+                    *dw_out = dw;
+                    if domain.contains(d) {
+                        let (cx, cy) = Layout::LatLong.pixel_of(d, gw, gh);
+                        *cell = (cy * gw + cx) as u32;
+                    }
+                }
+            }
+        });
+        let band_pixels = &probe.pixels[band * SPLAT_BAND_ROWS * pw..][..band_cells.len()];
+        for ((&c, &dw), p) in band_cells.iter().zip(dws.iter()).zip(band_pixels) {
+            if dw <= 0.0 {
+                continue; // outside an angular map's circle: carries no light, whatever it holds
+            }
+            let power = [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw];
+            if c != u32::MAX {
+                energy[c as usize] += pixel_luminance(*p) * dw;
+                start[c as usize + 1] += 1;
+                domain_power = add_rgb(domain_power, power);
+            } else {
+                outside_power = add_rgb(outside_power, power);
+            }
         }
     }
     // Counting sort of the pixels by cell (CSR layout).
@@ -514,7 +617,7 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
     }
     let mut next = start.clone();
     let mut pixels = vec![0u32; start[gw * gh] as usize];
-    for (p, &(c, _)) in per_pixel.iter().enumerate() {
+    for (p, &c) in cells.iter().enumerate() {
         if c != u32::MAX {
             pixels[next[c as usize] as usize] = p as u32;
             next[c as usize] += 1;
@@ -526,6 +629,7 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
         domain,
         probe,
         geometry,
+        angular: trig,
         source: CellSource::Splat { energy, start, pixels },
         sat: Vec::new(),
         carry: Vec::new(),
@@ -593,6 +697,24 @@ mod tests {
     }
 
     /// The table is the same, bit for bit, on any number of threads.
+    #[test]
+    fn angular_table_is_pixel_geometry_bit_for_bit() {
+        for n in [1, 2, 3, 64, 65, 100, 256] {
+            let probe = Probe { width: n, height: n, layout: Layout::Angular, pixels: vec![[1.0; 3]; n * n] };
+            let geometry = PixelGeometry::new(&probe);
+            let Some(trig) = AngularTrig::new(n, n) else {
+                assert!(n < 2 || n % 2 == 1 || n == 100, "{n}: no table");
+                continue;
+            };
+            for y in 0..n {
+                for x in 0..n {
+                    let bits = |g: Option<(f64, DVec3)>| g.map(|(dw, d)| [dw, d.x, d.y, d.z].map(f64::to_bits));
+                    assert_eq!(bits(trig.at(x, y, &geometry)), bits(geometry.at(x, y)), "n={n} ({x}, {y})");
+                }
+            }
+        }
+    }
+
     #[test]
     fn table_does_not_depend_on_thread_count() {
         let probe = probe_with_zeros(640, 320, 10);
