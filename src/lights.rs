@@ -82,6 +82,9 @@ impl RegionSums {
 pub fn region_sums(grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums> {
     let probe = grid.probe().0;
     if grid.is_plain_latlong() {
+        if regions.len() > MAX_REGIONS_BY_ROWS {
+            return regions.par_iter().map(|r| latlong_region_sums(probe, r)).collect();
+        }
         return latlong_sums_by_rows(probe, regions);
     }
     regions
@@ -104,10 +107,18 @@ pub fn region_sums(grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums> {
         .collect()
 }
 
-/// Rows per parallel task in [`latlong_sums_by_rows`] (fixed: the result must not
-/// depend on the thread count, and it does not, since each region's rows are
-/// folded in order whatever the split).
+/// Rows per parallel task in [`latlong_sums_by_rows`] (the result does not depend
+/// on the split: each region's rows are folded in order whatever it is).
 const SUM_BAND_ROWS: usize = 16;
+
+/// Bands summed before their rows are folded: the row sums waiting to be folded
+/// are at most one per pixel of 64 rows (42 MB for an 8192-wide map cut into
+/// one-pixel regions, a few hundred kB for real light counts).
+const SUM_GROUP_BANDS: usize = 4;
+
+/// Beyond this many regions, every band would scan a long region list: sum region
+/// by region instead (the same bits).
+const MAX_REGIONS_BY_ROWS: usize = 1 << 16;
 
 /// [`region_sums`] for a lat-long probe over the whole sphere, in image order:
 /// every row is read once from left to right, each region's segment of it summed
@@ -119,30 +130,33 @@ const SUM_BAND_ROWS: usize = 16;
 fn latlong_sums_by_rows(probe: &Probe, regions: &[CellBox]) -> Vec<RegionSums> {
     let (w, h) = (probe.width, probe.height);
     let columns = column_angles(0, w, w);
-    let bands: Vec<Vec<(u32, u32, RowSum)>> = (0..h.div_ceil(SUM_BAND_ROWS))
-        .into_par_iter()
-        .map(|band| {
-            let rows = band * SUM_BAND_ROWS..((band + 1) * SUM_BAND_ROWS).min(h);
-            let mut here: Vec<u32> = (0..regions.len() as u32)
-                .filter(|&i| regions[i as usize].y0 < rows.end && regions[i as usize].y1 > rows.start)
-                .collect();
-            here.sort_by_key(|&i| regions[i as usize].x0);
-            let mut out = Vec::new();
-            for y in rows {
-                for &i in &here {
-                    let r = &regions[i as usize];
-                    if (r.y0..r.y1).contains(&y) {
-                        let pixels = &probe.pixels[y * w + r.x0..y * w + r.x1];
-                        out.push((i, y as u32, row_sums(pixels, &columns[r.x0..r.x1])));
+    let bands = h.div_ceil(SUM_BAND_ROWS);
+    let mut sums = vec![RegionSums::default(); regions.len()];
+    for group in (0..bands).step_by(SUM_GROUP_BANDS) {
+        let rows: Vec<Vec<(u32, u32, RowSum)>> = (group..(group + SUM_GROUP_BANDS).min(bands))
+            .into_par_iter()
+            .map(|band| {
+                let rows = band * SUM_BAND_ROWS..((band + 1) * SUM_BAND_ROWS).min(h);
+                let mut here: Vec<u32> = (0..regions.len() as u32)
+                    .filter(|&i| regions[i as usize].y0 < rows.end && regions[i as usize].y1 > rows.start)
+                    .collect();
+                here.sort_by_key(|&i| regions[i as usize].x0);
+                let mut out = Vec::new();
+                for y in rows {
+                    for &i in &here {
+                        let r = &regions[i as usize];
+                        if (r.y0..r.y1).contains(&y) {
+                            let pixels = &probe.pixels[y * w + r.x0..y * w + r.x1];
+                            out.push((i, y as u32, row_sums(pixels, &columns[r.x0..r.x1])));
+                        }
                     }
                 }
-            }
-            out
-        })
-        .collect();
-    let mut sums = vec![RegionSums::default(); regions.len()];
-    for (i, y, row) in bands.iter().flatten() {
-        fold_row(&mut sums[*i as usize], *y as usize, regions[*i as usize].width(), w, h, row);
+                out
+            })
+            .collect();
+        for (i, y, row) in rows.iter().flatten() {
+            fold_row(&mut sums[*i as usize], *y as usize, regions[*i as usize].width(), w, h, row);
+        }
     }
     sums
 }
@@ -187,8 +201,8 @@ fn fold_row(sums: &mut RegionSums, y: usize, width: usize, w: usize, h: usize, r
 }
 
 /// [`region_sums`] for one box of a lat-long probe over the whole sphere, region
-/// by region: the reference that [`latlong_sums_by_rows`] reorders.
-#[cfg(test)]
+/// by region: the reference that [`latlong_sums_by_rows`] reorders, and the path
+/// for very many regions.
 fn latlong_region_sums(probe: &Probe, r: &CellBox) -> RegionSums {
     let (w, h) = (probe.width, probe.height);
     let columns = column_angles(r.x0, r.x1, w);
@@ -349,14 +363,15 @@ mod tests {
     /// Summing in image order gives the same bits as summing region by region.
     #[test]
     fn row_order_sums_are_the_region_sums() {
-        let (w, h) = (96, 48);
+        let (w, h) = (96, 160);
         let pixels = (0..w * h).map(|i| [(i % 11) as f32 * 0.3, (i % 5) as f32, 1.0 + (i % 3) as f32]).collect();
         let probe = Probe { width: w, height: h, layout: Layout::LatLong, pixels };
-        // Boxes with gaps between them and rows shared by several, across band borders.
+        // Boxes with gaps between them and rows shared by several, across band and
+        // group borders (rows 16, 32... and 64, 128).
         let regions = [
             CellBox { x0: 0, y0: 0, x1: 40, y1: 17 },
-            CellBox { x0: 40, y0: 3, x1: 96, y1: 33 },
-            CellBox { x0: 5, y0: 20, x1: 30, y1: 48 },
+            CellBox { x0: 40, y0: 3, x1: 96, y1: 140 },
+            CellBox { x0: 5, y0: 20, x1: 30, y1: 160 },
             CellBox { x0: 50, y0: 40, x1: 51, y1: 41 },
         ];
         let by_rows = latlong_sums_by_rows(&probe, &regions);
