@@ -32,7 +32,7 @@ fn convert_shipped_probe_writes_pbrt_and_json() {
     let dir = tempfile::tempdir().unwrap();
     let probe = shipped("quarry_01_latlong.hdr");
     let out = probecut()
-        .args(["convert", probe.to_str().unwrap(), "-n", "64", "--out-dir"])
+        .args(["convert", probe.to_str().unwrap(), "-n", "64", "--no-check", "--out-dir"])
         .arg(dir.path())
         .output()
         .unwrap();
@@ -68,7 +68,7 @@ fn pbrt_to_stdout_and_frames_and_transform() {
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("l.json");
     let out = probecut()
-        .args(["convert", probe.to_str().unwrap(), "-n", "4", "--pbrt", "-", "--pbrt-version", "3"])
+        .args(["convert", probe.to_str().unwrap(), "-n", "4", "--no-check", "--pbrt", "-", "--pbrt-version", "3"])
         .args(["--pbrt-transform", "Rotate -90 1 0 0", "--frame", "mitsuba", "--json"])
         .arg(&json)
         .output()
@@ -156,7 +156,7 @@ fn nan_inf_negative_refused_then_sanitized() {
         "1 NaN, 1 Inf and 1 negative channel values (first at pixel x=5, y=0)",
     );
     let out = probecut()
-        .args(["convert", p.to_str().unwrap(), "--sanitize", "-n", "4", "--out-dir"])
+        .args(["convert", p.to_str().unwrap(), "--no-check", "--sanitize", "-n", "4", "--out-dir"])
         .arg(dir.path())
         .output()
         .unwrap();
@@ -188,8 +188,11 @@ fn one_pixel_probe_reports_its_shortfall() {
     let mut px = vec![[0.0f32; 3]; 32 * 16];
     px[100] = [5.0; 3];
     write_pfm(&p, 32, 16, &px);
-    let out =
-        probecut().args(["convert", p.to_str().unwrap(), "-n", "64", "--out-dir"]).arg(dir.path()).output().unwrap();
+    let out = probecut()
+        .args(["convert", p.to_str().unwrap(), "--no-check", "-n", "64", "--out-dir"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("1 lights (asked 64)") && err.contains("only 1 non-zero cell"), "{err}");
@@ -202,7 +205,7 @@ fn writing_to_dev_null_keeps_it_a_device() {
     use std::os::unix::fs::FileTypeExt;
     let p = shipped("quarry_01_latlong.hdr");
     let out = probecut()
-        .args(["convert", p.to_str().unwrap(), "-n", "4", "--pbrt", "/dev/null", "--json", "/dev/null"])
+        .args(["convert", p.to_str().unwrap(), "--no-check", "-n", "4", "--pbrt", "/dev/null", "--json", "/dev/null"])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -215,7 +218,7 @@ fn culling_flags_report_what_was_left_out() {
     let p = shipped("quarry_01_latlong.hdr");
     let json = dir.path().join("c.json");
     let out = probecut()
-        .args(["convert", p.to_str().unwrap(), "-n", "64", "--hemisphere", "+y", "--pbrt", "-", "--json"])
+        .args(["convert", p.to_str().unwrap(), "--no-check", "-n", "64", "--hemisphere", "+y", "--pbrt", "-", "--json"])
         .arg(&json)
         .output()
         .unwrap();

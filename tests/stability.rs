@@ -190,7 +190,7 @@ fn output_is_deterministic_across_thread_counts() {
         let out = assert_cmd::Command::cargo_bin("probecut")
             .unwrap()
             .env("RAYON_NUM_THREADS", threads)
-            .args(["convert", probe.to_str().unwrap(), "-n", "256", "--pbrt"])
+            .args(["convert", probe.to_str().unwrap(), "-n", "256", "--no-check", "--pbrt"])
             .arg(&pbrt)
             .arg("--json")
             .arg(&json)
@@ -217,7 +217,7 @@ fn half_float_exr_with_clipped_sun_warns() {
     Image::from_channels((w, h), channels).write().to_file(&path).unwrap();
     let out = assert_cmd::Command::cargo_bin("probecut")
         .unwrap()
-        .args(["convert", path.to_str().unwrap(), "-n", "8", "--out-dir"])
+        .args(["convert", path.to_str().unwrap(), "-n", "8", "--no-check", "--out-dir"])
         .arg(dir.path())
         .output()
         .unwrap();

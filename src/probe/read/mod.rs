@@ -46,8 +46,8 @@ pub struct Decoded {
 /// Why a probe file could not be read. Each message is one line for the user.
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
-    #[error("cannot read {path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    #[error("cannot read {path}: {error}")]
+    Io { path: String, error: std::io::Error },
     #[error("{path}: not an OpenEXR, Radiance .hdr or PFM file (unrecognised first bytes)")]
     UnknownFormat { path: String },
     #[error("{path}: {format} file is truncated or corrupt: {detail}")]
@@ -86,7 +86,7 @@ pub fn sniff(head: &[u8]) -> Option<Format> {
 /// Decode an image file of any supported format.
 pub fn read_image(path: &Path) -> Result<Decoded, ReadError> {
     let shown = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| ReadError::Io { path: shown.clone(), source })?;
+    let bytes = std::fs::read(path).map_err(|error| ReadError::Io { path: shown.clone(), error })?;
     let format = sniff(&bytes).ok_or_else(|| ReadError::UnknownFormat { path: shown.clone() })?;
     let result = match format {
         Format::OpenExr => exr::decode(&bytes),
