@@ -103,3 +103,48 @@ fn culling_below_leaves_upper_irradiance_unchanged() {
     let up = DVec3::Y;
     assert!(rel(lights_irradiance(&full, up), lights_irradiance(&culled, up)) < 1e-12);
 }
+
+/// The check shows the effect (issue 7): on the sphere-on-plane preset, 64 lights
+/// over the upper hemisphere render closer to the reference than 64 lights over
+/// the whole sphere, for every probe of ../shared/probes; and dropping only the
+/// sub-horizon lights leaves the lights image unchanged.
+#[test]
+fn hemisphere_lights_render_better_on_the_ground_plane_scene() {
+    use probecut::render::check::{compare, default_cache_dir, reference};
+    use probecut::render::estimate::{LightsEstimator, render};
+    use probecut::render::{Progress, scene::Scene};
+    let Some(dir) = shared_probes() else { return };
+    let mut scene = Scene::preset("sphere-on-plane").unwrap();
+    (scene.camera.width, scene.camera.height) = (64, 48);
+    let progress = Progress::hidden();
+    let up = Domain::Hemisphere(DVec3::Y);
+    let mut names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    names.sort();
+    for name in names.into_iter().filter(|n| !n.to_string_lossy().ends_with(".md")) {
+        let (probe, _) = read_probe(&dir.join(&name), LayoutChoice::Auto).unwrap();
+        let mut notes = Vec::new();
+        let reference = reference(&probe, &scene, 256, 0, default_cache_dir().as_deref(), &progress, &mut notes);
+        let sphere = lights::convert(&EnergyGrid::new(&probe, Domain::Sphere), 64, Intensity::Sum);
+        let upper = lights::convert(&EnergyGrid::new(&probe, up), 64, Intensity::Sum);
+        let e_sphere = compare(&probe, &sphere.lights, &scene, reference.clone(), Domain::Sphere, &progress, vec![]);
+        let e_upper = compare(&probe, &upper.lights, &scene, reference, up, &progress, vec![]);
+        let (a, b) = (e_sphere.image.rel_rmse, e_upper.image.rel_rmse);
+        eprintln!("{name:?}: whole sphere {:.2}%, upper hemisphere {:.2}%", a * 100.0, b * 100.0);
+        if sphere.lights.len() == 1 {
+            assert!((a - b).abs() < 1e-9, "{name:?}: one light either way");
+        } else {
+            assert!(b < a, "{name:?}: hemisphere {b} not better than sphere {a}");
+        }
+
+        // Sub-horizon lights light nothing in this scene: the image is unchanged without them.
+        let mut culled = sphere.clone();
+        cull::cull_below(&mut culled, DVec3::Y);
+        let full = render(&scene, &probe, &LightsEstimator { lights: &sphere.lights }, &progress);
+        let kept = render(&scene, &probe, &LightsEstimator { lights: &culled.lights }, &progress);
+        for (p, q) in full.image.data.iter().zip(&kept.image.data) {
+            for c in 0..3 {
+                assert!((p[c] - q[c]).abs() <= 1e-6 * p[c].abs().max(1e-12), "{name:?}: {p:?} vs {q:?}");
+            }
+        }
+    }
+}

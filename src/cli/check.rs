@@ -2,6 +2,7 @@
 
 use anyhow::Context;
 use probecut::lights::Light;
+use probecut::partition::Domain;
 use probecut::probe::Probe;
 use probecut::render::check::{self, CheckReport};
 use probecut::render::image::percent_label;
@@ -35,7 +36,14 @@ pub struct CheckArgs {
 
 /// Run the check that `args` asks for on `lights` made from `probe`, print it on
 /// stderr and write the picture and the EXR renders to `out_dir` as `<name>-check*`.
-pub fn run(args: &CheckArgs, probe: &Probe, lights: &[Light], out_dir: &Path, name: &str) -> anyhow::Result<()> {
+pub fn run(
+    args: &CheckArgs,
+    probe: &Probe,
+    lights: &[Light],
+    domain: Domain,
+    out_dir: &Path,
+    name: &str,
+) -> anyhow::Result<()> {
     if args.no_check {
         return Ok(());
     }
@@ -49,7 +57,10 @@ pub fn run(args: &CheckArgs, probe: &Probe, lights: &[Light], out_dir: &Path, na
         (format!("quick, {QUICK_SCENE}"), scene, QUICK_SPP)
     };
     let progress = Progress::new("check", scene.camera.height as u64, true);
-    let report = check::check(probe, lights, &scene, spp, SEED, check::default_cache_dir().as_deref(), &progress);
+    let mut notes = Vec::new();
+    let reference =
+        check::reference(probe, &scene, spp, SEED, check::default_cache_dir().as_deref(), &progress, &mut notes);
+    let report = check::compare(probe, lights, &scene, reference, domain, &progress, notes);
     progress.finish();
     let written = write_pictures(&report, out_dir, &format!("{name}-check"))?;
     print_report(&label, &scene, &report, &written);

@@ -126,7 +126,9 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
         eprintln!("note: {note}");
     }
     let name = format!("{}-{}", args.probe.file_stem().unwrap_or_default().to_string_lossy(), args.n);
-    super::check::run(&args.check, &probe, &conversion.lights, &args.out_dir, &name)
+    // Lights made for a hemisphere are checked against the light that hemisphere receives.
+    let check_domain = args.hemisphere.or(args.cull_below).map_or(Domain::Sphere, Domain::Hemisphere);
+    super::check::run(&args.check, &probe, &conversion.lights, check_domain, &args.out_dir, &name)
 }
 
 /// Refuse (or with --sanitize, zero) NaN, Inf and negative pixels; warn about clipped halves.

@@ -8,6 +8,7 @@ use super::estimate::{LightsEstimator, ProbeEstimator, Render, render};
 use super::image::{Image, Picture, heat_map};
 use super::scene::Scene;
 use crate::lights::Light;
+use crate::partition::Domain;
 use crate::probe::{PixelGeometry, Probe, luminance};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -116,6 +117,13 @@ pub fn fibonacci_sphere(n: usize) -> Vec<DVec3> {
 }
 
 pub fn irradiance_error(probe: &Probe, lights: &[Light], normals: usize) -> IrradianceError {
+    irradiance_error_in(probe, lights, normals, Domain::Sphere)
+}
+
+/// [`irradiance_error`] against only the part of the map inside `domain`: the light
+/// a scene on a ground plane can receive, which is what `--hemisphere` and
+/// `--cull-below` lights aim to reproduce.
+pub fn irradiance_error_in(probe: &Probe, lights: &[Light], normals: usize, domain: Domain) -> IrradianceError {
     let t0 = std::time::Instant::now();
     let dirs = fibonacci_sphere(normals);
     // Structure of arrays in f32 of the pixels that carry light, for the vectorised sum.
@@ -124,6 +132,9 @@ pub fn irradiance_error(probe: &Probe, lights: &[Light], normals: usize) -> Irra
     for y in 0..probe.height {
         for x in 0..probe.width {
             let Some((dw, w)) = geometry.at(x, y) else { continue };
+            if !domain.contains(w) {
+                continue;
+            }
             let energy = crate::probe::pixel_luminance(probe.pixel(x, y)) * dw;
             if energy > 0.0 {
                 e.push(energy as f32);
@@ -315,11 +326,27 @@ pub fn check(
 ) -> CheckReport {
     let mut notes = Vec::new();
     let reference = reference(probe, scene, spp, seed, cache_dir, progress, &mut notes);
+    compare(probe, lights, scene, reference, Domain::Sphere, progress, notes)
+}
+
+/// Render `scene` under the lights and compare with `reference`, a render of the
+/// same scene under the whole map. The irradiance check compares the lights with
+/// the part of the map inside `domain`: lights made for a hemisphere (`--hemisphere`,
+/// `--cull-below`) aim at the light a scene on a ground plane can receive.
+pub fn compare(
+    probe: &Probe,
+    lights: &[Light],
+    scene: &Scene,
+    reference: Reference,
+    domain: Domain,
+    progress: &Progress,
+    notes: Vec<String>,
+) -> CheckReport {
     progress.reset(&format!("{} lights", lights.len()), scene.camera.height as u64);
     let lights_render = render(scene, probe, &LightsEstimator { lights }, progress);
     let r = &reference.render;
     let image = image_error(&lights_render.image, &r.image, &r.noise, &r.hit);
-    let irradiance = irradiance_error(probe, lights, 300);
+    let irradiance = irradiance_error_in(probe, lights, 300, domain);
     CheckReport { reference, lights: lights_render, image, irradiance, notes }
 }
 
