@@ -9,6 +9,7 @@
 pub mod cull;
 pub mod emit;
 pub mod frame;
+pub mod glyphs;
 pub mod lights;
 pub mod overlay;
 pub mod partition;

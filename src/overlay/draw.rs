@@ -5,6 +5,7 @@
 //! continuous image coordinates (pixel `(x, y)` spans `[x, x+1) x [y, y+1)`); a
 //! pixel is painted when its centre lies within the shape.
 
+use crate::glyphs;
 use crate::probe::Layout;
 use image::{Rgb, RgbImage};
 
@@ -62,19 +63,8 @@ impl Canvas {
     /// `scale x scale` square, on a dark outline `scale` wide so they read on any
     /// background.
     pub fn digits(&mut self, x: i64, y: i64, text: &str, scale: i64, fg: Rgb<u8>, outline: Rgb<u8>) {
-        let lit: Vec<(i64, i64)> = text
-            .bytes()
-            .filter(u8::is_ascii_digit)
-            .enumerate()
-            .flat_map(|(i, ch)| {
-                let rows = FONT[(ch - b'0') as usize];
-                (0..GLYPH_H).flat_map(move |r| {
-                    (0..GLYPH_W)
-                        .filter(move |c| rows[r as usize] >> (GLYPH_W - 1 - c) & 1 == 1)
-                        .map(move |c| (i as i64 * (GLYPH_W + 1) + c, r))
-                })
-            })
-            .collect();
+        let digits: String = text.chars().filter(char::is_ascii_digit).collect();
+        let lit: Vec<(i64, i64)> = glyphs::lit_pixels(&digits).map(|(c, r)| (c as i64, r as i64)).collect();
         for (colour, grow) in [(outline, scale), (fg, 0)] {
             for &(c, r) in &lit {
                 let (px, py) = (x + c * scale, y + r * scale);
@@ -89,27 +79,13 @@ impl Canvas {
 }
 
 /// Font size in font pixels.
-pub const GLYPH_W: i64 = 3;
-pub const GLYPH_H: i64 = 5;
+pub const GLYPH_W: i64 = glyphs::GLYPH_W as i64;
+pub const GLYPH_H: i64 = glyphs::GLYPH_H as i64;
 
 /// Width in image pixels of `n` digits drawn at `scale` (without the outline).
 pub fn text_width(n: usize, scale: i64) -> i64 {
     (n as i64 * (GLYPH_W + 1) - 1) * scale
 }
-
-/// A 3x5 bitmap font for 0-9, one row per entry, most significant of 3 bits leftmost.
-const FONT: [[u8; 5]; 10] = [
-    [0b111, 0b101, 0b101, 0b101, 0b111],
-    [0b010, 0b110, 0b010, 0b010, 0b111],
-    [0b111, 0b001, 0b111, 0b100, 0b111],
-    [0b111, 0b001, 0b111, 0b001, 0b111],
-    [0b101, 0b101, 0b111, 0b001, 0b001],
-    [0b111, 0b100, 0b111, 0b001, 0b111],
-    [0b111, 0b100, 0b111, 0b101, 0b111],
-    [0b111, 0b001, 0b001, 0b001, 0b001],
-    [0b111, 0b101, 0b111, 0b101, 0b111],
-    [0b111, 0b101, 0b111, 0b001, 0b111],
-];
 
 #[cfg(test)]
 mod tests {

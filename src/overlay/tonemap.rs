@@ -7,6 +7,7 @@
 //! curve with a white point then rolls the highlights off instead of clipping
 //! the bright sky, and the sRGB transfer function encodes the result.
 
+use crate::glyphs::srgb_encode;
 use crate::probe::pixel_luminance;
 
 /// Scaled luminance the log-average is mapped to (Reinhard's middle grey).
@@ -61,27 +62,13 @@ impl Exposure {
         let w2 = self.white * self.white;
         let mapped = y * (1.0 + y / w2) / (1.0 + y);
         let ratio = scale * mapped / y;
-        p.map(|c| encode_srgb((c as f64 * ratio).clamp(0.0, 1.0)))
+        p.map(|c| srgb_encode(c as f64 * ratio))
     }
-}
-
-/// The sRGB transfer function (IEC 61966-2-1) of a linear value in [0, 1], to 8 bits.
-pub fn encode_srgb(v: f64) -> u8 {
-    let e = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
-    (e * 255.0 + 0.5).clamp(0.0, 255.0) as u8
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn srgb_end_points_and_mid_grey() {
-        assert_eq!(encode_srgb(0.0), 0);
-        assert_eq!(encode_srgb(1.0), 255);
-        // 18% grey is about 118 in sRGB.
-        assert!((encode_srgb(0.18) as i32 - 118).abs() <= 1);
-    }
 
     #[test]
     fn a_sun_does_not_set_the_exposure() {
@@ -104,7 +91,7 @@ mod tests {
         assert_eq!(e.stops, 1.0);
         // 0.25 x 2 = 0.5 scaled; white point 1: 0.5 (1 + 0.5) / (1 + 0.5) = 0.5.
         assert_eq!(e.white, 1.0);
-        assert_eq!(e.apply([0.25; 3]), [encode_srgb(0.5); 3]);
+        assert_eq!(e.apply([0.25; 3]), [srgb_encode(0.5); 3]);
         // The white point itself is white.
         assert_eq!(e.apply([0.5; 3]), [255; 3]);
     }

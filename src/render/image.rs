@@ -2,6 +2,7 @@
 //! for people), and the pictures of a check: false-colour error maps with a scale.
 
 use crate::emit::write_atomic;
+use crate::glyphs::srgb_encode;
 use anyhow::Context;
 use std::io;
 use std::path::Path;
@@ -64,13 +65,6 @@ impl Image {
     }
 }
 
-/// The sRGB opto-electronic transfer function (IEC 61966-2-1), to 8 bits.
-pub fn srgb_encode(linear: f64) -> u8 {
-    let v = if linear.is_nan() { 0.0 } else { linear.clamp(0.0, 1.0) };
-    let e = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
-    (e * 255.0 + 0.5) as u8
-}
-
 impl Picture {
     pub fn new(width: usize, height: usize, fill: [u8; 3]) -> Self {
         Picture { width, height, data: vec![fill; width * height] }
@@ -106,46 +100,16 @@ impl Picture {
     /// Draw `text` (digits, `.`, `%`, `-`, `x`, space) with its top-left at `(x0, y0)`,
     /// each font pixel `scale` image pixels.
     pub fn draw_text(&mut self, text: &str, x0: usize, y0: usize, scale: usize, colour: [u8; 3]) {
-        let mut x = x0;
-        for ch in text.chars() {
-            let rows = glyph(ch);
-            for (gy, bits) in rows.iter().enumerate() {
-                for gx in 0..3 {
-                    if bits & (0b100 >> gx) != 0 {
-                        for sy in 0..scale {
-                            for sx in 0..scale {
-                                let (px, py) = (x + gx * scale + sx, y0 + gy * scale + sy);
-                                if px < self.width && py < self.height {
-                                    self.data[py * self.width + px] = colour;
-                                }
-                            }
-                        }
+        for (gx, gy) in crate::glyphs::lit_pixels(text) {
+            for sy in 0..scale {
+                for sx in 0..scale {
+                    let (px, py) = (x0 + gx * scale + sx, y0 + gy * scale + sy);
+                    if px < self.width && py < self.height {
+                        self.data[py * self.width + px] = colour;
                     }
                 }
             }
-            x += 4 * scale;
         }
-    }
-}
-
-/// A 3x5 bitmap font, enough for the numbers on a colour scale.
-fn glyph(c: char) -> [u8; 5] {
-    match c {
-        '0' => [0b111, 0b101, 0b101, 0b101, 0b111],
-        '1' => [0b010, 0b110, 0b010, 0b010, 0b111],
-        '2' => [0b111, 0b001, 0b111, 0b100, 0b111],
-        '3' => [0b111, 0b001, 0b111, 0b001, 0b111],
-        '4' => [0b101, 0b101, 0b111, 0b001, 0b001],
-        '5' => [0b111, 0b100, 0b111, 0b001, 0b111],
-        '6' => [0b111, 0b100, 0b111, 0b101, 0b111],
-        '7' => [0b111, 0b001, 0b010, 0b010, 0b010],
-        '8' => [0b111, 0b101, 0b111, 0b101, 0b111],
-        '9' => [0b111, 0b101, 0b111, 0b001, 0b111],
-        '.' => [0b000, 0b000, 0b000, 0b000, 0b010],
-        '%' => [0b101, 0b001, 0b010, 0b100, 0b101],
-        '-' => [0b000, 0b000, 0b111, 0b000, 0b000],
-        'x' => [0b000, 0b101, 0b010, 0b101, 0b000],
-        _ => [0; 5],
     }
 }
 
@@ -203,14 +167,6 @@ pub fn percent_label(v: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn srgb_endpoints_and_mid_grey() {
-        assert_eq!(srgb_encode(0.0), 0);
-        assert_eq!(srgb_encode(1.0), 255);
-        assert_eq!(srgb_encode(2.0), 255);
-        assert_eq!(srgb_encode(0.18), 118);
-    }
 
     #[test]
     fn exr_round_trips_through_the_reader() {
