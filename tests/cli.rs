@@ -231,3 +231,24 @@ fn culling_flags_report_what_was_left_out() {
     fails_with(&["convert", p.to_str().unwrap(), "--hemisphere", "0,0,0"], "is not an axis");
     fails_with(&["convert", p.to_str().unwrap(), "--min-energy", "2"], "--min-energy takes a fraction");
 }
+
+#[test]
+fn bad_check_scene_fails_before_writing_anything() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("bad.json");
+    std::fs::write(&scene, "{\"camera\": 1}").unwrap();
+    let out_dir = dir.path().join("out");
+    let p = shipped("quarry_01_latlong.hdr");
+    fails_with(
+        &[
+            "convert",
+            p.to_str().unwrap(),
+            "--check-scene",
+            scene.to_str().unwrap(),
+            "--out-dir",
+            out_dir.to_str().unwrap(),
+        ],
+        "scene",
+    );
+    assert!(!out_dir.exists(), "a failed run wrote its outputs");
+}

@@ -34,28 +34,45 @@ pub struct CheckArgs {
     pub check_spp: Option<u32>,
 }
 
+/// What a check will render: resolved before the conversion, so that a bad
+/// `--check-scene` fails before any file is written.
+pub struct Plan {
+    label: String,
+    scene: Scene,
+    spp: u32,
+}
+
+/// The check `args` ask for, or `None` with `--no-check`.
+pub fn plan(args: &CheckArgs) -> anyhow::Result<Option<Plan>> {
+    if args.no_check {
+        return Ok(None);
+    }
+    let full = args.check || args.check_scene.is_some() || args.check_spp.is_some();
+    Ok(Some(if full {
+        let spec = args.check_scene.as_deref().unwrap_or(FULL_SCENE);
+        Plan {
+            label: spec.to_string(),
+            scene: Scene::from_name_or_file(spec)?,
+            spp: args.check_spp.unwrap_or(FULL_SPP),
+        }
+    } else {
+        let mut scene = Scene::preset(QUICK_SCENE).expect("the quick preset exists");
+        (scene.camera.width, scene.camera.height) = QUICK_SIZE;
+        Plan { label: format!("quick, {QUICK_SCENE}"), scene, spp: QUICK_SPP }
+    }))
+}
+
 /// Run the check that `args` asks for on `lights` made from `probe`, print it on
 /// stderr and write the picture and the EXR renders to `out_dir` as `<name>-check*`.
 pub fn run(
-    args: &CheckArgs,
+    plan: Option<Plan>,
     probe: &Probe,
     lights: &[Light],
     domain: Domain,
     out_dir: &Path,
     name: &str,
 ) -> anyhow::Result<()> {
-    if args.no_check {
-        return Ok(());
-    }
-    let full = args.check || args.check_scene.is_some() || args.check_spp.is_some();
-    let (label, scene, spp) = if full {
-        let spec = args.check_scene.as_deref().unwrap_or(FULL_SCENE);
-        (spec.to_string(), Scene::from_name_or_file(spec)?, args.check_spp.unwrap_or(FULL_SPP))
-    } else {
-        let mut scene = Scene::preset(QUICK_SCENE).expect("the quick preset exists");
-        (scene.camera.width, scene.camera.height) = QUICK_SIZE;
-        (format!("quick, {QUICK_SCENE}"), scene, QUICK_SPP)
-    };
+    let Some(Plan { label, scene, spp }) = plan else { return Ok(()) };
     let progress = Progress::new("check", scene.camera.height as u64, true);
     let mut notes = Vec::new();
     let reference =

@@ -69,6 +69,8 @@ pub struct ConvertArgs {
 }
 
 pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
+    // A bad --check-scene must fail before anything is written.
+    let check = super::check::plan(&args.check)?;
     let t0 = Instant::now();
     let (mut probe, decoded) = read_probe(&args.probe, args.layout.into())?;
     let t_decode = t0.elapsed();
@@ -128,7 +130,7 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     let name = format!("{}-{}", args.probe.file_stem().unwrap_or_default().to_string_lossy(), args.n);
     // Lights made for a hemisphere are checked against the light that hemisphere receives.
     let check_domain = args.hemisphere.or(args.cull_below).map_or(Domain::Sphere, Domain::Hemisphere);
-    super::check::run(&args.check, &probe, &conversion.lights, check_domain, &args.out_dir, &name)
+    super::check::run(check, &probe, &conversion.lights, check_domain, &args.out_dir, &name)
 }
 
 /// Refuse (or with --sanitize, zero) NaN, Inf and negative pixels; warn about clipped halves.
