@@ -1,13 +1,14 @@
 //! `probecut convert`: probe -> median cut -> pbrt snippet + JSON.
 
+use super::load::{Loaded, lit_grid, load};
 use super::{FrameArg, IntensityArg, LayoutArg};
-use anyhow::{Context, bail};
+use anyhow::Context;
 use glam::DVec3;
 use probecut::cull;
 use probecut::emit::{self, Document, GridInfo, SourceInfo};
 use probecut::lights::{self, Conversion};
 use probecut::partition::{Domain, EnergyGrid};
-use probecut::probe::read::{Decoded, read_probe};
+use probecut::probe::read::Decoded;
 use probecut::probe::{Probe, luminance};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -57,7 +58,7 @@ pub struct ConvertArgs {
     #[arg(long, value_name = "AXIS", value_parser = super::parse_axis, allow_hyphen_values = true)]
     pub cull_below: Option<DVec3>,
     /// Drop lights whose share of the probe's energy is below FRACTION (e.g. 0.001).
-    #[arg(long, value_name = "FRACTION")]
+    #[arg(long, value_name = "FRACTION", value_parser = parse_fraction)]
     pub min_energy: Option<f64>,
     /// With --min-energy: fold each dropped light's energy into its nearest kept light.
     #[arg(long, requires = "min_energy")]
@@ -72,28 +73,17 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     // A bad --check-scene must fail before anything is written.
     let check = super::check::plan(&args.check)?;
     let t0 = Instant::now();
-    let (mut probe, decoded) = read_probe(&args.probe, args.layout.into())?;
+    let Loaded { probe, decoded, mut notes } = load(&args.probe, args.layout, args.sanitize)?;
     let t_decode = t0.elapsed();
-    let mut notes = decoded.notes.clone();
-    check_values(&mut probe, &args, &mut notes)?;
 
     let t1 = Instant::now();
     let domain = args.hemisphere.map_or(Domain::Sphere, Domain::Hemisphere);
-    let grid = EnergyGrid::new(&probe, domain);
-    if grid.total() <= 0.0 {
-        if domain == Domain::Sphere {
-            bail!("{}: the probe holds no light (every pixel that carries light is zero)", args.probe.display());
-        }
-        bail!("{}: no light above the --hemisphere horizon", args.probe.display());
-    }
+    let grid = lit_grid(&probe, domain, &args.probe)?;
     let mut conversion = lights::convert_with(&grid, args.n as usize, args.intensity.into(), args.method.into());
     if let Some(normal) = args.cull_below {
         cull::cull_below(&mut conversion, normal);
     }
     if let Some(fraction) = args.min_energy {
-        if !(0.0..1.0).contains(&fraction) {
-            bail!("--min-energy takes a fraction in [0, 1), not {fraction}");
-        }
         cull::drop_dim(&mut conversion, fraction, args.fold);
     }
     let t_cut = t1.elapsed();
@@ -127,34 +117,18 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     for note in &doc.notes {
         eprintln!("note: {note}");
     }
-    let name = format!("{}-{}", args.probe.file_stem().unwrap_or_default().to_string_lossy(), args.n);
+    let name = output_stem(&args);
     // Lights made for a hemisphere are checked against the light that hemisphere receives.
     let check_domain = args.hemisphere.or(args.cull_below).map_or(Domain::Sphere, Domain::Hemisphere);
     super::check::run(check, &probe, &conversion.lights, check_domain, &args.out_dir, &name)
 }
 
-/// Refuse (or with --sanitize, zero) NaN, Inf and negative pixels; warn about clipped halves.
-fn check_values(probe: &mut Probe, args: &ConvertArgs, notes: &mut Vec<String>) -> anyhow::Result<()> {
-    let bad = probe.bad_values();
-    if bad.total() > 0 {
-        let (x, y) = bad.first.unwrap_or((0, 0));
-        let counts = format!("{} NaN, {} Inf and {} negative channel values", bad.nan, bad.inf, bad.negative);
-        if !args.sanitize {
-            bail!(
-                "{}: the probe has {counts} (first at pixel x={x}, y={y}); pass --sanitize to replace them with 0",
-                args.probe.display()
-            );
-        }
-        probe.sanitize();
-        notes.push(format!("--sanitize replaced {counts} with 0 (first at pixel x={x}, y={y})"));
+/// A share of the energy in [0, 1).
+fn parse_fraction(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(f) if (0.0..1.0).contains(&f) => Ok(f),
+        _ => Err(format!("--min-energy takes a fraction in [0, 1), not {s}")),
     }
-    let clipped = probe.half_saturated_pixels();
-    if clipped > 0 {
-        notes.push(format!(
-            "{clipped} pixels hold 65504, the largest half float: a sun stored as half is probably clipped and its energy is missing"
-        ));
-    }
-    Ok(())
 }
 
 fn document<'a>(
@@ -187,8 +161,8 @@ fn document<'a>(
 
 /// Write the pbrt snippet and the JSON list; returns the paths written.
 fn write_outputs(args: &ConvertArgs, doc: &Document) -> anyhow::Result<Vec<String>> {
-    let stem = args.probe.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "probe".into());
-    let default_path = |ext: &str| args.out_dir.join(format!("{stem}-{}.{ext}", args.n));
+    let stem = output_stem(args);
+    let default_path = |ext: &str| args.out_dir.join(format!("{stem}.{ext}"));
     let pbrt_path = args.pbrt.clone().unwrap_or_else(|| default_path("pbrt"));
     let json_path = args.json.clone().unwrap_or_else(|| default_path("json"));
     if args.pbrt.is_none() || args.json.is_none() {
@@ -205,6 +179,12 @@ fn write_outputs(args: &ConvertArgs, doc: &Document) -> anyhow::Result<Vec<Strin
         written.push(shown(path));
     }
     Ok(written)
+}
+
+/// `<probe stem>-<n>`: the name of every output not named explicitly.
+fn output_stem(args: &ConvertArgs) -> String {
+    let probe = args.probe.file_stem().map_or_else(|| "probe".into(), |s| s.to_string_lossy().into_owned());
+    format!("{probe}-{}", args.n)
 }
 
 fn plural(k: usize) -> &'static str {

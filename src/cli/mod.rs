@@ -2,6 +2,7 @@
 
 mod check;
 mod convert;
+mod load;
 mod overlay;
 mod render;
 

@@ -4,13 +4,13 @@
 //! `convert` with the same `-n`.
 
 use super::LayoutArg;
+use super::load::{Loaded, lit_grid, load};
 use anyhow::{Context, bail};
 use clap::ValueEnum;
 use probecut::lights::{self, Conversion, Intensity};
 use probecut::overlay::{self, OverlayOptions, View};
 use probecut::partition::{Domain, EnergyGrid};
 use probecut::probe::Probe;
-use probecut::probe::read::read_probe;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -110,17 +110,13 @@ fn write(
 
 pub fn run(args: OverlayCommand) -> anyhow::Result<()> {
     let t0 = Instant::now();
-    let (mut probe, _) = read_probe(&args.probe, args.layout.into())?;
-    // `convert` refuses such probes unless given --sanitize, which does this; a
-    // picture is still useful, so do it and say so.
-    let bad = probe.sanitize();
-    if bad.total() > 0 {
-        eprintln!("note: replaced {} NaN, Inf or negative channel values with 0", bad.total());
+    // `convert` refuses bad pixel values unless given --sanitize; a picture is
+    // still useful, so sanitize and say so.
+    let Loaded { probe, notes, .. } = load(&args.probe, args.layout, true)?;
+    for note in &notes {
+        eprintln!("note: {note}");
     }
-    let grid = EnergyGrid::new(&probe, Domain::Sphere);
-    if grid.total() <= 0.0 {
-        bail!("{}: the probe holds no light (every pixel that carries light is zero)", args.probe.display());
-    }
+    let grid = lit_grid(&probe, Domain::Sphere, &args.probe)?;
     // The intensity rule changes only the lights' RGB, which the overlay does not draw.
     let conversion = lights::convert(&grid, args.n as usize, Intensity::Sum);
     let t1 = Instant::now();

@@ -1,12 +1,12 @@
 //! `probecut render`: render a scene under the probe or under its lights.
 
 use super::check::{SEED, print_report, write_pictures};
+use super::load::{Loaded, lit_grid, load};
 use super::{IntensityArg, LayoutArg};
 use anyhow::bail;
 use clap::ValueEnum;
 use probecut::lights;
-use probecut::partition::{Domain, EnergyGrid};
-use probecut::probe::read::read_probe;
+use probecut::partition::Domain;
 use probecut::render::check::{self, default_cache_dir};
 use probecut::render::environment::EnvironmentLight;
 use probecut::render::scene::PRESETS;
@@ -69,17 +69,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     if args.compare && args.estimator != EstimatorArg::Lights {
         bail!("--compare needs --estimator lights");
     }
-    let (mut probe, _) = read_probe(&args.probe, args.layout.into())?;
-    let bad = probe.bad_values();
-    if bad.total() > 0 {
-        if !args.sanitize {
-            bail!(
-                "{}: the probe has {} NaN, Inf or negative channel values; pass --sanitize to replace them with 0",
-                args.probe.display(),
-                bad.total()
-            );
-        }
-        probe.sanitize();
+    let Loaded { probe, notes, .. } = load(&args.probe, args.layout, args.sanitize)?;
+    for note in &notes {
+        eprintln!("note: {note}");
     }
     let (mut scene, scene_name) = match &args.scene {
         Some(path) => (Scene::from_json_file(path)?, path.file_stem().map(|s| s.to_string_lossy().into_owned())),
@@ -107,10 +99,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let mut lights_for_compare = None;
     let result = match args.estimator {
         EstimatorArg::Lights => {
-            let grid = EnergyGrid::new(&probe, Domain::Sphere);
-            if grid.total() <= 0.0 {
-                bail!("{}: the probe holds no light", args.probe.display());
-            }
+            let grid = lit_grid(&probe, Domain::Sphere, &args.probe)?;
             let conversion = lights::convert(&grid, args.n as usize, args.intensity.into());
             let r = render(&scene, &probe, &LightsEstimator { lights: &conversion.lights }, &progress);
             progress.finish();
