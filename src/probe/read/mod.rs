@@ -50,8 +50,8 @@ pub struct Decoded {
 /// Why a probe file could not be read. Each message is one line for the user.
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
-    #[error("cannot read {path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    #[error("cannot read {path}: {error}")]
+    Io { path: String, error: std::io::Error },
     #[error("{path}: not an OpenEXR, Radiance .hdr or PFM file (unrecognised first bytes)")]
     UnknownFormat { path: String },
     #[error("{path}: {format} file is truncated or corrupt: {detail}")]
@@ -93,7 +93,7 @@ pub fn sniff(head: &[u8]) -> Option<Format> {
 /// compressed formats are read whole and decoded from memory.
 pub fn read_image(path: &Path) -> Result<Decoded, ReadError> {
     let shown = path.display().to_string();
-    let io = |source| ReadError::Io { path: shown.clone(), source };
+    let io = |error| ReadError::Io { path: shown.clone(), error };
     let mut file = std::fs::File::open(path).map_err(io)?;
     let mut head = Vec::with_capacity(4);
     (&mut file).take(4).read_to_end(&mut head).map_err(io)?;
