@@ -176,7 +176,7 @@ fn angular_sun_and_clipped_half_sun() {
     let probe = case("angular-sun");
     let c = convert(&probe, 64);
     assert!(angle_deg(c.lights[0].direction, pixel_dir(&probe, 140, 90)) < 0.05);
-    assert_eq!(case("half-saturated-sun").half_saturated_pixels(), 2);
+    assert_eq!(case("half-saturated-sun").scan_values().half_saturated, 2);
 }
 
 /// The same bytes on every run and every thread count.

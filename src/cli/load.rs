@@ -21,7 +21,8 @@ pub struct Loaded {
 pub fn load(path: &Path, layout: LayoutArg, sanitize: bool) -> anyhow::Result<Loaded> {
     let (mut probe, decoded) = read_probe(path, layout.into())?;
     let mut notes = decoded.notes.clone();
-    let bad = probe.bad_values();
+    let scan = probe.scan_values();
+    let bad = scan.bad;
     if bad.total() > 0 {
         let (x, y) = bad.first.unwrap_or((0, 0));
         let counts = format!("{} NaN, {} Inf and {} negative channel values", bad.nan, bad.inf, bad.negative);
@@ -34,7 +35,7 @@ pub fn load(path: &Path, layout: LayoutArg, sanitize: bool) -> anyhow::Result<Lo
         probe.sanitize();
         notes.push(format!("--sanitize replaced {counts} with 0 (first at pixel x={x}, y={y})"));
     }
-    let clipped = probe.half_saturated_pixels();
+    let clipped = scan.half_saturated;
     if clipped > 0 {
         notes.push(format!(
             "{clipped} pixels hold 65504, the largest half float: a sun stored as half is probably clipped and its energy is missing"

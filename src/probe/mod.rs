@@ -43,6 +43,15 @@ pub struct BadValues {
     pub first: Option<(usize, usize)>,
 }
 
+/// What one pass over the pixel values found.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ValueScan {
+    pub bad: BadValues,
+    /// Pixels with a channel at 65504, the largest finite half float: the mark of a
+    /// sun clipped when the map was stored as half.
+    pub half_saturated: usize,
+}
+
 impl BadValues {
     pub fn total(&self) -> usize {
         self.nan + self.inf + self.negative
@@ -76,31 +85,57 @@ impl Probe {
 
     /// NaN, Inf and negative channel values among the pixels that carry light.
     pub fn bad_values(&self) -> BadValues {
-        let mut bad = BadValues::default();
-        for y in 0..self.height {
-            for x in 0..self.width {
-                if !self.layout.carries_light(x, y, self.width, self.height) {
+        self.scan_values().bad
+    }
+
+    /// One pass over the pixels that carry light (rows in parallel, merged in row
+    /// order): the bad values and the half-float-saturated pixels.
+    pub fn scan_values(&self) -> ValueScan {
+        use rayon::prelude::*;
+        let rows: Vec<ValueScan> = (0..self.height).into_par_iter().map(|y| self.scan_row(y)).collect();
+        rows.into_iter().fold(ValueScan::default(), |mut acc, r| {
+            acc.bad.nan += r.bad.nan;
+            acc.bad.inf += r.bad.inf;
+            acc.bad.negative += r.bad.negative;
+            acc.bad.first = acc.bad.first.or(r.bad.first);
+            acc.half_saturated += r.half_saturated;
+            acc
+        })
+    }
+
+    fn scan_row(&self, y: usize) -> ValueScan {
+        const HALF_MAX: f32 = 65504.0;
+        let row = &self.pixels[y * self.width..(y + 1) * self.width];
+        let valid = |x: usize| self.layout.carries_light(x, y, self.width, self.height);
+        let mut scan = ValueScan::default();
+        // Fast path, the common case: every value finite and non-negative (NaN fails both tests).
+        let clean = row.iter().flatten().all(|&v| v >= 0.0 && v < f32::INFINITY);
+        for (x, p) in row.iter().enumerate() {
+            if !valid(x) {
+                continue;
+            }
+            scan.half_saturated += p.contains(&HALF_MAX) as usize;
+            if clean {
+                continue;
+            }
+            let mut any = false;
+            for &v in p {
+                if v.is_nan() {
+                    scan.bad.nan += 1;
+                } else if v.is_infinite() {
+                    scan.bad.inf += 1;
+                } else if v < 0.0 {
+                    scan.bad.negative += 1;
+                } else {
                     continue;
                 }
-                let mut any = false;
-                for v in self.pixel(x, y) {
-                    if v.is_nan() {
-                        bad.nan += 1;
-                    } else if v.is_infinite() {
-                        bad.inf += 1;
-                    } else if v < 0.0 {
-                        bad.negative += 1;
-                    } else {
-                        continue;
-                    }
-                    any = true;
-                }
-                if any && bad.first.is_none() {
-                    bad.first = Some((x, y));
-                }
+                any = true;
+            }
+            if any && scan.bad.first.is_none() {
+                scan.bad.first = Some((x, y));
             }
         }
-        bad
+        scan
     }
 
     /// Replace every NaN, Inf or negative channel value with 0; returns what was replaced.
@@ -114,13 +149,6 @@ impl Probe {
             }
         }
         bad
-    }
-
-    /// Number of pixels whose value is the largest finite half float (65504) in some
-    /// channel: the mark of a sun clipped when the map was stored as half.
-    pub fn half_saturated_pixels(&self) -> usize {
-        const HALF_MAX: f32 = 65504.0;
-        self.pixels.iter().filter(|p| p.contains(&HALF_MAX)).count()
     }
 }
 
