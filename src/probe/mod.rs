@@ -109,7 +109,7 @@ impl Probe {
         let valid = |x: usize| self.layout.carries_light(x, y, self.width, self.height);
         let mut scan = ValueScan::default();
         // Fast path, the common case: every value finite and non-negative (NaN fails both tests).
-        let clean = row.iter().flatten().all(|&v| v >= 0.0 && v < f32::INFINITY);
+        let clean = row.iter().flatten().all(|v| (0.0..f32::INFINITY).contains(v));
         for (x, p) in row.iter().enumerate() {
             if !valid(x) {
                 continue;
