@@ -14,4 +14,5 @@ pub mod overlay;
 pub mod partition;
 pub mod probe;
 pub mod render;
+pub mod report;
 pub mod synthetic;

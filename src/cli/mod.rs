@@ -4,6 +4,7 @@ mod check;
 mod convert;
 mod overlay;
 mod render;
+mod report;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use probecut::frame::Frame;
@@ -26,6 +27,8 @@ enum Command {
     Overlay(overlay::OverlayCommand),
     /// Render a scene under the probe (reference) or under its N lights.
     Render(render::RenderArgs),
+    /// Error against run time: sweep light counts and samples per pixel against one reference.
+    Report(report::ReportArgs),
 }
 
 /// Probe layout on the command line.
@@ -66,7 +69,7 @@ impl From<FrameArg> for Frame {
     }
 }
 
-#[derive(Clone, Copy, Debug, Default, ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ValueEnum)]
 pub enum IntensityArg {
     /// sum L dw over the region (keeps the probe's energy).
     #[default]
@@ -145,6 +148,7 @@ pub fn run() -> anyhow::Result<()> {
         Command::Convert(args) => convert::run(args),
         Command::Overlay(args) => overlay::run(args),
         Command::Render(args) => render::run(args),
+        Command::Report(args) => report::run(args),
     }
 }
 

@@ -171,7 +171,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
 }
 
 /// Apply --width/--height; one alone keeps the scene's aspect ratio.
-fn resize(scene: &mut Scene, width: Option<u32>, height: Option<u32>) {
+pub(super) fn resize(scene: &mut Scene, width: Option<u32>, height: Option<u32>) {
     let c = &mut scene.camera;
     let aspect = c.width as f64 / c.height as f64;
     match (width, height) {

@@ -61,6 +61,11 @@ impl Progress {
         self.bar.set_message(label.to_string());
     }
 
+    /// Change the label without starting over (one bar across many pieces of work).
+    pub fn message(&self, label: &str) {
+        self.bar.set_message(label.to_string());
+    }
+
     pub fn inc(&self, n: u64) {
         self.bar.inc(n);
         if self.visible && self.start.elapsed() > Duration::from_secs(1) && !self.shown.swap(true, Ordering::Relaxed) {

@@ -1,0 +1,158 @@
+//! `probecut report`: error against run time for the lights and the probe estimator.
+
+use super::check::SEED;
+use super::{IntensityArg, LayoutArg, MethodArg};
+use anyhow::{Context, bail};
+use probecut::emit::write_atomic;
+use probecut::probe::read::read_probe;
+use probecut::render::check::default_cache_dir;
+use probecut::render::{Progress, Scene};
+use probecut::report::export::{self, Csv, Exporter, Json, Markdown, Table};
+use probecut::report::{self, SweepConfig, plot};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+#[derive(clap::Args, Debug)]
+pub struct ReportArgs {
+    /// The probe: OpenEXR, Radiance .hdr or PFM.
+    pub probe: PathBuf,
+    /// Scene: a preset (sphere, sphere-on-plane, three-spheres) or a JSON file.
+    #[arg(long, default_value = "sphere-on-plane")]
+    pub scene: String,
+    /// Override the scene's image width (the height follows the aspect unless given).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub width: Option<u32>,
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub height: Option<u32>,
+    /// Light counts of the lights estimator.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,4,8,16,32,64,128,256,512,1024",
+          value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub counts: Vec<u32>,
+    /// Samples per pixel of the probe estimator.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,4,8,16,32,64,128,256",
+          value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub spp: Vec<u32>,
+    /// Samples per pixel of the reference (cached on disk; at least 4x the largest --spp).
+    #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u32).range(2..=10_000_000))]
+    pub reference_spp: u32,
+    /// Intensity rules of the lights to sweep.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "sum,moment")]
+    pub intensity: Vec<IntensityArg>,
+    /// Partitioning methods to sweep.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "median-cut,variance")]
+    pub method: Vec<MethodArg>,
+    /// Timed runs per point (median) for renders quicker than half a second.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub repeats: u32,
+    /// Seed of the swept probe renders (the reference's is the check's own).
+    #[arg(long, default_value_t = SEED + 1)]
+    pub seed: u64,
+    /// Directory for <probe>-<scene>.{csv,json,md,svg,png}.
+    #[arg(long, default_value = "probecut-out")]
+    pub out_dir: PathBuf,
+    #[arg(long, value_enum, default_value_t)]
+    pub layout: LayoutArg,
+    /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
+    #[arg(long)]
+    pub sanitize: bool,
+}
+
+fn stem_of(path: &std::path::Path) -> String {
+    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "probe".into())
+}
+
+pub fn run(args: ReportArgs) -> anyhow::Result<()> {
+    // Ctrl-C stops the sweep between renders and nothing is written; a second one
+    // stops at once (every output is written through a temporary file and renamed,
+    // so even then no output is ever half-written).
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let cancel = cancel.clone();
+        ctrlc::set_handler(move || {
+            if cancel.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+            eprintln!(
+                "\ninterrupted: stopping after the current render (Ctrl-C again to stop now); nothing is written"
+            );
+        })
+        .context("cannot install the Ctrl-C handler")?;
+    }
+
+    let (mut probe, _) = read_probe(&args.probe, args.layout.into())?;
+    let bad = probe.bad_values();
+    if bad.total() > 0 {
+        if !args.sanitize {
+            bail!(
+                "{}: the probe has {} NaN, Inf or negative channel values; pass --sanitize to replace them with 0",
+                args.probe.display(),
+                bad.total()
+            );
+        }
+        probe.sanitize();
+    }
+    let mut scene = Scene::from_name_or_file(&args.scene)?;
+    super::render::resize(&mut scene, args.width, args.height);
+    let scene_name =
+        if Scene::preset(&args.scene).is_some() { args.scene.clone() } else { stem_of(args.scene.as_ref()) };
+    let probe_name = stem_of(&args.probe);
+
+    let sorted = |v: &[u32]| {
+        let mut v = v.to_vec();
+        v.sort_unstable();
+        v.dedup();
+        v
+    };
+    let config = SweepConfig {
+        counts: sorted(&args.counts).into_iter().map(|n| n as usize).collect(),
+        spp: sorted(&args.spp),
+        methods: dedup(args.method.iter().map(|&m| m.into())),
+        intensities: dedup(args.intensity.iter().map(|&i| i.into())),
+        reference_spp: args.reference_spp,
+        reference_seed: SEED,
+        seed: args.seed,
+        repeats: args.repeats as usize,
+        ..SweepConfig::default()
+    };
+    if args.seed == SEED {
+        bail!("--seed {SEED} is the reference's seed: the swept renders would share its samples");
+    }
+    std::fs::create_dir_all(&args.out_dir)
+        .with_context(|| format!("cannot create output directory {}", args.out_dir.display()))?;
+
+    let progress = Progress::new("report", scene.camera.height as u64, true);
+    let sweep = report::run_sweep(
+        report::Subject { probe: &probe, probe_name: &probe_name, scene: &scene, scene_name: &scene_name },
+        &config,
+        default_cache_dir().as_deref(),
+        &progress,
+        &cancel,
+    );
+    progress.finish();
+    let Ok(report) = sweep else { bail!("interrupted: no report written") };
+
+    print!("{}", export::to_string(&Table, &report));
+    let stem = format!("{probe_name}-{scene_name}");
+    let mut written = Vec::new();
+    for exporter in [&Csv as &dyn Exporter, &Json, &Markdown] {
+        let path = args.out_dir.join(format!("{stem}.{}", exporter.extension()));
+        write_atomic(&path, |out| exporter.write(&report, out))
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        written.push(path);
+    }
+    written.extend(plot::write(&report, &args.out_dir, &stem)?);
+    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    eprintln!("wrote {}", names.join(", "));
+    Ok(())
+}
+
+fn dedup<T: PartialEq>(items: impl Iterator<Item = T>) -> Vec<T> {
+    let mut out = Vec::new();
+    for i in items {
+        if !out.contains(&i) {
+            out.push(i);
+        }
+    }
+    out
+}

@@ -1,0 +1,262 @@
+//! The log-log plot of error against time per image, one curve per estimator and
+//! setting, with the reference's noise floor and the crossovers, as SVG and PNG.
+//!
+//! plotters draws both from the same code. Its default features find system fonts
+//! through font-kit, which a fresh CI machine may not have; here text is drawn by
+//! ab_glyph from DejaVu Sans embedded in the binary (the `dejavu` crate), so the PNG
+//! needs no font on the machine. The SVG names the family `sans-serif` and leaves the
+//! glyphs to the viewer. The PNG is encoded by the `image` crate the renderer already
+//! uses, through `write_atomic`, like every other output.
+
+use super::{CrossoverKind, EstimatorKind, Report};
+use crate::lights::Intensity;
+use crate::partition::Method;
+use crate::render::image::Picture;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+
+pub const SIZE: (u32, u32) = (1200, 660);
+const FONT: &str = "sans-serif";
+
+/// Register the embedded font with plotters, once.
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular())
+            .unwrap_or_else(|_| panic!("the embedded DejaVu Sans is a valid font"));
+    });
+}
+
+/// Moment-preserving lights are drawn dashed, summed ones solid.
+fn intensity_dash(i: Option<Intensity>) -> bool {
+    i == Some(Intensity::Moment)
+}
+
+fn colour(estimator: EstimatorKind, method: Option<Method>) -> RGBColor {
+    match (estimator, method) {
+        (EstimatorKind::Probe, _) => RGBColor(20, 20, 20),
+        (_, Some(Method::Variance)) => RGBColor(230, 120, 0),
+        _ => RGBColor(31, 110, 200),
+    }
+}
+
+/// A percentage with as many decimals as its size needs: `120%`, `5%`, `0.3%`, `0.02%`.
+fn percent(v: f64) -> String {
+    let p = 100.0 * v;
+    let decimals = if p >= 1.0 { 0 } else { (-p.log10()).ceil() as usize };
+    format!("{p:.decimals$}%")
+}
+
+fn seconds(v: f64) -> String {
+    if v >= 1.0 {
+        format!("{v:.0} s")
+    } else if v >= 1e-3 {
+        format!("{:.0} ms", v * 1e3)
+    } else {
+        format!("{:.0} us", v * 1e6)
+    }
+}
+
+/// Axis range in log space: the data's with a margin of `pad` (a factor) each side.
+fn log_range(values: impl Iterator<Item = f64>, pad: f64) -> std::ops::Range<f64> {
+    let (lo, hi) =
+        values.filter(|v| *v > 0.0 && v.is_finite()).fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+    if lo > hi { 1e-3..1.0 } else { lo / pad..hi * pad }
+}
+
+/// How a legend entry is drawn.
+#[derive(Clone, Copy)]
+enum Key {
+    Line { colour: RGBColor, width: u32, dashed: bool, filled: bool },
+    Cross(RGBColor),
+}
+
+const CROSS_RED: RGBColor = RGBColor(200, 0, 40);
+const NOISE_GREY: RGBColor = RGBColor(120, 120, 120);
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, report: &Report) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing the plot: {err}");
+    root.fill(&WHITE).map_err(e)?;
+    let title =
+        format!("{} on {} ({}x{}): error against time", report.probe, report.scene, report.width, report.height);
+    // A little room above the title: ab_glyph's text box is measured from the baseline up.
+    let root = root.margin(10, 0, 0, 0).titled(&title, (FONT, 24)).map_err(e)?;
+    // The legend gets a panel of its own beside the chart, so that it never hides a curve.
+    let (chart_area, legend_area) = root.split_horizontally(SIZE.0 - LEGEND_WIDTH);
+    let noise = report.reference.noise_rel_rmse;
+    let xs = log_range(report.points.iter().map(|p| p.seconds), 1.4);
+    let ys = log_range(report.points.iter().map(|p| p.rel_rmse).chain([noise]), 1.6);
+    let mut chart = ChartBuilder::on(&chart_area)
+        .margin(14)
+        .x_label_area_size(56)
+        .y_label_area_size(78)
+        .build_cartesian_2d(xs.clone().log_scale(), ys.clone().log_scale())
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("time per image: setup (conversion or sampling tables) + render")
+        .y_desc("relative RMSE against the reference")
+        .x_label_formatter(&|v| seconds(*v))
+        .y_label_formatter(&|v| percent(*v))
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 17))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(205, 205, 205))
+        .draw()
+        .map_err(e)?;
+    let mut legend: Vec<(String, Key)> = Vec::new();
+
+    if noise > 0.0 {
+        chart
+            .draw_series(DashedLineSeries::new([(xs.start, noise), (xs.end, noise)], 8, 6, NOISE_GREY.stroke_width(2)))
+            .map_err(e)?;
+        legend.push((
+            format!("reference noise floor ({} spp, {})", report.reference.spp, percent(noise)),
+            Key::Line { colour: NOISE_GREY, width: 2, dashed: true, filled: false },
+        ));
+    }
+
+    for (name, points) in report.curves() {
+        let first = points[0];
+        let c = colour(first.estimator, first.method);
+        let width = if first.estimator == EstimatorKind::Probe { 3 } else { 2 };
+        let style = c.stroke_width(width);
+        let line: Vec<(f64, f64)> = points.iter().map(|p| (p.seconds, p.rel_rmse.max(ys.start))).collect();
+        let dashed = intensity_dash(first.intensity);
+        if dashed {
+            chart.draw_series(DashedLineSeries::new(line.clone(), 10, 5, style)).map_err(e)?;
+        } else {
+            chart.draw_series(LineSeries::new(line.clone(), style)).map_err(e)?;
+        }
+        let marker = if dashed { c.stroke_width(2) } else { c.filled() };
+        chart.draw_series(line.iter().map(|&p| Circle::new(p, 3, marker))).map_err(e)?;
+        legend.push((
+            match first.estimator {
+                EstimatorKind::Probe => "probe: map + BSDF sampling (MIS)".to_string(),
+                EstimatorKind::Lights => name.clone(),
+            },
+            Key::Line { colour: c, width, dashed, filled: !dashed },
+        ));
+        // The sweep parameter beside every other point of the two reference curves,
+        // so that a time can be read as a count.
+        let annotate = first.estimator == EstimatorKind::Probe
+            || (first.method == Some(Method::MedianCut) && first.intensity == Some(Intensity::Sum));
+        if annotate {
+            let probe = first.estimator == EstimatorKind::Probe;
+            let offset = if probe { (7, 0) } else { (-6, -19) };
+            let font = (FONT, 13).into_font().color(&c);
+            let labels =
+                points.iter().zip(&line).filter(|(p, _)| p.parameter().trailing_zeros() % 2 == 0).map(|(p, &at)| {
+                    let text = if probe { format!("{} spp", p.parameter()) } else { format!("n={}", p.parameter()) };
+                    EmptyElement::at(at) + Text::new(text, offset, font.clone())
+                });
+            chart.draw_series(labels).map_err(e)?;
+        }
+    }
+
+    let crossings: Vec<(&str, f64, f64)> = report
+        .crossovers
+        .iter()
+        .filter(|c| c.kind == CrossoverKind::Crosses)
+        .filter_map(|c| Some((c.curve.as_str(), c.seconds?, c.rel_rmse?)))
+        .collect();
+    if !crossings.is_empty() {
+        chart
+            .draw_series(crossings.iter().map(|&(_, t, err)| Cross::new((t, err), 9, CROSS_RED.stroke_width(3))))
+            .map_err(e)?;
+        legend.push(("crossover: lights stop beating sampling".into(), Key::Cross(CROSS_RED)));
+    }
+    draw_legend(&legend_area, &legend, report).map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+const LEGEND_WIDTH: u32 = 330;
+
+/// The legend panel: a key per curve, then one line per lights curve on how it
+/// compares with sampling.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[(String, Key)],
+    report: &Report,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let font = (FONT, 14).into_font();
+    let (x0, mut y) = (8i32, 30i32);
+    for (label, key) in entries {
+        match *key {
+            Key::Line { colour, width, dashed, filled } => {
+                let style = colour.stroke_width(width);
+                let segments: &[(i32, i32)] = if dashed { &[(0, 8), (12, 20), (24, 30)] } else { &[(0, 30)] };
+                for &(a, b) in segments {
+                    area.draw(&PathElement::new(vec![(x0 + a, y), (x0 + b, y)], style))?;
+                }
+                let marker = if filled { colour.filled() } else { colour.stroke_width(2) };
+                if colour != NOISE_GREY {
+                    area.draw(&Circle::new((x0 + 15, y), 3, marker))?;
+                }
+            }
+            Key::Cross(colour) => area.draw(&Cross::new((x0 + 15, y), 6, colour.stroke_width(3)))?,
+        }
+        area.draw(&Text::new(label.clone(), (x0 + 40, y - 8), font.clone()))?;
+        y += 24;
+    }
+    y += 14;
+    area.draw(&Text::new("solid: intensity sum; dashed: moment", (x0, y), font.clone()))?;
+    y += 20;
+    area.draw(&Text::new("lights' setup = conversion", (x0, y), font.clone()))?;
+    y += 34;
+    area.draw(&Text::new("lights against sampling:", (x0, y), font.clone()))?;
+    y += 22;
+    for c in &report.crossovers {
+        let curve = c.curve.trim_start_matches("lights ");
+        let verdict = match c.kind {
+            CrossoverKind::Crosses => {
+                format!("better up to {} ({})", seconds(c.seconds.unwrap_or(0.0)), percent(c.rel_rmse.unwrap_or(0.0)))
+            }
+            CrossoverKind::LightsBetterThroughout => "better throughout".into(),
+            CrossoverKind::SamplingBetterThroughout => "worse throughout".into(),
+            CrossoverKind::NoOverlap => "nothing to compare".into(),
+        };
+        area.draw(&Text::new(format!("{curve}: {verdict}"), (x0 + 8, y), font.clone()))?;
+        y += 20;
+    }
+    Ok(())
+}
+
+/// The plot as SVG text.
+pub fn svg(report: &Report) -> anyhow::Result<String> {
+    register_font();
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, SIZE).into_drawing_area();
+        draw(&root, report)?;
+    }
+    Ok(text)
+}
+
+/// The plot as an RGB picture.
+pub fn picture(report: &Report) -> anyhow::Result<Picture> {
+    register_font();
+    let (w, h) = SIZE;
+    let mut buffer = vec![0u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buffer, SIZE).into_drawing_area();
+        draw(&root, report)?;
+    }
+    let data = buffer.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    Ok(Picture { width: w as usize, height: h as usize, data })
+}
+
+/// Write `<stem>.svg` and `<stem>.png` in `dir`, each atomically.
+pub fn write(report: &Report, dir: &Path, stem: &str) -> anyhow::Result<Vec<std::path::PathBuf>> {
+    let svg_path = dir.join(format!("{stem}.svg"));
+    let text = svg(report)?;
+    crate::emit::write_atomic(&svg_path, |out| out.write_all(text.as_bytes()))?;
+    let png_path = dir.join(format!("{stem}.png"));
+    picture(report)?.write_png(&png_path)?;
+    Ok(vec![svg_path, png_path])
+}
