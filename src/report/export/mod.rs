@@ -70,7 +70,7 @@ pub(crate) fn summary(report: &Report) -> Vec<String> {
     let r = &report.reference;
     let mut lines = vec![
         format!(
-            "probe {}, scene {} ({}x{}), {} threads",
+            "{} on {} ({}x{}), {} threads",
             report.probe, report.scene, report.width, report.height, report.threads
         ),
         format!(
