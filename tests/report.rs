@@ -244,6 +244,13 @@ fn the_crossover_is_where_sampling_overtakes_the_lights_bias() {
     let bad: Vec<&Point> = bad.iter().collect();
     assert_eq!(crossover("x", &bad, &p).kind, CrossoverKind::SamplingBetterThroughout);
     assert_eq!(crossover("x", &bad, &[]).kind, CrossoverKind::NoOverlap);
+    // Lights whose conversion alone takes longer than a sample, then catch up.
+    let late: Vec<Point> =
+        [(1, 0.02, 0.9), (16, 0.03, 0.05), (64, 0.05, 0.001)].iter().map(|&(n, t, e)| point(Lights, n, t, e)).collect();
+    let late: Vec<&Point> = late.iter().collect();
+    let c = crossover("x", &late, &p);
+    assert_eq!(c.kind, CrossoverKind::LightsBetterBeyond);
+    assert!(c.seconds.unwrap() > 0.02 && c.seconds.unwrap() < 0.03, "{c:?}");
 }
 
 fn report_cmd(cache: &std::path::Path) -> assert_cmd::Command {

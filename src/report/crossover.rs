@@ -14,6 +14,9 @@ pub enum CrossoverKind {
     LightsBetterThroughout,
     /// Sampling has the smaller error wherever both were measured.
     SamplingBetterThroughout,
+    /// Sampling has the smaller error up to `seconds` (the quickest lights are slower
+    /// than a sample or two), lights beyond it.
+    LightsBetterBeyond,
     /// One of the curves has no points.
     NoOverlap,
 }
@@ -78,23 +81,27 @@ pub fn crossover(curve: &str, lights: &[&Point], probe: &[&Point]) -> Crossover 
     knots.sort_by(f64::total_cmp);
     knots.dedup();
     let d: Vec<f64> = knots.iter().map(|&t| at(&l, t) - at(&p, t)).collect();
-    out.kind =
-        if d[0] >= 0.0 { CrossoverKind::SamplingBetterThroughout } else { CrossoverKind::LightsBetterThroughout };
-    if d[0] >= 0.0 {
-        return out;
-    }
-    for i in 1..knots.len() {
-        if d[i] >= 0.0 {
-            // Both envelopes are straight between knots in log-log, so is their difference.
-            let s = d[i - 1] / (d[i - 1] - d[i]);
-            let t = knots[i - 1] + s * (knots[i] - knots[i - 1]);
-            out.kind = CrossoverKind::Crosses;
-            out.seconds = Some(t.exp());
-            out.rel_rmse = Some(at(&p, t).exp());
-            out.lights = last_before(&l, t).and_then(|p| p.lights_asked);
-            out.spp = last_before(&p, t).and_then(|p| p.spp);
-            break;
-        }
+    // Both envelopes are straight between knots in log-log, and so is their difference:
+    // each sign change is found exactly. The first change from lights-better to
+    // sampling-better is the crossover; failing that, a change the other way.
+    let crossing = |i: usize| {
+        let s = d[i - 1] / (d[i - 1] - d[i]);
+        knots[i - 1] + s * (knots[i] - knots[i - 1])
+    };
+    let up = (1..knots.len()).find(|&i| d[i - 1] < 0.0 && d[i] >= 0.0);
+    let down = (1..knots.len()).find(|&i| d[i - 1] >= 0.0 && d[i] < 0.0);
+    let (kind, t) = match (up, down) {
+        (Some(i), _) => (CrossoverKind::Crosses, Some(crossing(i))),
+        (None, Some(i)) => (CrossoverKind::LightsBetterBeyond, Some(crossing(i))),
+        (None, None) if d[0] < 0.0 => (CrossoverKind::LightsBetterThroughout, None),
+        (None, None) => (CrossoverKind::SamplingBetterThroughout, None),
+    };
+    out.kind = kind;
+    if let Some(t) = t {
+        out.seconds = Some(t.exp());
+        out.rel_rmse = Some(at(&p, t).exp());
+        out.lights = last_before(&l, t).and_then(|p| p.lights_asked);
+        out.spp = last_before(&p, t).and_then(|p| p.spp);
     }
     out
 }
@@ -140,6 +147,11 @@ impl Crossover {
             CrossoverKind::SamplingBetterThroughout => {
                 format!("{}: sampling beats lights at every time measured", self.curve)
             }
+            CrossoverKind::LightsBetterBeyond => format!(
+                "{}: sampling is better only below {} per image (quicker than the quickest conversion); lights beat it beyond",
+                self.curve,
+                super::export::seconds_label(self.seconds.unwrap_or(0.0)),
+            ),
             CrossoverKind::NoOverlap => format!("{}: nothing to compare with", self.curve),
         }
     }

@@ -219,6 +219,7 @@ fn draw_legend<DB: DrawingBackend>(
             }
             CrossoverKind::LightsBetterThroughout => "better throughout".into(),
             CrossoverKind::SamplingBetterThroughout => "worse throughout".into(),
+            CrossoverKind::LightsBetterBeyond => format!("better beyond {}", seconds(c.seconds.unwrap_or(0.0))),
             CrossoverKind::NoOverlap => "nothing to compare".into(),
         };
         area.draw(&Text::new(format!("{curve}: {verdict}"), (x0 + 8, y), font.clone()))?;
