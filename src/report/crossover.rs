@@ -32,6 +32,10 @@ pub struct Crossover {
     /// The largest light count and samples per pixel measured at or before that time.
     pub lights: Option<usize>,
     pub spp: Option<u32>,
+    /// When lights are better at the slowest sampled point: the time sampling would need
+    /// to reach the lights' best error, extrapolated from its slowest point as
+    /// `error ~ time^-1/2` (an estimate, not a measurement).
+    pub sampling_would_need_seconds: Option<f64>,
 }
 
 /// `(log t, log e, point)` of the points that improve on every quicker one, by time.
@@ -97,6 +101,10 @@ pub fn crossover(curve: &str, lights: &[&Point], probe: &[&Point]) -> Crossover 
         (None, None) => (CrossoverKind::SamplingBetterThroughout, None),
     };
     out.kind = kind;
+    let (best_lights, slowest_probe) = (l.iter().map(|k| k.1).fold(f64::INFINITY, f64::min), p1);
+    if best_lights < slowest_probe.1 {
+        out.sampling_would_need_seconds = Some((slowest_probe.0 + 2.0 * (slowest_probe.1 - best_lights)).exp());
+    }
     if let Some(t) = t {
         out.seconds = Some(t.exp());
         out.rel_rmse = Some(at(&p, t).exp());
@@ -114,6 +122,7 @@ fn no_crossing() -> Crossover {
         rel_rmse: None,
         lights: None,
         spp: None,
+        sampling_would_need_seconds: None,
     }
 }
 
@@ -142,17 +151,27 @@ impl Crossover {
                 self.spp.map_or("<1".into(), |n| n.to_string()),
             ),
             CrossoverKind::LightsBetterThroughout => {
-                format!("{}: lights beat sampling at every time measured", self.curve)
+                format!("{}: lights beat sampling at every time measured{}", self.curve, self.extrapolation())
             }
             CrossoverKind::SamplingBetterThroughout => {
                 format!("{}: sampling beats lights at every time measured", self.curve)
             }
             CrossoverKind::LightsBetterBeyond => format!(
-                "{}: sampling is better only below {} per image (quicker than the quickest conversion); lights beat it beyond",
+                "{}: sampling is better only below {} per image (quicker than the quickest conversion); lights beat it beyond{}",
                 self.curve,
                 super::export::seconds_label(self.seconds.unwrap_or(0.0)),
+                self.extrapolation()
             ),
             CrossoverKind::NoOverlap => format!("{}: nothing to compare with", self.curve),
         }
+    }
+
+    fn extrapolation(&self) -> String {
+        self.sampling_would_need_seconds.map_or(String::new(), |t| {
+            format!(
+                " (sampling would need about {} to match the best lights, extrapolated)",
+                super::export::seconds_label(t)
+            )
+        })
     }
 }

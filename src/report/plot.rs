@@ -58,6 +58,13 @@ fn seconds(v: f64) -> String {
     }
 }
 
+/// Whether `v` is 1, 2 or 5 times a power of ten: the only ticks labelled, so that a
+/// narrow log axis does not crowd its labels into each other.
+fn is_round(v: f64) -> bool {
+    let m = v / 10f64.powf(v.log10().floor());
+    [1.0, 2.0, 5.0, 10.0].iter().any(|r| (m - r).abs() < 1e-6 * r)
+}
+
 /// Axis range in log space: the data's with a margin of `pad` (a factor) each side.
 fn log_range(values: impl Iterator<Item = f64>, pad: f64) -> std::ops::Range<f64> {
     let (lo, hi) =
@@ -100,8 +107,8 @@ where
         .configure_mesh()
         .x_desc("time per image: setup (conversion or sampling tables) + render")
         .y_desc("relative RMSE against the reference")
-        .x_label_formatter(&|v| seconds(*v))
-        .y_label_formatter(&|v| percent(*v))
+        .x_label_formatter(&|v| if is_round(*v) { seconds(*v) } else { String::new() })
+        .y_label_formatter(&|v| if is_round(*v) { percent(*v) } else { String::new() })
         .label_style((FONT, 15))
         .axis_desc_style((FONT, 17))
         .light_line_style(RGBColor(235, 235, 235))
