@@ -66,17 +66,9 @@ pub fn angle_deg(a: DVec3, b: DVec3) -> f64 {
     a.dot(b).clamp(-1.0, 1.0).acos().to_degrees()
 }
 
-/// `count` directions spread evenly over the sphere (Fibonacci lattice).
+/// `count` directions spread evenly over the sphere (the renderer's Fibonacci lattice).
 pub fn sphere_directions(count: usize) -> Vec<DVec3> {
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    (0..count)
-        .map(|i| {
-            let y = 1.0 - 2.0 * (i as f64 + 0.5) / count as f64;
-            let r = (1.0 - y * y).sqrt();
-            let phi = golden * i as f64;
-            DVec3::new(r * phi.cos(), y, r * phi.sin())
-        })
-        .collect()
+    probecut::render::check::fibonacci_sphere(count)
 }
 
 /// Luminance irradiance of the lights on a surface with normal `n`.
