@@ -15,9 +15,16 @@ fn main() {
     let mut scene = Scene::preset("sphere-on-plane").unwrap();
     (scene.camera.width, scene.camera.height) = (64, 48);
     let progress = Progress::hidden();
-    println!("| probe | n | lights | energy error (rel.) | convert (ms) | image rel. RMSE | reference noise | irradiance rel. RMS |");
+    println!(
+        "| probe | n | lights | energy error (rel.) | convert (ms) | image rel. RMSE | reference noise | irradiance rel. RMS |"
+    );
     println!("|---|---|---|---|---|---|---|---|");
-    for name in ["quarry_01_latlong.hdr", "spot1lux_synthetic_latlong.hdr", "royal_esplanade_latlong.hdr", "moonless_golf_latlong.hdr"] {
+    for name in [
+        "quarry_01_latlong.hdr",
+        "spot1lux_synthetic_latlong.hdr",
+        "royal_esplanade_latlong.hdr",
+        "moonless_golf_latlong.hdr",
+    ] {
         let (probe, _) = read_probe(&dir.join(name), LayoutChoice::Auto).unwrap();
         let mut notes = Vec::new();
         let reference = reference(&probe, &scene, 256, 0, default_cache_dir().as_deref(), &progress, &mut notes);

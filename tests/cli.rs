@@ -252,3 +252,34 @@ fn bad_check_scene_fails_before_writing_anything() {
     );
     assert!(!out_dir.exists(), "a failed run wrote its outputs");
 }
+
+#[test]
+fn hemisphere_from_a_scene_takes_its_ground_plane() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = shipped("quarry_01_latlong.hdr");
+    let json = |spec: &str| {
+        let path = dir.path().join(format!("{}.json", spec.replace(':', "_")));
+        let out = probecut()
+            .args([
+                "convert",
+                p.to_str().unwrap(),
+                "--no-check",
+                "-n",
+                "16",
+                "--hemisphere",
+                spec,
+                "--pbrt",
+                "/dev/null",
+            ])
+            .arg("--json")
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        std::fs::read_to_string(&path).unwrap()
+    };
+    // The preset's ground plane is y = 0 facing +y: the same lights as --hemisphere +y.
+    let strip = |s: String| s.lines().filter(|l| !l.contains("\"path\"")).collect::<Vec<_>>().join("\n");
+    assert_eq!(strip(json("scene:sphere-on-plane")), strip(json("+y")));
+    fails_with(&["convert", p.to_str().unwrap(), "--hemisphere", "scene:sphere"], "no single unbounded ground plane");
+}

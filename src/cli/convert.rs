@@ -50,7 +50,8 @@ pub struct ConvertArgs {
     #[arg(long)]
     pub sanitize: bool,
     /// Partition only the hemisphere above this normal (probe frame: +y is up), so that
-    /// all N lights land where a scene on a ground plane can see them. `+y`, `-x`, `0,1,0.2`...
+    /// all N lights land where a scene on a ground plane can see them. `+y`, `-x`, `0,1,0.2`,
+    /// or `scene:FILE|PRESET` for that scene's ground plane.
     #[arg(long, value_name = "AXIS", value_parser = super::parse_axis, allow_hyphen_values = true)]
     pub hemisphere: Option<DVec3>,
     /// Partition the whole sphere (Debevec's regions unchanged), then drop the lights below

@@ -106,9 +106,16 @@ impl From<MethodArg> for probecut::partition::Method {
     }
 }
 
-/// An axis or normal: `+y`, `-x`, `z`, or three numbers `x,y,z` (normalised).
+/// An axis or normal: `+y`, `-x`, `z`, three numbers `x,y,z` (normalised), or
+/// `scene:NAME` for the ground plane's normal of a preset or JSON scene.
 pub fn parse_axis(s: &str) -> Result<glam::DVec3, String> {
     use glam::DVec3;
+    if let Some(spec) = s.strip_prefix("scene:") {
+        let scene = probecut::render::Scene::from_name_or_file(spec).map_err(|e| format!("{e:#}"))?;
+        return scene
+            .ground_normal()
+            .ok_or_else(|| format!("scene {spec} has no single unbounded ground plane to take a horizon from"));
+    }
     let named = match s.trim().to_ascii_lowercase().as_str() {
         "x" | "+x" => Some(DVec3::X),
         "-x" => Some(DVec3::NEG_X),

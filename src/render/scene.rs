@@ -99,6 +99,20 @@ impl Scene {
         }
     }
 
+    /// The normal of the scene's ground: its one unbounded plane, if it has exactly
+    /// one. Light from behind that plane never reaches anything in front of it, so
+    /// `--hemisphere scene:...` partitions only the directions above it.
+    pub fn ground_normal(&self) -> Option<DVec3> {
+        let mut planes = self.objects.iter().filter_map(|o| match o.shape {
+            Shape::Plane { normal, radius: None, .. } => Some(normal.normalize()),
+            _ => None,
+        });
+        match (planes.next(), planes.next()) {
+            (Some(n), None) => Some(n),
+            _ => None,
+        }
+    }
+
     /// Check every field and make plane normals unit length.
     pub fn normalize(&mut self) -> anyhow::Result<()> {
         self.camera.validate().map_err(anyhow::Error::msg)?;
