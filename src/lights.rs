@@ -67,6 +67,15 @@ impl RegionSums {
         self.solid_angle += dw;
     }
 
+    /// Add another part of the same region.
+    pub fn merge(&mut self, other: &RegionSums) {
+        self.power = add_rgb(self.power, other.power);
+        for (m, o) in self.moment.iter_mut().zip(&other.moment) {
+            *m += *o;
+        }
+        self.solid_angle += other.solid_angle;
+    }
+
     pub fn energy(&self) -> f64 {
         luminance(self.power)
     }
@@ -87,24 +96,58 @@ pub fn region_sums(grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums> {
         }
         return latlong_sums_by_rows(probe, regions);
     }
-    regions
-        .par_iter()
-        .map(|r| {
-            let mut sums = RegionSums::default();
-            for cy in r.y0..r.y1 {
-                for cx in r.x0..r.x1 {
-                    grid.for_each_source_pixel(cx, cy, |x, y| {
+    sums_in_image_order(grid, regions)
+}
+
+/// Probe rows per parallel task of [`sums_in_image_order`].
+const IMAGE_BAND_ROWS: usize = 64;
+
+/// [`region_sums`] for any grid: the probe's pixels in image order (memory read
+/// once, in sequence), each added to the region its cell belongs to. Bands of
+/// rows run in parallel into their own sums, folded in band order, so the result
+/// depends on the map and the regions only, not on the thread count.
+fn sums_in_image_order(grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums> {
+    let probe = grid.probe().0;
+    let mut region_of = vec![u32::MAX; grid.width * grid.height];
+    for (i, r) in regions.iter().enumerate() {
+        for y in r.y0..r.y1 {
+            region_of[y * grid.width + r.x0..y * grid.width + r.x1].fill(i as u32);
+        }
+    }
+    let bands: Vec<std::ops::Range<usize>> =
+        (0..probe.height).step_by(IMAGE_BAND_ROWS).map(|y| y..(y + IMAGE_BAND_ROWS).min(probe.height)).collect();
+    // Bands in flight hold a full set of sums each: at most about 8 M of them at once.
+    let group = (8usize << 20).checked_div(regions.len()).unwrap_or(1).clamp(1, 8);
+    let mut total = vec![RegionSums::default(); regions.len()];
+    for chunk in bands.chunks(group) {
+        let partial: Vec<Vec<RegionSums>> = chunk
+            .par_iter()
+            .map(|rows| {
+                let mut sums = vec![RegionSums::default(); regions.len()];
+                for y in rows.clone() {
+                    for x in 0..probe.width {
+                        let Some(c) = grid.source_cell(x, y) else { continue };
+                        let r = region_of[c];
+                        if r == u32::MAX {
+                            continue; // a cell with no energy, in no region
+                        }
                         if let Some((dw, w)) = grid.pixel_geometry(x, y)
                             && grid.domain.contains(w)
                         {
-                            sums.add(probe.pixel(x, y), dw, w);
+                            sums[r as usize].add(probe.pixel(x, y), dw, w);
                         }
-                    });
+                    }
                 }
+                sums
+            })
+            .collect();
+        for band in partial {
+            for (t, s) in total.iter_mut().zip(band) {
+                t.merge(&s);
             }
-            sums
-        })
-        .collect()
+        }
+    }
+    total
 }
 
 /// Rows per parallel task in [`latlong_sums_by_rows`] (the result does not depend

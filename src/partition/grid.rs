@@ -68,9 +68,9 @@ impl Domain {
 enum CellSource {
     /// Lat-long probe: cell (x, y) is pixel (x, y); energies come from the pixels.
     Identity,
-    /// Angular probe: cell energies are stored; the pixels of cell `c` are
-    /// `pixels[start[c]..start[c + 1]]`, each stored as `y * width + x` of the probe.
-    Splat { energy: Vec<f64>, start: Vec<u32>, pixels: Vec<u32> },
+    /// Angular probe: cell energies are stored, and `cells[y * width + x]` is the cell
+    /// probe pixel `(x, y)` landed in (`u32::MAX`: none, outside the circle or domain).
+    Splat { energy: Vec<f64>, cells: Vec<u32> },
 }
 
 /// Cell energies of a probe, their summed-area tables, and the probe's total power.
@@ -229,17 +229,14 @@ impl<'a> EnergyGrid<'a> {
         }
     }
 
-    /// Calls `f(x, y)` for every source pixel of the probe whose light lands in cell `(cx, cy)`.
+    /// The cell (`y * width + x` of the grid) that probe pixel `(x, y)`'s light lands in.
     #[inline]
-    pub fn for_each_source_pixel(&self, cx: usize, cy: usize, mut f: impl FnMut(usize, usize)) {
+    pub fn source_cell(&self, x: usize, y: usize) -> Option<usize> {
         match &self.source {
-            CellSource::Identity => f(cx, cy),
-            CellSource::Splat { start, pixels, .. } => {
-                let c = cy * self.width + cx;
-                let pw = self.probe.width;
-                for &p in &pixels[start[c] as usize..start[c + 1] as usize] {
-                    f(p as usize % pw, p as usize / pw);
-                }
+            CellSource::Identity => Some(y * self.width + x),
+            CellSource::Splat { cells, .. } => {
+                let c = cells[y * self.probe.width + x];
+                (c != u32::MAX).then_some(c as usize)
             }
         }
     }
@@ -558,12 +555,12 @@ impl AngularTrig {
 /// Rows of an angular probe whose geometry is computed at once while splatting.
 const SPLAT_BAND_ROWS: usize = 32;
 
-/// Splat an angular probe onto an N x N/2 lat-long grid, index which pixels went
-/// where, and sum the probe's power.
+/// Splat an angular probe onto an N x N/2 lat-long grid, record which cell each
+/// pixel went to, and sum the probe's power.
 fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> EnergyGrid<'_> {
     let gh = (probe.height / 2).max(1);
     let gw = 2 * gh;
-    // Per pixel: its cell (u32::MAX for none), kept for the counting sort below.
+    // Per pixel: its cell (u32::MAX for none), kept for the region sums.
     // The solid angles are only needed for the sums, so they go through a buffer of
     // one band of rows: each band's trigonometry (the cost) runs in parallel, then
     // its pixels are summed in order. (A (cell, dw) pair per pixel was 16 bytes a
@@ -577,7 +574,6 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
     let mut cells = vec![u32::MAX; pw * probe.height];
     let mut dws = vec![0f64; SPLAT_BAND_ROWS * pw];
     let mut energy = vec![0f64; gw * gh];
-    let mut start = vec![0u32; gw * gh + 1];
     let (mut domain_power, mut outside_power) = ([0.0; 3], [0.0; 3]);
     for (band, band_cells) in cells.chunks_mut(SPLAT_BAND_ROWS * pw).enumerate() {
         let dws = &mut dws[..band_cells.len()];
@@ -604,23 +600,10 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
             let power = [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw];
             if c != u32::MAX {
                 energy[c as usize] += pixel_luminance(*p) * dw;
-                start[c as usize + 1] += 1;
                 domain_power = add_rgb(domain_power, power);
             } else {
                 outside_power = add_rgb(outside_power, power);
             }
-        }
-    }
-    // Counting sort of the pixels by cell (CSR layout).
-    for c in 0..gw * gh {
-        start[c + 1] += start[c];
-    }
-    let mut next = start.clone();
-    let mut pixels = vec![0u32; start[gw * gh] as usize];
-    for (p, &c) in cells.iter().enumerate() {
-        if c != u32::MAX {
-            pixels[next[c as usize] as usize] = p as u32;
-            next[c as usize] += 1;
         }
     }
     EnergyGrid {
@@ -630,7 +613,7 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
         probe,
         geometry,
         angular: trig,
-        source: CellSource::Splat { energy, start, pixels },
+        source: CellSource::Splat { energy, cells },
         sat: Vec::new(),
         carry: Vec::new(),
         occupancy: Occupancy::Full,
