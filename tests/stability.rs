@@ -179,28 +179,32 @@ fn angular_sun_and_clipped_half_sun() {
     assert_eq!(case("half-saturated-sun").scan_values().half_saturated, 2);
 }
 
-/// The same bytes on every run and every thread count.
+/// The same bytes on every run and every thread count, for both layouts and for
+/// a hemisphere partition (each summing path).
 #[test]
 fn output_is_deterministic_across_thread_counts() {
     let dir = tempfile::tempdir().unwrap();
-    let probe = shipped("quarry_01_latlong.hdr");
-    let mut outputs = Vec::new();
-    for threads in ["1", "2", "3"] {
-        let (pbrt, json) = (dir.path().join(format!("{threads}.pbrt")), dir.path().join(format!("{threads}.json")));
-        let out = assert_cmd::Command::cargo_bin("probecut")
-            .unwrap()
-            .env("RAYON_NUM_THREADS", threads)
-            .args(["convert", probe.to_str().unwrap(), "-n", "256", "--no-check", "--pbrt"])
-            .arg(&pbrt)
-            .arg("--json")
-            .arg(&json)
-            .output()
-            .unwrap();
-        assert!(out.status.success());
-        let json_text = std::fs::read_to_string(&json).unwrap().replace(&json.display().to_string(), "");
-        outputs.push((std::fs::read(&pbrt).unwrap(), json_text));
+    for (name, extra) in [
+        ("quarry_01_latlong.hdr", None),
+        ("quarry_01_latlong.hdr", Some("+y")),
+        ("quarry_01_angular_derived.hdr", None),
+    ] {
+        let probe = shipped(name);
+        let mut outputs = Vec::new();
+        for threads in ["1", "2", "3"] {
+            let (pbrt, json) = (dir.path().join(format!("{threads}.pbrt")), dir.path().join(format!("{threads}.json")));
+            let mut cmd = assert_cmd::Command::cargo_bin("probecut").unwrap();
+            cmd.env("RAYON_NUM_THREADS", threads).args(["convert", probe.to_str().unwrap(), "-n", "256", "--no-check"]);
+            if let Some(axis) = extra {
+                cmd.args(["--hemisphere", axis]);
+            }
+            let out = cmd.arg("--pbrt").arg(&pbrt).arg("--json").arg(&json).output().unwrap();
+            assert!(out.status.success());
+            let json_text = std::fs::read_to_string(&json).unwrap().replace(&json.display().to_string(), "");
+            outputs.push((std::fs::read(&pbrt).unwrap(), json_text));
+        }
+        assert!(outputs.windows(2).all(|w| w[0] == w[1]), "{name} {extra:?}: outputs differ between thread counts");
     }
-    assert!(outputs.windows(2).all(|w| w[0] == w[1]), "outputs differ between thread counts");
 }
 
 /// A half-float EXR with a sun clipped at 65504 converts, with a warning.
