@@ -45,5 +45,11 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+// No HTML plots: criterion draws them with plotters' text, which needs a system
+// font backend this project does not enable (the report embeds its own font).
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = bench
+}
 criterion_main!(benches);
