@@ -126,29 +126,8 @@ pub fn irradiance_error(probe: &Probe, lights: &[Light], normals: usize) -> Irra
 pub fn irradiance_error_in(probe: &Probe, lights: &[Light], normals: usize, domain: Domain) -> IrradianceError {
     let t0 = std::time::Instant::now();
     let dirs = fibonacci_sphere(normals);
-    // Structure of arrays in f32 of the pixels that carry light, for the vectorised sum.
-    let geometry = PixelGeometry::new(probe);
-    let (mut e, mut wx, mut wy, mut wz) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for y in 0..probe.height {
-        for x in 0..probe.width {
-            let Some((dw, w)) = geometry.at(x, y) else { continue };
-            if !domain.contains(w) {
-                continue;
-            }
-            let energy = crate::probe::pixel_luminance(probe.pixel(x, y)) * dw;
-            if energy > 0.0 {
-                e.push(energy as f32);
-                wx.push(w.x as f32);
-                wy.push(w.y as f32);
-                wz.push(w.z as f32);
-            }
-        }
-    }
-    // Zero padding to a whole number of lanes adds nothing to any sum.
-    for v in [&mut e, &mut wx, &mut wy, &mut wz] {
-        v.resize(v.len().next_multiple_of(LANES), 0.0);
-    }
-    let map: Vec<f64> = dirs.par_iter().map(|n| clamped_cosine_sum(&e, &wx, &wy, &wz, *n)).collect();
+    let map_irradiance = MapIrradiance::new(probe, domain);
+    let map: Vec<f64> = dirs.par_iter().map(|n| map_irradiance.at(*n)).collect();
     let lit: Vec<f64> =
         dirs.iter().map(|n| lights.iter().map(|l| luminance(l.rgb) * n.dot(l.direction).max(0.0)).sum()).collect();
     let mean = map.iter().sum::<f64>() / normals.max(1) as f64;
@@ -173,6 +152,130 @@ pub fn irradiance_error_in(probe: &Probe, lights: &[Light], normals: usize, doma
 }
 
 const LANES: usize = 8;
+
+/// Pixels per side of a tile of [`MapIrradiance`].
+const TILE: usize = 16;
+
+/// The map's exact irradiance `E(n) = sum_p Y_p dw_p max(0, n . w_p)` on any normal,
+/// fast: the pixels are grouped in image tiles, and a tile whose directions all lie
+/// on one side of `n`'s horizon contributes `n . M` (`M = sum Y dw w`, exact there
+/// because the clamp does nothing) or 0; only tiles the horizon crosses are summed
+/// pixel by pixel. A great circle crosses few tiles, so this is about an order of
+/// magnitude less work than summing every pixel for every normal.
+struct MapIrradiance {
+    /// One entry per row of tiles, each with its own arrays (built in parallel, never copied).
+    rows: Vec<TileRow>,
+}
+
+/// A row of tiles: the tiles, and their pixels as a structure of arrays in f32 for
+/// the vectorised sum, each tile's run zero-padded to whole lanes.
+#[derive(Default)]
+struct TileRow {
+    tiles: Vec<Tile>,
+    e: Vec<f32>,
+    wx: Vec<f32>,
+    wy: Vec<f32>,
+    wz: Vec<f32>,
+}
+
+struct Tile {
+    /// `sum Y dw w` over the tile, and its pixels' range in its row's arrays.
+    moment: DVec3,
+    pixels: std::ops::Range<usize>,
+    /// A cone holding every direction of the tile: axis, and cosine and sine of its half-angle.
+    axis: DVec3,
+    cos_r: f64,
+    sin_r: f64,
+}
+
+impl MapIrradiance {
+    fn new(probe: &Probe, domain: Domain) -> Self {
+        let geometry = PixelGeometry::new(probe);
+        let rows = (0..probe.height)
+            .into_par_iter()
+            .step_by(TILE)
+            .map(|ty| {
+                let rows = ty..(ty + TILE).min(probe.height);
+                // Capacity for every pixel of the band (and padding): no regrowth.
+                let capacity = rows.len() * probe.width + LANES * probe.width.div_ceil(TILE);
+                let mut row = TileRow {
+                    tiles: Vec::new(),
+                    e: Vec::with_capacity(capacity),
+                    wx: Vec::with_capacity(capacity),
+                    wy: Vec::with_capacity(capacity),
+                    wz: Vec::with_capacity(capacity),
+                };
+                let mut members: Vec<(f64, DVec3)> = Vec::with_capacity(TILE * TILE);
+                for tx in (0..probe.width).step_by(TILE) {
+                    members.clear();
+                    for y in rows.clone() {
+                        for x in tx..(tx + TILE).min(probe.width) {
+                            let Some((dw, w)) = geometry.at(x, y) else { continue };
+                            let energy = crate::probe::pixel_luminance(probe.pixel(x, y)) * dw;
+                            if energy > 0.0 && domain.contains(w) {
+                                members.push((energy, w));
+                            }
+                        }
+                    }
+                    row.push_tile(&members);
+                }
+                row
+            })
+            .collect();
+        MapIrradiance { rows }
+    }
+
+    /// `E(n)`.
+    fn at(&self, n: DVec3) -> f64 {
+        // A margin keeps tiles that graze the horizon on the exact per-pixel path.
+        const MARGIN: f64 = 1e-9;
+        let mut total = 0.0;
+        for row in &self.rows {
+            for t in &row.tiles {
+                let cos_a = n.dot(t.axis).clamp(-1.0, 1.0);
+                let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
+                // Every direction within the cone is above the horizon iff cos(a + r) > 0,
+                // below iff cos(a - r) < 0 (a: the angle from n to the axis, r: the cone's).
+                if t.cos_r > 0.0 && cos_a * t.cos_r - sin_a * t.sin_r > MARGIN {
+                    total += n.dot(t.moment);
+                } else if t.cos_r > 0.0 && cos_a * t.cos_r + sin_a * t.sin_r < -MARGIN {
+                    // Entirely below: no light.
+                } else {
+                    let r = t.pixels.clone();
+                    total +=
+                        clamped_cosine_sum(&row.e[r.clone()], &row.wx[r.clone()], &row.wy[r.clone()], &row.wz[r], n);
+                }
+            }
+        }
+        total
+    }
+}
+
+impl TileRow {
+    fn push_tile(&mut self, members: &[(f64, DVec3)]) {
+        if members.is_empty() {
+            return;
+        }
+        let moment: DVec3 = members.iter().map(|&(e, w)| e * w).sum();
+        let sum_w: DVec3 = members.iter().map(|&(_, w)| w).sum();
+        let axis = if sum_w.length() > 0.0 { sum_w.normalize() } else { members[0].1 };
+        let cos_r = members.iter().map(|&(_, w)| axis.dot(w)).fold(1.0f64, f64::min).clamp(-1.0, 1.0);
+        let start = self.e.len();
+        for &(e, w) in members {
+            self.e.push(e as f32);
+            self.wx.push(w.x as f32);
+            self.wy.push(w.y as f32);
+            self.wz.push(w.z as f32);
+        }
+        // Zero padding to a whole number of lanes adds nothing to any sum.
+        let end = self.e.len().next_multiple_of(LANES);
+        for v in [&mut self.e, &mut self.wx, &mut self.wy, &mut self.wz] {
+            v.resize(end, 0.0);
+        }
+        let sin_r = (1.0 - cos_r * cos_r).max(0.0).sqrt();
+        self.tiles.push(Tile { moment, pixels: start..end, axis, cos_r, sin_r });
+    }
+}
 
 /// `sum_i e_i max(0, n . w_i)`, written with 8 independent f32 lanes so that the
 /// compiler vectorises it (a single running float sum cannot be reordered), each
@@ -385,4 +488,39 @@ pub fn composite(report: &CheckReport, exposure: Option<f64>) -> Picture {
     pic.blit(&report.lights.image.to_picture(exposure).upscale(zoom), w + gap, 0);
     pic.blit(&map, 2 * (w + gap), 0);
     pic
+}
+
+#[cfg(test)]
+mod irradiance_tests {
+    use super::*;
+
+    /// The tiled irradiance equals the plain per-pixel sum (f64) on every normal,
+    /// for both layouts and a hemisphere domain.
+    #[test]
+    fn tiled_map_irradiance_is_the_per_pixel_sum() {
+        use crate::synthetic::sky_with_suns;
+        for probe in [
+            sky_with_suns(crate::probe::Layout::LatLong, 200, 100, 0.3, &[(120, 30, 500.0), (10, 90, 50.0)]),
+            sky_with_suns(crate::probe::Layout::Angular, 120, 120, 0.3, &[(70, 40, 500.0)]),
+        ] {
+            for domain in [Domain::Sphere, Domain::Hemisphere(DVec3::new(0.2, 1.0, 0.1).normalize())] {
+                let tiled = MapIrradiance::new(&probe, domain);
+                let geometry = PixelGeometry::new(&probe);
+                for n in fibonacci_sphere(97) {
+                    let mut exact = 0.0;
+                    for y in 0..probe.height {
+                        for x in 0..probe.width {
+                            if let Some((dw, w)) = geometry.at(x, y)
+                                && domain.contains(w)
+                            {
+                                exact += crate::probe::pixel_luminance(probe.pixel(x, y)) * dw * n.dot(w).max(0.0);
+                            }
+                        }
+                    }
+                    let got = tiled.at(n);
+                    assert!((got - exact).abs() <= 1e-5 * exact.max(1e-9), "{n:?}: {got} vs {exact}");
+                }
+            }
+        }
+    }
 }
