@@ -24,6 +24,16 @@ pub enum Intensity {
     Moment,
 }
 
+impl Intensity {
+    /// The name used on the command line and in outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Intensity::Sum => "sum",
+            Intensity::Moment => "moment",
+        }
+    }
+}
+
 /// One directional light, in the probe frame.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Light {

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     cli::install_panic_hook();
+    cli::interrupts::install();
     match cli::run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

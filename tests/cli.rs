@@ -195,7 +195,7 @@ fn one_pixel_probe_reports_its_shortfall() {
         .unwrap();
     assert!(out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("1 lights (asked 64)") && err.contains("only 1 non-zero cell"), "{err}");
+    assert!(err.contains("1 light (asked 64)") && err.contains("only 1 non-zero cell"), "{err}");
 }
 
 /// Writing to a device must write to it, not rename a file over it.
@@ -282,4 +282,77 @@ fn hemisphere_from_a_scene_takes_its_ground_plane() {
     let strip = |s: String| s.lines().filter(|l| !l.contains("\"path\"")).collect::<Vec<_>>().join("\n");
     assert_eq!(strip(json("scene:sphere-on-plane")), strip(json("+y")));
     fails_with(&["convert", p.to_str().unwrap(), "--hemisphere", "scene:sphere"], "no single unbounded ground plane");
+}
+
+/// All outputs or none: a JSON path that cannot be written leaves no pbrt snippet.
+#[test]
+fn a_failed_output_writes_none_of_the_others() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = shipped("quarry_01_latlong.hdr");
+    let pbrt = dir.path().join("x.pbrt");
+    fails_with(
+        &[
+            "convert",
+            p.to_str().unwrap(),
+            "--no-check",
+            "--pbrt",
+            pbrt.to_str().unwrap(),
+            "--json",
+            dir.path().to_str().unwrap(),
+        ],
+        "it is a directory",
+    );
+    assert!(!pbrt.exists());
+    let out_dir = dir.path().join("fresh");
+    fails_with(
+        &[
+            "convert",
+            p.to_str().unwrap(),
+            "--no-check",
+            "--out-dir",
+            out_dir.to_str().unwrap(),
+            "--overlay",
+            "/nonexistent/o.png",
+        ],
+        "cannot write /nonexistent/o.png",
+    );
+    assert!(!out_dir.exists(), "no outputs, no empty output directory");
+    no_temp_files(dir.path());
+    fails_with(&["convert", p.to_str().unwrap(), "--pbrt", "-", "--json", "-"], "standard output");
+}
+
+/// Options that change the lights change the default names, and are written down.
+#[test]
+fn settings_name_and_describe_the_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = shipped("quarry_01_latlong.hdr");
+    let out = probecut()
+        .args([
+            "convert",
+            p.to_str().unwrap(),
+            "--no-check",
+            "-n",
+            "64",
+            "--method",
+            "variance",
+            "--min-energy",
+            "0.01",
+        ])
+        .args(["--fold", "--frame", "mitsuba", "--out-dir"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("folded into their nearest kept light"));
+    let stem = dir.path().join("quarry_01_latlong-64-variance-folded");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(stem.with_extension("json")).unwrap()).unwrap();
+    assert_eq!(json["settings"]["method"], "variance");
+    assert_eq!(json["settings"]["min_energy"], 0.01);
+    assert_eq!(json["settings"]["fold"], true);
+    assert_eq!(json["frame"], "mitsuba");
+    // The pbrt snippet stays in pbrt's frame whatever --frame says.
+    let pbrt = std::fs::read_to_string(stem.with_extension("pbrt")).unwrap();
+    assert!(pbrt.contains("# frame: pbrt") && pbrt.contains("# settings: --method variance"));
+    assert!(!pbrt.contains("Sum"));
 }

@@ -1,6 +1,8 @@
 //! Debug overlays, checked on the PNGs read back: size, a line on every region
 //! edge, a marker on every light's pixel, nothing drawn outside an angular circle.
 
+mod common;
+
 use assert_cmd::Command;
 use image::{Rgb, RgbImage};
 use probecut::lights::{self, Conversion, Intensity};
@@ -282,11 +284,8 @@ fn overlay_flags_set_width_and_exposure() {
 
 #[test]
 fn real_beach_probe_keeps_its_copyright_text_outside_the_circle() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/probes/beach_angular.hdr");
-    if !path.exists() {
-        eprintln!("skipped: {} is absent", path.display());
-        return;
-    }
+    let Some(dir) = common::shared_probes() else { return };
+    let path = dir.join("beach_angular.hdr");
     let (probe, _) = read_probe(&path, LayoutChoice::Auto).unwrap();
     let (grid, conversion) = convert(&probe, 64);
     let o = overlay::render_overlay(&probe, &grid, &conversion, &OverlayOptions::default());

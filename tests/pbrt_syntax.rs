@@ -156,6 +156,7 @@ fn snippets_parse_as_pbrt_v3_and_v4() {
         conversion: &c,
         frame: Frame::Pbrt,
         intensity: Intensity::Sum,
+        settings: Default::default(),
         notes: vec!["a note\nwith a newline".into()],
     };
     for (version, v) in [(PbrtVersion::V3, 3), (PbrtVersion::V4, 4)] {

@@ -3,6 +3,8 @@
 //! the reference cache and the command line. Images are tiny so that the suite
 //! runs in seconds, in debug builds too.
 
+mod common;
+
 use glam::DVec3;
 use probecut::lights::{self, Intensity, Light};
 use probecut::partition::{Domain, EnergyGrid};
@@ -189,11 +191,7 @@ fn downsample(p: &Probe, k: usize) -> Probe {
 }
 
 fn shared_probe(name: &str) -> Option<Probe> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/probes").join(name);
-    if !path.exists() {
-        eprintln!("skipping: {} is absent", path.display());
-        return None;
-    }
+    let path = common::shared_probes()?.join(name);
     Some(read_probe(&path, LayoutChoice::Auto).unwrap().0)
 }
 

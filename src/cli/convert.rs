@@ -2,10 +2,11 @@
 
 use super::load::{Loaded, lit_grid, load};
 use super::{FrameArg, IntensityArg, LayoutArg};
-use anyhow::Context;
+use anyhow::{Context, bail};
 use glam::DVec3;
 use probecut::cull;
-use probecut::emit::{self, Document, GridInfo, SourceInfo};
+use probecut::emit::{self, Document, GridInfo, Settings, SourceInfo};
+use probecut::lights::Intensity;
 use probecut::lights::{self, Conversion};
 use probecut::partition::{Domain, EnergyGrid};
 use probecut::probe::read::Decoded;
@@ -71,10 +72,19 @@ pub struct ConvertArgs {
 }
 
 pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
+    if args.pbrt.as_deref() == Some(Path::new("-")) && args.json.as_deref() == Some(Path::new("-")) {
+        bail!("--pbrt - and --json - would mix two formats on standard output: send one of them to a file");
+    }
     // A bad --check-scene must fail before anything is written.
     let check = super::check::plan(&args.check)?;
     let t0 = Instant::now();
     let Loaded { probe, decoded, mut notes } = load(&args.probe, args.layout, args.sanitize)?;
+    if probe.layout == probecut::probe::Layout::LatLong && probe.width != 2 * probe.height {
+        notes.push(format!(
+            "a {}x{} image read as lat-long: not 2:1, so its pixels are not square on the sphere",
+            probe.width, probe.height
+        ));
+    }
     let t_decode = t0.elapsed();
 
     let t1 = Instant::now();
@@ -85,7 +95,15 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
         cull::cull_below(&mut conversion, normal);
     }
     if let Some(fraction) = args.min_energy {
+        let before = conversion.lights.len();
         cull::drop_dim(&mut conversion, fraction, args.fold);
+        let folded = before - conversion.lights.len();
+        if args.fold && folded > 0 {
+            notes.push(format!(
+                "--min-energy {fraction} --fold: {folded} light{} below that share folded into their nearest kept light",
+                plural(folded)
+            ));
+        }
     }
     let t_cut = t1.elapsed();
     if let Some(s) = conversion.partition.shortfall {
@@ -100,14 +118,15 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
         });
     }
     let doc = document(&args, &probe, &decoded, &grid, &conversion, notes);
-    let mut written = write_outputs(&args, &doc)?;
-    written.extend(super::overlay::write_if_asked(&args.overlay, &probe, &grid, &conversion)?);
+    let overlay = super::overlay::stage_if_asked(&args.overlay, &probe, &grid, &conversion)?;
+    let written = write_outputs(&args, &doc, overlay)?;
 
     let ratio = conversion.energy_ratio();
     eprintln!(
-        "{}: {} lights (asked {}), energy lights/probe {:.9}, {:.1} ms (decode {:.1} ms, cut {:.1} ms) -> {}",
+        "{}: {} light{} (asked {}), energy lights/probe {:.9}, {:.1} ms (decode {:.1} ms, cut {:.1} ms) -> {}",
         args.probe.display(),
         conversion.lights.len(),
+        plural(conversion.lights.len()),
         args.n,
         ratio,
         t0.elapsed().as_secs_f64() * 1e3,
@@ -156,17 +175,32 @@ fn document<'a>(
         conversion,
         frame: args.frame.into(),
         intensity: args.intensity.into(),
+        settings: Settings {
+            method: probecut::partition::Method::from(args.method).name(),
+            intensity: Intensity::from(args.intensity).name(),
+            hemisphere: args.hemisphere.map(|v| v.to_array()),
+            cull_below: args.cull_below.map(|v| v.to_array()),
+            min_energy: args.min_energy,
+            fold: args.fold,
+            pbrt_transform: args.pbrt_transform.clone(),
+        },
         notes,
     }
 }
 
-/// Write the pbrt snippet and the JSON list; returns the paths written.
-fn write_outputs(args: &ConvertArgs, doc: &Document) -> anyhow::Result<Vec<String>> {
+/// Write the pbrt snippet, the JSON list and the overlay (if any), all or nothing:
+/// each is staged in full first and only then put in place. Returns the paths.
+fn write_outputs(
+    args: &ConvertArgs,
+    doc: &Document,
+    overlay: Option<(emit::Staged, String)>,
+) -> anyhow::Result<Vec<String>> {
     let stem = output_stem(args);
     let default_path = |ext: &str| args.out_dir.join(format!("{stem}.{ext}"));
     let pbrt_path = args.pbrt.clone().unwrap_or_else(|| default_path("pbrt"));
     let json_path = args.json.clone().unwrap_or_else(|| default_path("json"));
-    if args.pbrt.is_none() || args.json.is_none() {
+    let created_out_dir = (args.pbrt.is_none() || args.json.is_none()) && !args.out_dir.exists();
+    if created_out_dir {
         std::fs::create_dir_all(&args.out_dir)
             .with_context(|| format!("cannot create output directory {}", args.out_dir.display()))?;
     }
@@ -174,18 +208,56 @@ fn write_outputs(args: &ConvertArgs, doc: &Document) -> anyhow::Result<Vec<Strin
         version: if args.pbrt_version == 3 { emit::pbrt::PbrtVersion::V3 } else { emit::pbrt::PbrtVersion::V4 },
         transform: args.pbrt_transform.clone(),
     };
+    let staged: anyhow::Result<Vec<(emit::Staged, String)>> =
+        [(&pbrt_path, &pbrt as &dyn emit::Emitter), (&json_path, &emit::json::Json)]
+            .into_iter()
+            .map(|(path, emitter)| {
+                let s = emit::stage_document(emitter, doc, path)
+                    .with_context(|| format!("cannot write {}", shown(path)))?;
+                Ok((s, shown(path)))
+            })
+            .collect();
+    let staged = match staged {
+        Ok(mut s) => {
+            s.extend(overlay);
+            s
+        }
+        Err(e) => {
+            if created_out_dir {
+                let _ = std::fs::remove_dir(&args.out_dir); // only if still empty
+            }
+            return Err(e);
+        }
+    };
     let mut written = Vec::new();
-    for (path, emitter) in [(&pbrt_path, &pbrt as &dyn emit::Emitter), (&json_path, &emit::json::Json)] {
-        emit::emit_to(emitter, doc, path).with_context(|| format!("cannot write {}", shown(path)))?;
-        written.push(shown(path));
+    for (s, name) in staged {
+        s.commit().with_context(|| format!("cannot write {name}"))?;
+        written.push(name);
     }
     Ok(written)
 }
 
-/// `<probe stem>-<n>`: the name of every output not named explicitly.
+/// `<probe stem>-<n>[-options]`: the name of every output not named explicitly;
+/// options that change the lights add a suffix, so runs do not overwrite each other.
 fn output_stem(args: &ConvertArgs) -> String {
     let probe = args.probe.file_stem().map_or_else(|| "probe".into(), |s| s.to_string_lossy().into_owned());
-    format!("{probe}-{}", args.n)
+    let mut stem = format!("{probe}-{}", args.n);
+    if let super::MethodArg::Variance = args.method {
+        stem.push_str("-variance");
+    }
+    if let super::IntensityArg::Moment = args.intensity {
+        stem.push_str("-moment");
+    }
+    if args.hemisphere.is_some() {
+        stem.push_str("-hemisphere");
+    }
+    if args.cull_below.is_some() {
+        stem.push_str("-culled");
+    }
+    if args.min_energy.is_some() {
+        stem.push_str(if args.fold { "-folded" } else { "-min-energy" });
+    }
+    stem
 }
 
 fn plural(k: usize) -> &'static str {

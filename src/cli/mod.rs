@@ -160,6 +160,39 @@ pub fn run() -> anyhow::Result<()> {
     }
 }
 
+/// Ctrl-C for every subcommand: remove the temporary files being written (an
+/// interrupt skips destructors) and exit with 130. A command that can stop cleanly
+/// by itself (`report`) asks to [`interrupts::cooperate`] instead: the first Ctrl-C
+/// only raises its flag, a second one exits.
+pub mod interrupts {
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+    static COOPERATIVE: AtomicBool = AtomicBool::new(false);
+
+    pub fn install() {
+        // Failing to install (no signal support) leaves the default behaviour.
+        let _ = ctrlc::set_handler(|| {
+            let again = INTERRUPTED.swap(true, Ordering::SeqCst);
+            if COOPERATIVE.load(Ordering::SeqCst) && !again {
+                eprintln!(
+                    "interrupted: stopping after the current render (Ctrl-C again to stop now); nothing is written"
+                );
+                return;
+            }
+            probecut::emit::remove_temporary_files();
+            eprintln!("probecut: interrupted");
+            std::process::exit(130);
+        });
+    }
+
+    /// The flag a cooperative command polls.
+    pub fn cooperate() -> &'static AtomicBool {
+        COOPERATIVE.store(true, Ordering::SeqCst);
+        &INTERRUPTED
+    }
+}
+
 /// A panic is a bug; report it in one line rather than a backtrace.
 pub fn install_panic_hook() {
     std::panic::set_hook(Box::new(|info| {

@@ -82,16 +82,20 @@ impl StyleArgs {
     }
 }
 
-/// For `convert`: write the overlay if `--overlay` was given; returns the path written.
-pub fn write_if_asked(
+/// For `convert`: the overlay, staged (not yet in place), if `--overlay` was given.
+pub fn stage_if_asked(
     args: &OverlayArgs,
     probe: &Probe,
     grid: &EnergyGrid,
     conversion: &Conversion,
-) -> anyhow::Result<Option<String>> {
+) -> anyhow::Result<Option<(probecut::emit::Staged, String)>> {
     let Some(path) = &args.overlay else { return Ok(None) };
-    write(path, &args.style, probe, grid, conversion)?;
-    Ok(Some(path.display().to_string()))
+    if path.as_os_str() == "-" {
+        bail!("the overlay is a PNG file: give it a path, not `-`");
+    }
+    let drawn = overlay::render_overlay(probe, grid, conversion, &args.style.options());
+    let staged = overlay::stage_png(path, &drawn.image).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(Some((staged, path.display().to_string())))
 }
 
 fn write(

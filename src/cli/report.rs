@@ -10,8 +10,6 @@ use probecut::render::{Progress, Scene};
 use probecut::report::export::{self, Csv, Exporter, Json, Markdown, Table};
 use probecut::report::{self, SweepConfig, plot};
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 #[derive(clap::Args, Debug)]
 pub struct ReportArgs {
@@ -64,21 +62,8 @@ fn stem_of(path: &std::path::Path) -> String {
 
 pub fn run(args: ReportArgs) -> anyhow::Result<()> {
     // Ctrl-C stops the sweep between renders and nothing is written; a second one
-    // stops at once (every output is written through a temporary file and renamed,
-    // so even then no output is ever half-written).
-    let cancel = Arc::new(AtomicBool::new(false));
-    {
-        let cancel = cancel.clone();
-        ctrlc::set_handler(move || {
-            if cancel.swap(true, Ordering::SeqCst) {
-                std::process::exit(130);
-            }
-            eprintln!(
-                "\ninterrupted: stopping after the current render (Ctrl-C again to stop now); nothing is written"
-            );
-        })
-        .context("cannot install the Ctrl-C handler")?;
-    }
+    // stops at once (temporary files are removed then too: see cli::interrupts).
+    let cancel = super::interrupts::cooperate();
 
     let Loaded { probe, notes, .. } = load(&args.probe, args.layout, args.sanitize)?;
     for note in &notes {
@@ -121,7 +106,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
         &config,
         default_cache_dir().as_deref(),
         &progress,
-        &cancel,
+        cancel,
     );
     progress.finish();
     let Ok(report) = sweep else { bail!("interrupted: no report written") };

@@ -6,6 +6,7 @@
 //! the parameters `point from`/`point to`; pbrt-v4 requires `point3`.
 
 use super::{Document, Emitter, format_number};
+use crate::frame::Frame;
 use crate::probe::luminance;
 use std::io::{self, Write};
 
@@ -45,13 +46,15 @@ impl Emitter for Pbrt {
         )?;
         writeln!(
             out,
-            "# {}: {} regions asked, {} lights made; intensity {:?}",
+            "# {}: {} regions asked, {} lights made; intensity {}",
             c.partition.method.name(),
             c.partition.requested,
             c.lights.len(),
-            doc.intensity
+            doc.intensity.name()
         )?;
-        writeln!(out, "# frame: {}", doc.frame.description())?;
+        writeln!(out, "# settings: {}", doc.settings.as_flags())?;
+        // pbrt reads pbrt's axes whatever --frame says (that option is for the JSON).
+        writeln!(out, "# frame: {}", Frame::Pbrt.description())?;
         writeln!(
             out,
             "# energy (sum L dw, RGB): probe [{} {} {}], lights [{} {} {}]; luminance ratio {:.9}",
@@ -80,7 +83,7 @@ impl Emitter for Pbrt {
             }
         }
         for l in &c.lights {
-            let d = doc.frame.from_probe(l.direction);
+            let d = Frame::Pbrt.from_probe(l.direction);
             writeln!(
                 out,
                 "  LightSource \"distant\" \"{point} from\" [{} {} {}] \"{point} to\" [0 0 0] \"rgb L\" [{} {} {}]",

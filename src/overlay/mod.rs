@@ -17,7 +17,6 @@ pub mod draw;
 pub mod resample;
 pub mod tonemap;
 
-use crate::emit::write_atomic;
 use crate::lights::{Conversion, Light};
 use crate::partition::{CellBox, EnergyGrid};
 use crate::probe::{Layout, Probe};
@@ -257,11 +256,16 @@ pub fn write_overlay(
     Ok(overlay)
 }
 
-/// Write an 8-bit RGB image as PNG through [`write_atomic`].
+/// Write an 8-bit RGB image as PNG, atomically.
 pub fn write_png(path: &Path, image: &RgbImage) -> io::Result<()> {
+    stage_png(path, image)?.commit()
+}
+
+/// Stage an 8-bit RGB image as PNG for `path` (see [`crate::emit::stage`]).
+pub fn stage_png(path: &Path, image: &RgbImage) -> io::Result<crate::emit::Staged> {
     use image::ImageEncoder;
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-    write_atomic(path, |out| {
+    crate::emit::stage(path, |out| {
         PngEncoder::new_with_quality(out, CompressionType::Default, FilterType::Adaptive)
             .write_image(image.as_raw(), image.width(), image.height(), image::ExtendedColorType::Rgb8)
             .map_err(io::Error::other)

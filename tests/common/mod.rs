@@ -8,13 +8,20 @@ use probecut::partition::{Domain, EnergyGrid};
 use probecut::probe::{Layout, Probe};
 use std::path::PathBuf;
 
-/// `../shared/probes` beside the checkout (CI lays shared/ there), if present.
+/// The real probes: `$PROBECUT_SHARED_PROBES`, else `../shared/probes` beside the
+/// checkout (CI lays shared/ there). Absent, the tests that need them pass without
+/// running, unless `PROBECUT_REQUIRE_SHARED` is set (as `.ci/run` does when the
+/// folder should be there), which makes their absence a failure.
 pub fn shared_probes() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/probes");
+    let dir = std::env::var_os("PROBECUT_SHARED_PROBES")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/probes"));
     if dir.join("MANIFEST.md").exists() {
         Some(dir)
+    } else if std::env::var_os("PROBECUT_REQUIRE_SHARED").is_some() {
+        panic!("PROBECUT_REQUIRE_SHARED is set but {} holds no probes", dir.display());
     } else {
-        eprintln!("skipping: ../shared/probes is not beside the checkout");
+        eprintln!("skipping: {} is absent", dir.display());
         None
     }
 }

@@ -62,7 +62,7 @@ pub enum ReadError {
         "{path}: the image is {width}x{height}, which fits no layout; pass --layout latlong or --layout angular{hint}"
     )]
     LayoutUnknown { path: String, width: usize, height: usize, hint: &'static str },
-    #[error("{path}: a {layout} map must be {shape}, but the image is {width}x{height}")]
+    #[error("{path}: an {layout} map must be {shape}, but the image is {width}x{height}")]
     LayoutMismatch { path: String, layout: &'static str, shape: &'static str, width: usize, height: usize },
 }
 
