@@ -32,8 +32,9 @@ pub struct ReportArgs {
           value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub spp: Vec<u32>,
     /// Samples per pixel of the reference (cached on disk; at least 4x the largest --spp).
-    #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u32).range(2..=10_000_000))]
-    pub reference_spp: u32,
+    /// Default: 16x the largest --spp, between 1024 and 4096.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(2..=10_000_000))]
+    pub reference_spp: Option<u32>,
     /// Intensity rules of the lights to sweep.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "sum,moment")]
     pub intensity: Vec<IntensityArg>,
@@ -88,7 +89,9 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
         spp: sorted(&args.spp),
         methods: dedup(args.method.iter().map(|&m| m.into())),
         intensities: dedup(args.intensity.iter().map(|&i| i.into())),
-        reference_spp: args.reference_spp,
+        reference_spp: args
+            .reference_spp
+            .unwrap_or_else(|| args.spp.iter().max().map_or(1024, |&m| m.saturating_mul(16).clamp(1024, 4096))),
         reference_seed: SEED,
         seed: args.seed,
         repeats: args.repeats as usize,
