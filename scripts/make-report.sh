@@ -112,7 +112,7 @@ INTRO
 
 \`\`\`
 probecut report PROBE [--scene NAME|FILE] [--width W] [--height H]
-                [--counts 1,2,4,...,1024] [--spp 1,2,...,256] [--reference-spp 4096]
+                [--counts 1,2,4,...,1024] [--spp 1,2,...,256] [--reference-spp N (default 16x the largest --spp, 1024-4096)]
                 [--intensity sum,moment] [--method median-cut,variance] [--repeats 3]
                 [--seed 1] [--out-dir DIR]
 \`\`\`
