@@ -63,7 +63,7 @@ impl Point {
     /// The curve this point belongs to, e.g. `lights median-cut sum` or `probe`.
     pub fn curve(&self) -> String {
         match (self.estimator, self.method, self.intensity) {
-            (EstimatorKind::Lights, Some(m), Some(i)) => format!("lights {} {}", m.name(), intensity_name(i)),
+            (EstimatorKind::Lights, Some(m), Some(i)) => format!("lights {} {}", m.name(), i.name()),
             (EstimatorKind::Lights, ..) => "lights".into(),
             (EstimatorKind::Probe, ..) => "probe".into(),
         }
@@ -72,13 +72,6 @@ impl Point {
     /// The sweep parameter: light count (asked) or samples per pixel.
     pub fn parameter(&self) -> u64 {
         self.lights_asked.map(|n| n as u64).or(self.spp.map(u64::from)).unwrap_or(0)
-    }
-}
-
-pub fn intensity_name(i: Intensity) -> &'static str {
-    match i {
-        Intensity::Sum => "sum",
-        Intensity::Moment => "moment",
     }
 }
 

@@ -119,7 +119,7 @@ pub fn run_sweep(
         for &intensity in &config.intensities {
             for &n in &config.counts {
                 check_cancel()?;
-                progress.message(&format!("lights {} {} n={n}", method.name(), super::intensity_name(intensity)));
+                progress.message(&format!("lights {} {} n={n}", method.name(), intensity.name()));
                 let (conversion, convert_seconds, _) =
                     timed(repeats, cheap, || lights::convert_with(&grid, n, intensity, method));
                 let estimator = LightsEstimator { lights: &conversion.lights };

@@ -2,7 +2,7 @@
 //! settings repeated on every row so that files from many runs can be concatenated.
 
 use super::Exporter;
-use crate::report::{Report, intensity_name};
+use crate::report::Report;
 use std::io::{self, Write};
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -57,7 +57,7 @@ impl Exporter for Csv {
                 p.curve(),
                 estimator.to_string(),
                 opt(p.method.map(|m| m.name().to_string())),
-                opt(p.intensity.map(|i| intensity_name(i).to_string())),
+                opt(p.intensity.map(|i| i.name().to_string())),
                 opt(p.lights_asked.map(|n| n.to_string())),
                 opt(p.lights.map(|n| n.to_string())),
                 opt(p.spp.map(|n| n.to_string())),
