@@ -239,20 +239,25 @@ mod tests {
         DVec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos())
     }
 
+    /// Midpoint quadrature of `f` over the upper hemisphere (`nt` polar by `np` azimuthal cells).
+    fn hemisphere_integral(nt: usize, np: usize, f: impl Fn(DVec3) -> f64) -> f64 {
+        let (dt, dp) = (PI / 2.0 / nt as f64, 2.0 * PI / np as f64);
+        let mut sum = 0.0;
+        for i in 0..nt {
+            let t = (i as f64 + 0.5) * dt;
+            for j in 0..np {
+                sum += f(spherical(t, (j as f64 + 0.5) * dp)) * t.sin() * dt * dp;
+            }
+        }
+        sum
+    }
+
     #[test]
     fn ggx_d_integrates_to_one_over_projected_area() {
         // int D(wm) cos(theta_m) dwm = 1 (pbrt-v4 eq. 9.13), by midpoint quadrature.
         for alpha in [0.05, 0.3, 1.0] {
             let d = TrowbridgeReitz { alpha };
-            let (nt, np) = (4000, 8);
-            let mut sum = 0.0;
-            for i in 0..nt {
-                let t = (i as f64 + 0.5) / nt as f64 * PI / 2.0;
-                for j in 0..np {
-                    let p = (j as f64 + 0.5) / np as f64 * 2.0 * PI;
-                    sum += d.d(spherical(t, p)) * t.cos() * t.sin() * (PI / 2.0 / nt as f64) * (2.0 * PI / np as f64);
-                }
-            }
+            let sum = hemisphere_integral(4000, 8, |w| d.d(w) * w.z);
             assert!((sum - 1.0).abs() < 2e-3, "alpha {alpha}: {sum}");
         }
     }
@@ -288,15 +293,7 @@ mod tests {
         // visible normals that reflect wo below the horizon (sample_f returns None).
         let m = Material::Glossy { alpha: 0.4, f0: [0.9; 3], fresnel: FresnelKind::Schlick };
         let wo = spherical(0.8, 0.0);
-        let (nt, np) = (400, 400);
-        let mut integral = 0.0;
-        for i in 0..nt {
-            let t = (i as f64 + 0.5) / nt as f64 * PI / 2.0;
-            for j in 0..np {
-                let p = (j as f64 + 0.5) / np as f64 * 2.0 * PI;
-                integral += m.pdf(wo, spherical(t, p)) * t.sin() * (PI / 2.0 / nt as f64) * (2.0 * PI / np as f64);
-            }
-        }
+        let integral = hemisphere_integral(400, 400, |w| m.pdf(wo, w));
         let mut rng = Pcg32::new(9, 9);
         let n = 100_000;
         let above = (0..n).filter(|_| m.sample_f(wo, rng.uniform2()).is_some()).count() as f64 / n as f64;

@@ -124,22 +124,13 @@ pub fn run_sweep(
                     timed(repeats, cheap, || lights::convert_with(&grid, n, intensity, method));
                 let estimator = LightsEstimator { lights: &conversion.lights };
                 let (test, render_seconds, runs) = timed(repeats, cheap, || render(scene, probe, &estimator, &hidden));
-                let e = error_of(&test);
-                let setup_seconds = grid_seconds + convert_seconds;
+                let timing = Timing { setup_seconds: grid_seconds + convert_seconds, render_seconds, runs };
                 points.push(Point {
-                    estimator: EstimatorKind::Lights,
                     method: Some(method),
                     intensity: Some(intensity),
                     lights_asked: Some(n),
                     lights: Some(conversion.lights.len()),
-                    spp: None,
-                    rel_rmse: e.rel_rmse,
-                    max_rel: e.max_rel,
-                    setup_seconds,
-                    render_seconds,
-                    seconds: setup_seconds + render_seconds,
-                    runs,
-                    shadow_rays: test.shadow_rays,
+                    ..measured(EstimatorKind::Lights, &error_of(&test), &test, timing)
                 });
                 progress.inc(1);
             }
@@ -151,22 +142,8 @@ pub fn run_sweep(
         let (environment, setup_seconds, _) = timed(repeats, cheap, || EnvironmentLight::new(probe));
         let estimator = ProbeEstimator { environment, spp, seed: config.seed };
         let (test, render_seconds, runs) = timed(repeats, cheap, || render(scene, probe, &estimator, &hidden));
-        let e = error_of(&test);
-        points.push(Point {
-            estimator: EstimatorKind::Probe,
-            method: None,
-            intensity: None,
-            lights_asked: None,
-            lights: None,
-            spp: Some(spp),
-            rel_rmse: e.rel_rmse,
-            max_rel: e.max_rel,
-            setup_seconds,
-            render_seconds,
-            seconds: setup_seconds + render_seconds,
-            runs,
-            shadow_rays: test.shadow_rays,
-        });
+        let timing = Timing { setup_seconds, render_seconds, runs };
+        points.push(Point { spp: Some(spp), ..measured(EstimatorKind::Probe, &error_of(&test), &test, timing) });
         progress.inc(1);
     }
     if config.spp.iter().any(|&s| s.saturating_mul(4) > config.reference_spp) {
@@ -197,4 +174,30 @@ pub fn run_sweep(
     };
     report.crossovers = super::crossover::crossovers(&report);
     Ok(report)
+}
+
+/// What a point cost.
+struct Timing {
+    setup_seconds: f64,
+    render_seconds: f64,
+    runs: usize,
+}
+
+/// A point's measurements, with no settings yet (the caller fills those in).
+fn measured(estimator: EstimatorKind, e: &check::ImageError, test: &Render, t: Timing) -> Point {
+    Point {
+        estimator,
+        method: None,
+        intensity: None,
+        lights_asked: None,
+        lights: None,
+        spp: None,
+        rel_rmse: e.rel_rmse,
+        max_rel: e.max_rel,
+        setup_seconds: t.setup_seconds,
+        render_seconds: t.render_seconds,
+        seconds: t.setup_seconds + t.render_seconds,
+        runs: t.runs,
+        shadow_rays: test.shadow_rays,
+    }
 }
