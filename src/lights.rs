@@ -117,7 +117,7 @@ const IMAGE_BAND_ROWS: usize = 64;
 /// rows run in parallel into their own sums, folded in band order, so the result
 /// depends on the map and the regions only, not on the thread count.
 fn sums_in_image_order(grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums> {
-    let probe = grid.probe().0;
+    let (probe, geometry) = grid.probe();
     let mut region_of = vec![u32::MAX; grid.width * grid.height];
     for (i, r) in regions.iter().enumerate() {
         for y in r.y0..r.y1 {
@@ -141,7 +141,7 @@ fn sums_in_image_order(grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums
                         if r == u32::MAX {
                             continue; // a cell with no energy, in no region
                         }
-                        if let Some((dw, w)) = grid.pixel_geometry(x, y)
+                        if let Some((dw, w)) = geometry.at(x, y)
                             && grid.domain.contains(w)
                         {
                             sums[r as usize].add(probe.pixel(x, y), dw, w);

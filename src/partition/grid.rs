@@ -81,8 +81,6 @@ pub struct EnergyGrid<'a> {
     pub domain: Domain,
     probe: &'a Probe,
     geometry: PixelGeometry,
-    /// For an angular probe, its per-pixel trigonometry tabulated by symmetry.
-    angular: Option<AngularTrig>,
     source: CellSource,
     /// Band-local summed-area table: for `y` in band `k = (y - 1) / BAND_ROWS`,
     /// `sat[y * (w+1) + x]` = energy of cells `[0, x) x [k * BAND_ROWS, y)`, in f64.
@@ -111,7 +109,6 @@ impl<'a> EnergyGrid<'a> {
                     domain,
                     probe,
                     geometry,
-                    angular: None,
                     source: CellSource::Identity,
                     sat: Vec::new(),
                     carry: Vec::new(),
@@ -216,17 +213,6 @@ impl<'a> EnergyGrid<'a> {
     /// Whether box sums inside `b` must be computed cell by cell.
     pub fn needs_direct_sums(&self, b: &CellBox) -> bool {
         self.sat_energy(b) < self.total * SAT_RELATIVE_FLOOR
-    }
-
-    /// `(solid angle, direction)` of probe pixel `(x, y)`, `None` if it carries no
-    /// light: [`PixelGeometry::at`], bit for bit, but from the symmetry table for
-    /// angular probes.
-    #[inline]
-    pub fn pixel_geometry(&self, x: usize, y: usize) -> Option<(f64, DVec3)> {
-        match &self.angular {
-            Some(t) => t.at(x, y, &self.geometry),
-            None => self.geometry.at(x, y),
-        }
     }
 
     /// The cell (`y * width + x` of the grid) that probe pixel `(x, y)`'s light lands in.
@@ -481,77 +467,6 @@ where
     });
 }
 
-/// `sin(pi r), cos(pi r)` of an N x N angular map's pixels, tabulated over one
-/// quadrant. `r = sqrt(a^2 + b^2)` with `a` from the column and `b = -a` of the row
-/// (exactly: IEEE subtraction is symmetric), so `r(x, y) = r(y, x)` bit for bit, and
-/// where the column coordinates are mirror images (`|a(N-1-x)| = |a(x)|`, exact for
-/// N a power of two) so are the quadrants. The trigonometry (two thirds of an
-/// angular conversion) then runs for an eighth of the pixels, once, and both the
-/// splat and the region sums read it. Every other step is [`PixelGeometry::at`]'s
-/// arithmetic, so the results are its bits.
-#[derive(Debug)]
-struct AngularTrig {
-    n: usize,
-    /// Folded size: columns and rows `0..m` stand for all of them.
-    m: usize,
-    /// `(sin(pi r), cos(pi r))` at folded `(i, j)`, `j * m + i`.
-    table: Vec<(f64, f64)>,
-}
-
-impl AngularTrig {
-    /// `None` unless the map is square with mirror-exact coordinates (otherwise the
-    /// table would be as large as the image; the caller computes per pixel).
-    fn new(w: usize, h: usize) -> Option<Self> {
-        let n = w;
-        if w != h || n < 2 {
-            return None;
-        }
-        let coord = |x: usize| 2.0 * (x as f64 + 0.5) / n as f64 - 1.0;
-        if !(0..n).all(|x| coord(n - 1 - x).abs() == coord(x).abs()) {
-            return None;
-        }
-        let m = n.div_ceil(2);
-        let mut table = vec![(0f64, 0f64); m * m];
-        // Row j, columns i <= j computed (in parallel over rows); the rest mirrored after.
-        table.par_chunks_mut(m).enumerate().for_each(|(j, row)| {
-            let b = coord(j);
-            for (i, slot) in row.iter_mut().enumerate().take(j + 1) {
-                let a = coord(i);
-                let r = (a * a + b * b).sqrt();
-                if r <= 1.0 {
-                    *slot = (std::f64::consts::PI * r).sin_cos();
-                }
-            }
-        });
-        for j in 0..m {
-            for i in j + 1..m {
-                table[j * m + i] = table[i * m + j];
-            }
-        }
-        Some(AngularTrig { n, m, table })
-    }
-
-    /// [`PixelGeometry::at`] for pixel `(x, y)` with the table's sine and cosine.
-    #[inline]
-    fn at(&self, x: usize, y: usize, geometry: &PixelGeometry) -> Option<(f64, DVec3)> {
-        let n = self.n as f64;
-        let a = 2.0 * (x as f64 + 0.5) / n - 1.0;
-        let b = 1.0 - 2.0 * (y as f64 + 0.5) / n;
-        let r = (a * a + b * b).sqrt();
-        if r > 1.0 {
-            return None;
-        }
-        if r == 0.0 {
-            return geometry.at(x, y);
-        }
-        let fold = |v: usize| v.min(self.n - 1 - v);
-        let (sa, ca) = self.table[fold(y) * self.m + fold(x)];
-        let pixel_area = (2.0 / n) * (2.0 / n);
-        let dw = std::f64::consts::PI * sa / r * pixel_area;
-        (dw > 0.0).then(|| (dw, DVec3::new(a / r * sa, b / r * sa, -ca)))
-    }
-}
-
 /// Rows of an angular probe whose geometry is computed at once while splatting.
 const SPLAT_BAND_ROWS: usize = 32;
 
@@ -566,11 +481,6 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
     // its pixels are summed in order. (A (cell, dw) pair per pixel was 16 bytes a
     // pixel, more than the image itself.)
     let pw = probe.width;
-    let trig = AngularTrig::new(probe.width, probe.height);
-    let at = |x: usize, y: usize| match &trig {
-        Some(t) => t.at(x, y, &geometry),
-        None => geometry.at(x, y),
-    };
     let mut cells = vec![u32::MAX; pw * probe.height];
     let mut dws = vec![0f64; SPLAT_BAND_ROWS * pw];
     let mut energy = vec![0f64; gw * gh];
@@ -583,7 +493,7 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
             let y = band * SPLAT_BAND_ROWS + i;
             for (x, (cell, dw_out)) in crow.iter_mut().zip(drow.iter_mut()).enumerate() {
                 *dw_out = 0.0;
-                if let Some((dw, d)) = at(x, y) {
+                if let Some((dw, d)) = geometry.at(x, y) {
                     *dw_out = dw;
                     if domain.contains(d) {
                         let (cx, cy) = Layout::LatLong.pixel_of(d, gw, gh);
@@ -612,7 +522,6 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
         domain,
         probe,
         geometry,
-        angular: trig,
         source: CellSource::Splat { energy, cells },
         sat: Vec::new(),
         carry: Vec::new(),
@@ -680,24 +589,6 @@ mod tests {
     }
 
     /// The table is the same, bit for bit, on any number of threads.
-    #[test]
-    fn angular_table_is_pixel_geometry_bit_for_bit() {
-        for n in [1, 2, 3, 64, 65, 100, 256] {
-            let probe = Probe { width: n, height: n, layout: Layout::Angular, pixels: vec![[1.0; 3]; n * n] };
-            let geometry = PixelGeometry::new(&probe);
-            let Some(trig) = AngularTrig::new(n, n) else {
-                assert!(n < 2 || n % 2 == 1 || n == 100, "{n}: no table");
-                continue;
-            };
-            for y in 0..n {
-                for x in 0..n {
-                    let bits = |g: Option<(f64, DVec3)>| g.map(|(dw, d)| [dw, d.x, d.y, d.z].map(f64::to_bits));
-                    assert_eq!(bits(trig.at(x, y, &geometry)), bits(geometry.at(x, y)), "n={n} ({x}, {y})");
-                }
-            }
-        }
-    }
-
     #[test]
     fn table_does_not_depend_on_thread_count() {
         let probe = probe_with_zeros(640, 320, 10);

@@ -152,8 +152,16 @@ impl Probe {
     }
 }
 
-/// Per-pixel solid angle and direction, with the lat-long trigonometry tabulated
-/// once per row and column (the hot loops visit millions of pixels).
+/// Per-pixel solid angle and direction, with the trigonometry tabulated (the hot
+/// loops visit millions of pixels): per row and column for lat-long; for an
+/// angular map, `sin(pi r), cos(pi r)` over one quadrant folded on its diagonal.
+///
+/// The angular table rests on exact symmetries: `r = sqrt(a^2 + b^2)` is the same
+/// float for `(x, y)` and `(y, x)` (IEEE squares and sums are symmetric), and where
+/// the column coordinates are mirror images (`|a(N-1-x)| = |a(x)|`, exact for even
+/// N such as every power of two) so are the quadrants. The trigonometry then runs
+/// for an eighth of the pixels; every other step is the direct formula's, so
+/// [`PixelGeometry::at`] returns the same bits with or without the table.
 #[derive(Clone, Debug)]
 pub struct PixelGeometry {
     layout: Layout,
@@ -163,26 +171,38 @@ pub struct PixelGeometry {
     cols: Vec<(f64, f64)>,
     /// Lat-long: `(sin theta, cos theta, dw)` per row.
     rows: Vec<(f64, f64, f64)>,
+    /// Angular: `(sin(pi r), cos(pi r))` at folded `(i, j)` (`j * fold + i`), or
+    /// empty where the map is not square with mirror-exact coordinates.
+    trig: Vec<(f64, f64)>,
+    fold: usize,
 }
 
 impl PixelGeometry {
     pub fn new(probe: &Probe) -> Self {
         let (w, h) = (probe.width, probe.height);
-        let (cols, rows) = match probe.layout {
+        let mut g = PixelGeometry {
+            layout: probe.layout,
+            width: w,
+            height: h,
+            cols: Vec::new(),
+            rows: Vec::new(),
+            trig: Vec::new(),
+            fold: 0,
+        };
+        let pi = std::f64::consts::PI;
+        match probe.layout {
             Layout::LatLong => {
-                let pi = std::f64::consts::PI;
-                let cols = (0..w).map(|x| (2.0 * pi * ((x as f64 + 0.5) / w as f64 - 0.5)).sin_cos()).collect();
-                let rows = (0..h)
+                g.cols = (0..w).map(|x| (2.0 * pi * ((x as f64 + 0.5) / w as f64 - 0.5)).sin_cos()).collect();
+                g.rows = (0..h)
                     .map(|y| {
                         let (s, c) = (pi * (y as f64 + 0.5) / h as f64).sin_cos();
                         (s, c, layout::latlong_row_solid_angle(y, w, h))
                     })
                     .collect();
-                (cols, rows)
             }
-            Layout::Angular => (Vec::new(), Vec::new()),
-        };
-        PixelGeometry { layout: probe.layout, width: w, height: h, cols, rows }
+            Layout::Angular => (g.trig, g.fold) = angular_trig_table(w, h),
+        }
+        g
     }
 
     /// `(solid angle, direction)` of pixel `(x, y)`, or `None` if it carries no light.
@@ -206,8 +226,13 @@ impl PixelGeometry {
                     // The centre pixel of an odd-sized map: the limits pi^2 and -Z.
                     return Some((self.layout.pixel_solid_angle(x, y, self.width, self.height), DVec3::NEG_Z));
                 }
+                let (sa, ca) = if self.trig.is_empty() {
+                    (std::f64::consts::PI * r).sin_cos()
+                } else {
+                    let folded = |v: usize| v.min(self.width - 1 - v);
+                    self.trig[folded(y) * self.fold + folded(x)]
+                };
                 let pixel_area = (2.0 / self.width as f64) * (2.0 / self.height as f64);
-                let (sa, ca) = (std::f64::consts::PI * r).sin_cos();
                 let dw = std::f64::consts::PI * sa / r * pixel_area;
                 (dw > 0.0).then(|| (dw, DVec3::new(a / r * sa, b / r * sa, -ca)))
             }
@@ -215,9 +240,58 @@ impl PixelGeometry {
     }
 }
 
+/// The folded `(sin(pi r), cos(pi r))` table of an N x N angular map and its side,
+/// or nothing where the symmetries do not hold exactly (see [`PixelGeometry`]).
+fn angular_trig_table(w: usize, h: usize) -> (Vec<(f64, f64)>, usize) {
+    use rayon::prelude::*;
+    let n = w;
+    let coord = |x: usize| 2.0 * (x as f64 + 0.5) / n as f64 - 1.0;
+    if w != h || n < 2 || !(0..n).all(|x| coord(n - 1 - x).abs() == coord(x).abs()) {
+        return (Vec::new(), 0);
+    }
+    let m = n.div_ceil(2);
+    let mut table = vec![(0f64, 0f64); m * m];
+    // Row j, columns i <= j computed (in parallel over rows); the rest mirrored after.
+    table.par_chunks_mut(m).enumerate().for_each(|(j, row)| {
+        let b = coord(j);
+        for (i, slot) in row.iter_mut().enumerate().take(j + 1) {
+            let a = coord(i);
+            let r = (a * a + b * b).sqrt();
+            if r <= 1.0 {
+                *slot = (std::f64::consts::PI * r).sin_cos();
+            }
+        }
+    });
+    for j in 0..m {
+        for i in j + 1..m {
+            table[j * m + i] = table[i * m + j];
+        }
+    }
+    (table, m)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The angular table gives the direct formula's bits, on sizes with and without it.
+    #[test]
+    fn angular_table_is_the_direct_formula_bit_for_bit() {
+        for n in [1, 2, 3, 64, 65, 100, 256] {
+            let probe = Probe { width: n, height: n, layout: Layout::Angular, pixels: vec![[1.0; 3]; n * n] };
+            let tabled = PixelGeometry::new(&probe);
+            let direct = PixelGeometry { trig: Vec::new(), fold: 0, ..tabled.clone() };
+            if n.is_power_of_two() && n > 1 {
+                assert!(!tabled.trig.is_empty(), "{n}: powers of two get the table");
+            }
+            let bits = |g: Option<(f64, DVec3)>| g.map(|(dw, d)| [dw, d.x, d.y, d.z].map(f64::to_bits));
+            for y in 0..n {
+                for x in 0..n {
+                    assert_eq!(bits(tabled.at(x, y)), bits(direct.at(x, y)), "n={n} ({x}, {y})");
+                }
+            }
+        }
+    }
 
     /// The tabulated geometry is the layout's own formulas, pixel for pixel.
     #[test]
