@@ -9,7 +9,7 @@
 //!   `|R_c|`, `R_c = sum L_pc dw_p w_p`, exact for a normal that sees the whole region.
 
 use crate::partition::{CellBox, EnergyGrid, Partition};
-use crate::probe::{LUMINANCE_WEIGHTS, Probe, luminance};
+use crate::probe::{LUMINANCE_WEIGHTS, PixelGeometry, Probe, luminance};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -99,12 +99,12 @@ impl RegionSums {
 /// Sum each region's source pixels (in parallel; each region's sum runs in a
 /// fixed order, so the result does not depend on the thread count).
 pub fn region_sums(grid: &EnergyGrid, regions: &[CellBox]) -> Vec<RegionSums> {
-    let probe = grid.probe().0;
+    let (probe, geometry) = grid.probe();
     if grid.is_plain_latlong() {
         if regions.len() > MAX_REGIONS_BY_ROWS {
-            return regions.par_iter().map(|r| latlong_region_sums(probe, r)).collect();
+            return regions.par_iter().map(|r| latlong_region_sums(probe, geometry, r)).collect();
         }
-        return latlong_sums_by_rows(probe, regions);
+        return latlong_sums_by_rows(probe, geometry, regions);
     }
     sums_in_image_order(grid, regions)
 }
@@ -180,9 +180,9 @@ const MAX_REGIONS_BY_ROWS: usize = 1 << 16;
 /// region ([`latlong_region_sums`]), so the same bits, but the pixels stream through
 /// the cache in memory order instead of one short segment per region per row
 /// (16 -> 11.5 ms on one thread for the 3000x1500 studio probe at 256 lights).
-fn latlong_sums_by_rows(probe: &Probe, regions: &[CellBox]) -> Vec<RegionSums> {
+fn latlong_sums_by_rows(probe: &Probe, geometry: &PixelGeometry, regions: &[CellBox]) -> Vec<RegionSums> {
     let (w, h) = (probe.width, probe.height);
-    let columns = column_angles(0, w, w);
+    let columns = geometry.latlong_columns();
     let bands = h.div_ceil(SUM_BAND_ROWS);
     let mut sums = vec![RegionSums::default(); regions.len()];
     for group in (0..bands).step_by(SUM_GROUP_BANDS) {
@@ -208,16 +208,10 @@ fn latlong_sums_by_rows(probe: &Probe, regions: &[CellBox]) -> Vec<RegionSums> {
             })
             .collect();
         for (i, y, row) in rows.iter().flatten() {
-            fold_row(&mut sums[*i as usize], *y as usize, regions[*i as usize].width(), w, h, row);
+            fold_row(&mut sums[*i as usize], geometry.latlong_row(*y as usize), regions[*i as usize].width(), row);
         }
     }
     sums
-}
-
-/// `(sin phi, cos phi)` of columns `x0..x1` of a `w`-wide lat-long map.
-fn column_angles(x0: usize, x1: usize, w: usize) -> Vec<(f64, f64)> {
-    let pi = std::f64::consts::PI;
-    (x0..x1).map(|x| (2.0 * pi * ((x as f64 + 0.5) / w as f64 - 0.5)).sin_cos()).collect()
 }
 
 /// One row segment's `S = sum L`, `S_sin = sum L sin p`, `S_cos = sum L cos p` per channel.
@@ -237,15 +231,13 @@ fn row_sums(pixels: &[[f32; 3]], columns: &[(f64, f64)]) -> RowSum {
     [s, s_sin, s_cos]
 }
 
-/// Add row `y`'s segment (`width` pixels, sums `row`) to a region's sums. With
-/// `w = (sin t sin p, cos t, -sin t cos p)` and `dw` constant along a row, the row
-/// contributes `dw (sin t S_sin, cos t S, -sin t S_cos)` to the moment.
+/// Add a row's segment (`width` pixels, sums `row`; the row's `(sin t, cos t, dw)`)
+/// to a region's sums. With `w = (sin t sin p, cos t, -sin t cos p)` and `dw`
+/// constant along a row, the row contributes `dw (sin t S_sin, cos t S, -sin t S_cos)`
+/// to the moment.
 #[inline]
-fn fold_row(sums: &mut RegionSums, y: usize, width: usize, w: usize, h: usize, row: &RowSum) {
-    let pi = std::f64::consts::PI;
+fn fold_row(sums: &mut RegionSums, (st, ct, dw): (f64, f64, f64), width: usize, row: &RowSum) {
     let [s, s_sin, s_cos] = row;
-    let dw = crate::probe::layout::latlong_row_solid_angle(y, w, h);
-    let (st, ct) = (pi * (y as f64 + 0.5) / h as f64).sin_cos();
     for c in 0..3 {
         sums.power[c] += dw * s[c];
         sums.moment[c] += dw * DVec3::new(st * s_sin[c], ct * s[c], -st * s_cos[c]);
@@ -256,12 +248,13 @@ fn fold_row(sums: &mut RegionSums, y: usize, width: usize, w: usize, h: usize, r
 /// [`region_sums`] for one box of a lat-long probe over the whole sphere, region
 /// by region: the reference that [`latlong_sums_by_rows`] reorders, and the path
 /// for very many regions.
-fn latlong_region_sums(probe: &Probe, r: &CellBox) -> RegionSums {
-    let (w, h) = (probe.width, probe.height);
-    let columns = column_angles(r.x0, r.x1, w);
+fn latlong_region_sums(probe: &Probe, geometry: &PixelGeometry, r: &CellBox) -> RegionSums {
+    let w = probe.width;
+    let columns = &geometry.latlong_columns()[r.x0..r.x1];
     let mut sums = RegionSums::default();
     for y in r.y0..r.y1 {
-        fold_row(&mut sums, y, r.width(), w, h, &row_sums(&probe.pixels[y * w + r.x0..y * w + r.x1], &columns));
+        let row = row_sums(&probe.pixels[y * w + r.x0..y * w + r.x1], columns);
+        fold_row(&mut sums, geometry.latlong_row(y), r.width(), &row);
     }
     sums
 }
@@ -398,7 +391,7 @@ mod tests {
         let probe = Probe { width: w, height: h, layout: Layout::LatLong, pixels };
         let geometry = PixelGeometry::new(&probe);
         let r = CellBox { x0: 3, y0: 2, x1: 40, y1: 19 };
-        let fast = latlong_region_sums(&probe, &r);
+        let fast = latlong_region_sums(&probe, &PixelGeometry::new(&probe), &r);
         let mut slow = RegionSums::default();
         for y in r.y0..r.y1 {
             for x in r.x0..r.x1 {
@@ -427,9 +420,9 @@ mod tests {
             CellBox { x0: 5, y0: 20, x1: 30, y1: 160 },
             CellBox { x0: 50, y0: 40, x1: 51, y1: 41 },
         ];
-        let by_rows = latlong_sums_by_rows(&probe, &regions);
+        let by_rows = latlong_sums_by_rows(&probe, &PixelGeometry::new(&probe), &regions);
         for (r, got) in regions.iter().zip(&by_rows) {
-            let want = latlong_region_sums(&probe, r);
+            let want = latlong_region_sums(&probe, &PixelGeometry::new(&probe), r);
             assert_eq!(got.power.map(f64::to_bits), want.power.map(f64::to_bits));
             assert_eq!(got.moment, want.moment);
             assert_eq!(got.solid_angle.to_bits(), want.solid_angle.to_bits());

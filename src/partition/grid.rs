@@ -80,7 +80,9 @@ pub struct EnergyGrid<'a> {
     pub height: usize,
     pub domain: Domain,
     probe: &'a Probe,
+    /// The probe's pixel geometry, and the grid's own (the same for a lat-long probe).
     geometry: PixelGeometry,
+    cells: PixelGeometry,
     source: CellSource,
     /// Band-local summed-area table: for `y` in band `k = (y - 1) / BAND_ROWS`,
     /// `sat[y * (w+1) + x]` = energy of cells `[0, x) x [k * BAND_ROWS, y)`, in f64.
@@ -108,6 +110,7 @@ impl<'a> EnergyGrid<'a> {
                     height: h,
                     domain,
                     probe,
+                    cells: geometry.clone(),
                     geometry,
                     source: CellSource::Identity,
                     sat: Vec::new(),
@@ -225,6 +228,12 @@ impl<'a> EnergyGrid<'a> {
                 (c != u32::MAX).then_some(c as usize)
             }
         }
+    }
+
+    /// Direction of the centre of cell `(x, y)`, from the grid's tables.
+    #[inline]
+    pub fn cell_centre_direction(&self, x: usize, y: usize) -> DVec3 {
+        self.cells.at(x, y).expect("lat-long cells all carry light").1
     }
 
     /// Direction of continuous grid position `(x, y)` (the grid is always lat-long).
@@ -522,6 +531,7 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
         domain,
         probe,
         geometry,
+        cells: PixelGeometry::latlong(gw, gh),
         source: CellSource::Splat { energy, cells },
         sat: Vec::new(),
         carry: Vec::new(),

@@ -47,20 +47,13 @@ type Marginal = Vec<(f64, DVec3)>;
 /// Per column and per row of `r`: `(sum E, sum E w)` over the cells, with `w` the
 /// cell centre's direction.
 fn marginals(grid: &EnergyGrid, r: &CellBox) -> (Marginal, Marginal) {
-    let pi = std::f64::consts::PI;
-    // The grid is lat-long: w = (sin t sin p, cos t, -sin t cos p), tabulated per column and row.
-    let phi: Vec<(f64, f64)> =
-        (r.x0..r.x1).map(|x| (2.0 * pi * ((x as f64 + 0.5) / grid.width as f64 - 0.5)).sin_cos()).collect();
-    let theta: Vec<(f64, f64)> = (r.y0..r.y1).map(|y| (pi * (y as f64 + 0.5) / grid.height as f64).sin_cos()).collect();
     let mut columns = vec![(0.0, DVec3::ZERO); r.width()];
     let mut rows = vec![(0.0, DVec3::ZERO); r.height()];
     for (j, y) in (r.y0..r.y1).enumerate() {
-        let (st, ct) = theta[j];
         for (i, x) in (r.x0..r.x1).enumerate() {
             let e = grid.cell_energy(x, y);
             if e > 0.0 {
-                let (sp, cp) = phi[i];
-                let m = e * DVec3::new(st * sp, ct, -st * cp);
+                let m = e * grid.cell_centre_direction(x, y);
                 columns[i].0 += e;
                 columns[i].1 += m;
                 rows[j].0 += e;

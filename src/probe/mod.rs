@@ -180,29 +180,46 @@ pub struct PixelGeometry {
 impl PixelGeometry {
     pub fn new(probe: &Probe) -> Self {
         let (w, h) = (probe.width, probe.height);
-        let mut g = PixelGeometry {
-            layout: probe.layout,
-            width: w,
-            height: h,
-            cols: Vec::new(),
-            rows: Vec::new(),
-            trig: Vec::new(),
-            fold: 0,
-        };
-        let pi = std::f64::consts::PI;
         match probe.layout {
-            Layout::LatLong => {
-                g.cols = (0..w).map(|x| (2.0 * pi * ((x as f64 + 0.5) / w as f64 - 0.5)).sin_cos()).collect();
-                g.rows = (0..h)
-                    .map(|y| {
-                        let (s, c) = (pi * (y as f64 + 0.5) / h as f64).sin_cos();
-                        (s, c, layout::latlong_row_solid_angle(y, w, h))
-                    })
-                    .collect();
+            Layout::LatLong => PixelGeometry::latlong(w, h),
+            Layout::Angular => {
+                let (trig, fold) = angular_trig_table(w, h);
+                PixelGeometry {
+                    layout: Layout::Angular,
+                    width: w,
+                    height: h,
+                    cols: Vec::new(),
+                    rows: Vec::new(),
+                    trig,
+                    fold,
+                }
             }
-            Layout::Angular => (g.trig, g.fold) = angular_trig_table(w, h),
         }
-        g
+    }
+
+    /// The geometry of a `w x h` lat-long grid (a probe's, or the grid an angular
+    /// probe is splatted onto).
+    pub fn latlong(w: usize, h: usize) -> Self {
+        let pi = std::f64::consts::PI;
+        let cols = (0..w).map(|x| (2.0 * pi * ((x as f64 + 0.5) / w as f64 - 0.5)).sin_cos()).collect();
+        let rows = (0..h)
+            .map(|y| {
+                let (s, c) = (pi * (y as f64 + 0.5) / h as f64).sin_cos();
+                (s, c, layout::latlong_row_solid_angle(y, w, h))
+            })
+            .collect();
+        PixelGeometry { layout: Layout::LatLong, width: w, height: h, cols, rows, trig: Vec::new(), fold: 0 }
+    }
+
+    /// Lat-long: `(sin phi, cos phi)` of every column.
+    pub fn latlong_columns(&self) -> &[(f64, f64)] {
+        &self.cols
+    }
+
+    /// Lat-long: `(sin theta, cos theta, dw)` of row `y`.
+    #[inline]
+    pub fn latlong_row(&self, y: usize) -> (f64, f64, f64) {
+        self.rows[y]
     }
 
     /// `(solid angle, direction)` of pixel `(x, y)`, or `None` if it carries no light.
