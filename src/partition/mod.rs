@@ -43,6 +43,7 @@ impl Method {
 }
 
 use rayon::prelude::*;
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 /// The regions median cut produced and, if there are fewer than asked for, why.
@@ -117,23 +118,22 @@ pub fn partition(grid: &EnergyGrid, n: usize, method: Method) -> Partition {
 /// Greedy splitting until `n` regions or none can be split. Ties go to the region
 /// made first, so the result does not depend on anything but the map.
 fn split_most_energetic(grid: &EnergyGrid, regions: Vec<CellBox>, n: usize, method: Method) -> Vec<CellBox> {
-    // Heap entries: (energy bits, -order, slot). Non-negative f64s order like their bits.
+    // Heap entries: (energy bits, Reverse(slot)). Non-negative f64s order like their
+    // bits; slots are numbered in creation order, so ties go to the older region.
     let mut slots: Vec<Option<CellBox>> = Vec::with_capacity(n);
     let mut heap = BinaryHeap::new();
-    let mut order = 0i64;
-    let mut push = |slots: &mut Vec<Option<CellBox>>, heap: &mut BinaryHeap<(u64, i64, usize)>, r: CellBox| {
+    let push = |slots: &mut Vec<Option<CellBox>>, heap: &mut BinaryHeap<(u64, Reverse<usize>)>, r: CellBox| {
         slots.push(Some(r));
         if grid.nonzero_cells(&r) >= 2 {
-            heap.push((grid.box_energy(&r).to_bits(), -order, slots.len() - 1));
+            heap.push((grid.box_energy(&r).to_bits(), Reverse(slots.len() - 1)));
         }
-        order += 1;
     };
     for r in regions {
         push(&mut slots, &mut heap, r);
     }
     let mut live = slots.len();
     while live < n {
-        let Some((_, _, slot)) = heap.pop() else { break };
+        let Some((_, Reverse(slot))) = heap.pop() else { break };
         let r = slots[slot].take().expect("a region is split once");
         let (a, b) = split(grid, &r, method).expect("regions in the heap are splittable");
         push(&mut slots, &mut heap, a);
