@@ -207,11 +207,7 @@ fn balanced_cut(grid: &EnergyGrid, r: &CellBox, axis: Axis) -> usize {
     };
     let half = 0.5 * prefix(hi);
     // Smallest c in [lo+1, hi-1] with prefix(c) >= half (or hi-1 if none).
-    let (mut a, mut b) = (lo + 1, hi - 1);
-    while a < b {
-        let m = a + (b - a) / 2;
-        if prefix(m) >= half { b = m } else { a = m + 1 }
-    }
+    let a = first_where(lo + 1..hi - 1, |c| prefix(c) >= half);
     // The cut just before may be closer to half.
     if a > lo + 1 && (half - prefix(a - 1)) <= (prefix(a) - half) { a - 1 } else { a }
 }
@@ -246,19 +242,23 @@ fn direct_cumulative(grid: &EnergyGrid, r: &CellBox, axis: Axis) -> Vec<f64> {
 /// Shrink `r` to the bounding box of its non-zero cells (exact, by the count table).
 fn tighten(grid: &EnergyGrid, r: CellBox) -> CellBox {
     let has = |b: CellBox| grid.nonzero_cells(&b) > 0;
-    // First index i in [lo, hi) with has(prefix up to i+1), by bisection on a monotone predicate.
-    let first = |lo: usize, hi: usize, test: &dyn Fn(usize) -> bool| {
-        let (mut a, mut b) = (lo, hi - 1);
-        while a < b {
-            let m = a + (b - a) / 2;
-            if test(m) { b = m } else { a = m + 1 }
-        }
-        a
-    };
-    let x0 = first(r.x0, r.x1, &|i| has(CellBox { x1: i + 1, ..r }));
-    let x1 = 1 + first(r.x0, r.x1, &|i| !has(CellBox { x0: i + 1, ..r }));
+    // The first non-empty column is the first i whose prefix [x0, i] has a cell; the
+    // last is the first i after which nothing is left. Likewise for rows.
+    let x0 = first_where(r.x0..r.x1 - 1, |i| has(CellBox { x1: i + 1, ..r }));
+    let x1 = 1 + first_where(r.x0..r.x1 - 1, |i| !has(CellBox { x0: i + 1, ..r }));
     let r = CellBox { x0, x1, ..r };
-    let y0 = first(r.y0, r.y1, &|i| has(CellBox { y1: i + 1, ..r }));
-    let y1 = 1 + first(r.y0, r.y1, &|i| !has(CellBox { y0: i + 1, ..r }));
+    let y0 = first_where(r.y0..r.y1 - 1, |i| has(CellBox { y1: i + 1, ..r }));
+    let y1 = 1 + first_where(r.y0..r.y1 - 1, |i| !has(CellBox { y0: i + 1, ..r }));
     CellBox { y0, y1, ..r }
+}
+
+/// The first `i` in `range` where the monotone predicate (false... then true...)
+/// holds, or `range.end` if it holds nowhere: bisection.
+fn first_where(range: std::ops::Range<usize>, pred: impl Fn(usize) -> bool) -> usize {
+    let (mut a, mut b) = (range.start, range.end);
+    while a < b {
+        let m = a + (b - a) / 2;
+        if pred(m) { b = m } else { a = m + 1 }
+    }
+    a
 }
