@@ -9,7 +9,6 @@ use probecut::lights;
 use probecut::partition::Domain;
 use probecut::render::check::{self, default_cache_dir};
 use probecut::render::environment::EnvironmentLight;
-use probecut::render::scene::PRESETS;
 use probecut::render::{LightsEstimator, ProbeEstimator, Progress, Scene, render};
 use std::path::PathBuf;
 
@@ -38,12 +37,9 @@ pub struct RenderArgs {
     /// Seed of the probe estimator's random streams.
     #[arg(long, default_value_t = SEED)]
     pub seed: u64,
-    /// JSON scene file (docs/scenes.md).
-    #[arg(long, conflicts_with = "preset")]
-    pub scene: Option<PathBuf>,
-    /// Built-in scene.
-    #[arg(long, default_value = "sphere-on-plane", value_parser = clap::builder::PossibleValuesParser::new(PRESETS))]
-    pub preset: String,
+    /// Scene: a preset (sphere, sphere-on-plane, three-spheres) or a JSON file (docs/scenes.md).
+    #[arg(long, visible_alias = "preset", default_value = "sphere-on-plane")]
+    pub scene: String,
     /// Override the scene's image width (the height follows the aspect unless given).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
     pub width: Option<u32>,
@@ -73,20 +69,17 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     for note in &notes {
         eprintln!("note: {note}");
     }
-    let (mut scene, scene_name) = match &args.scene {
-        Some(path) => (Scene::from_json_file(path)?, path.file_stem().map(|s| s.to_string_lossy().into_owned())),
-        None => (Scene::preset(&args.preset).expect("clap checked the preset"), Some(args.preset.clone())),
-    };
+    let (mut scene, scene_name) = Scene::from_name_or_file_named(&args.scene)?;
     resize(&mut scene, args.width, args.height);
     let stem = args.probe.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "probe".into());
     let estimator_name = match args.estimator {
         EstimatorArg::Lights => format!("lights{}", args.n),
         EstimatorArg::Probe => format!("probe{}", args.spp),
     };
-    let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("probecut-out")
-            .join(format!("{stem}-{}-{estimator_name}.png", scene_name.as_deref().unwrap_or("scene")))
-    });
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("probecut-out").join(format!("{stem}-{}-{estimator_name}.png", &scene_name)));
     let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if !matches!(ext.as_deref(), Some("png" | "exr")) {
         bail!("--out {}: the output must end in .png or .exr", out.display());
@@ -154,7 +147,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         let dir = out.parent().filter(|d| !d.as_os_str().is_empty()).map(PathBuf::from).unwrap_or_else(|| ".".into());
         let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let written = write_pictures(&report, &dir, &format!("{stem}-check"))?;
-        print_report(scene_name.as_deref().unwrap_or("scene"), &scene, &report, &written);
+        print_report(&scene_name, &scene, &report, &written);
     }
     Ok(())
 }

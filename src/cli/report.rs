@@ -72,10 +72,8 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
     }
     // The sweep makes its own grid; refuse a black probe here, in one line.
     lit_grid(&probe, probecut::partition::Domain::Sphere, &args.probe)?;
-    let mut scene = Scene::from_name_or_file(&args.scene)?;
+    let (mut scene, scene_name) = Scene::from_name_or_file_named(&args.scene)?;
     super::render::resize(&mut scene, args.width, args.height);
-    let scene_name =
-        if Scene::preset(&args.scene).is_some() { args.scene.clone() } else { stem_of(args.scene.as_ref()) };
     let probe_name = stem_of(&args.probe);
 
     let sorted = |v: &[u32]| {

@@ -91,6 +91,18 @@ impl Scene {
     }
 
     /// A preset name or a path to a JSON file.
+    /// [`Scene::from_name_or_file`], with a short name for file names: the preset's
+    /// name, or the file's stem.
+    pub fn from_name_or_file_named(spec: &str) -> anyhow::Result<(Scene, String)> {
+        let scene = Scene::from_name_or_file(spec)?;
+        let name = if Scene::preset(spec).is_some() {
+            spec.to_string()
+        } else {
+            Path::new(spec).file_stem().map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned())
+        };
+        Ok((scene, name))
+    }
+
     pub fn from_name_or_file(spec: &str) -> anyhow::Result<Scene> {
         match Scene::preset(spec) {
             Some(s) => Ok(s),
