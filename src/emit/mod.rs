@@ -211,6 +211,18 @@ pub fn remove_temporary_files() {
     in_flight::remove_all();
 }
 
+/// Stage an 8-bit RGB image (`width x height`, rows top first) as a PNG for `path`:
+/// the one PNG writer of the overlays, the check pictures and the report's plots.
+pub fn stage_png(path: &Path, width: u32, height: u32, rgb8: &[u8]) -> io::Result<Staged> {
+    use image::ImageEncoder;
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    stage(path, |out| {
+        PngEncoder::new_with_quality(out, CompressionType::Default, FilterType::Adaptive)
+            .write_image(rgb8, width, height, image::ExtendedColorType::Rgb8)
+            .map_err(io::Error::other)
+    })
+}
+
 /// Stage `doc` written by `emitter` for `path` (see [`stage`]).
 pub fn stage_document(emitter: &dyn Emitter, doc: &Document, path: &Path) -> io::Result<Staged> {
     stage(path, |out| emitter.write(doc, out))

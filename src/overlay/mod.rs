@@ -263,13 +263,7 @@ pub fn write_png(path: &Path, image: &RgbImage) -> io::Result<()> {
 
 /// Stage an 8-bit RGB image as PNG for `path` (see [`crate::emit::stage`]).
 pub fn stage_png(path: &Path, image: &RgbImage) -> io::Result<crate::emit::Staged> {
-    use image::ImageEncoder;
-    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-    crate::emit::stage(path, |out| {
-        PngEncoder::new_with_quality(out, CompressionType::Default, FilterType::Adaptive)
-            .write_image(image.as_raw(), image.width(), image.height(), image::ExtendedColorType::Rgb8)
-            .map_err(io::Error::other)
-    })
+    crate::emit::stage_png(path, image.width(), image.height(), image.as_raw())
 }
 
 /// From lat-long grid positions to output image positions.

@@ -87,14 +87,9 @@ impl Picture {
     }
 
     pub fn write_png(&self, path: &Path) -> anyhow::Result<()> {
-        use image::ImageEncoder;
-        let bytes: Vec<u8> = self.data.iter().flatten().copied().collect();
-        write_atomic(path, |out| {
-            image::codecs::png::PngEncoder::new(out)
-                .write_image(&bytes, self.width as u32, self.height as u32, image::ExtendedColorType::Rgb8)
-                .map_err(io::Error::other)
-        })
-        .with_context(|| format!("cannot write {}", path.display()))
+        crate::emit::stage_png(path, self.width as u32, self.height as u32, self.data.as_flattened())
+            .and_then(crate::emit::Staged::commit)
+            .with_context(|| format!("cannot write {}", path.display()))
     }
 
     /// Draw `text` (digits, `.`, `%`, `-`, `x`, space) with its top-left at `(x0, y0)`,
