@@ -118,7 +118,7 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
         });
     }
     let doc = document(&args, &probe, &decoded, &grid, &conversion, notes);
-    let overlay = super::overlay::stage_if_asked(&args.overlay, &probe, &grid, &conversion)?;
+    let overlay = || super::overlay::stage_if_asked(&args.overlay, &probe, &grid, &conversion);
     let written = write_outputs(&args, &doc, overlay)?;
 
     let ratio = conversion.energy_ratio();
@@ -193,7 +193,7 @@ fn document<'a>(
 fn write_outputs(
     args: &ConvertArgs,
     doc: &Document,
-    overlay: Option<(emit::Staged, String)>,
+    overlay: impl FnOnce() -> anyhow::Result<Option<(emit::Staged, String)>>,
 ) -> anyhow::Result<Vec<String>> {
     let stem = output_stem(args);
     let default_path = |ext: &str| args.out_dir.join(format!("{stem}.{ext}"));
@@ -208,20 +208,18 @@ fn write_outputs(
         version: if args.pbrt_version == 3 { emit::pbrt::PbrtVersion::V3 } else { emit::pbrt::PbrtVersion::V4 },
         transform: args.pbrt_transform.clone(),
     };
-    let staged: anyhow::Result<Vec<(emit::Staged, String)>> =
-        [(&pbrt_path, &pbrt as &dyn emit::Emitter), (&json_path, &emit::json::Json)]
-            .into_iter()
-            .map(|(path, emitter)| {
-                let s = emit::stage_document(emitter, doc, path)
-                    .with_context(|| format!("cannot write {}", shown(path)))?;
-                Ok((s, shown(path)))
-            })
-            .collect();
-    let staged = match staged {
-        Ok(mut s) => {
-            s.extend(overlay);
-            s
+    let stage_all = || -> anyhow::Result<Vec<(emit::Staged, String)>> {
+        let mut staged = Vec::new();
+        for (path, emitter) in [(&pbrt_path, &pbrt as &dyn emit::Emitter), (&json_path, &emit::json::Json)] {
+            let s =
+                emit::stage_document(emitter, doc, path).with_context(|| format!("cannot write {}", shown(path)))?;
+            staged.push((s, shown(path)));
         }
+        staged.extend(overlay()?);
+        Ok(staged)
+    };
+    let staged = match stage_all() {
+        Ok(s) => s,
         Err(e) => {
             if created_out_dir {
                 let _ = std::fs::remove_dir(&args.out_dir); // only if still empty
