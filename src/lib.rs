@@ -16,4 +16,5 @@ pub mod partition;
 pub mod probe;
 pub mod render;
 pub mod report;
+pub mod sky;
 pub mod synthetic;

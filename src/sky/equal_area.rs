@@ -1,0 +1,338 @@
+//! pbrt-v4's square equal-area (octahedral) environment map, and an exact-energy
+//! resampler that writes one from any probe.
+//!
+//! The mapping is Clarberg's "Fast Equal-Area Mapping of the (Hemi)Sphere" as pbrt-v4
+//! uses it (`EqualAreaSquareToSphere` / `EqualAreaSphereToSquare` in `util/math`),
+//! with the exact `atan` in place of pbrt's polynomial. Its local frame is pbrt's
+//! lat-long frame, so a probe-frame direction `d` is mapped as
+//! `(d.z, -d.x, d.y)` (CONVENTIONS sections 4 and 8); pixel `(i, j)` of an N x N map
+//! (column `i`, row `j` = the `j`-th row of the file) covers
+//! `[i/N, (i+1)/N) x [j/N, (j+1)/N)` of the unit square, and every pixel covers
+//! exactly `4 pi / N^2` sr.
+
+use crate::probe::{Layout, Probe};
+use glam::{DVec2, DVec3};
+use std::f64::consts::{FRAC_PI_4, PI};
+
+/// `EqualAreaSquareToSphere`: a point of `[0, 1]^2` to a unit direction in the map's
+/// local (pbrt) frame. `+z` is the square's centre, `-z` its four corners.
+pub fn equal_area_square_to_sphere(p: DVec2) -> DVec3 {
+    let (u, v) = (2.0 * p.x - 1.0, 2.0 * p.y - 1.0);
+    let (up, vp) = (u.abs(), v.abs());
+    // Signed distance from the diagonal |u| + |v| = 1: positive in the +z half.
+    let sd = 1.0 - (up + vp);
+    let r = 1.0 - sd.abs();
+    let phi = if r == 0.0 { 1.0 } else { (vp - up) / r + 1.0 } * FRAC_PI_4;
+    let z = (1.0 - r * r).copysign(sd);
+    let s = r * (2.0 - r * r).max(0.0).sqrt();
+    let (sp, cp) = phi.sin_cos();
+    DVec3::new(cp.copysign(u) * s, sp.copysign(v) * s, z)
+}
+
+/// `EqualAreaSphereToSquare`: the inverse of [`equal_area_square_to_sphere`] for a
+/// unit direction `d` in the map's local frame; the result lies in `[0, 1]^2`.
+pub fn equal_area_sphere_to_square(d: DVec3) -> DVec2 {
+    let (x, y, z) = (d.x.abs(), d.y.abs(), d.z.abs());
+    let r = (1.0 - z).max(0.0).sqrt();
+    let (a, b) = (x.max(y), x.min(y));
+    let b = if a == 0.0 { 0.0 } else { b / a };
+    // phi in [0, 1] over the first octant's 0..45 degrees, extended to 90.
+    let mut phi = b.atan() * 2.0 / PI;
+    if x < y {
+        phi = 1.0 - phi;
+    }
+    let mut v = phi * r;
+    let mut u = r - v;
+    if d.z < 0.0 {
+        // The -z hemisphere folds out over the square's corners.
+        std::mem::swap(&mut u, &mut v);
+        u = 1.0 - u;
+        v = 1.0 - v;
+    }
+    let (u, v) = (u.copysign(d.x), v.copysign(d.y));
+    DVec2::new(0.5 * (u + 1.0), 0.5 * (v + 1.0))
+}
+
+/// Probe frame -> pbrt's lat-long frame, `(d.z, -d.x, d.y)` (CONVENTIONS section 4).
+#[inline]
+pub fn probe_to_pbrt(d: DVec3) -> DVec3 {
+    DVec3::new(d.z, -d.x, d.y)
+}
+
+/// pbrt's lat-long frame -> probe frame, the inverse of [`probe_to_pbrt`].
+#[inline]
+pub fn pbrt_to_probe(p: DVec3) -> DVec3 {
+    DVec3::new(-p.y, p.z, p.x)
+}
+
+/// An N x N equal-area map of linear radiance, row-major, row 0 first in the file.
+#[derive(Clone, Debug)]
+pub struct EqualAreaMap {
+    pub size: usize,
+    pub pixels: Vec<[f32; 3]>,
+}
+
+impl EqualAreaMap {
+    /// Solid angle of every pixel, `4 pi / N^2`.
+    pub fn pixel_solid_angle(&self) -> f64 {
+        4.0 * PI / (self.size * self.size) as f64
+    }
+
+    /// The pixel `(column, row)` that probe-frame direction `d` falls in.
+    pub fn pixel_of(&self, d: DVec3) -> (usize, usize) {
+        cell_of(d, self.size)
+    }
+
+    /// Probe-frame direction of pixel `(i, j)`'s centre.
+    pub fn direction(&self, i: usize, j: usize) -> DVec3 {
+        let n = self.size as f64;
+        let p = DVec2::new((i as f64 + 0.5) / n, (j as f64 + 0.5) / n);
+        pbrt_to_probe(equal_area_square_to_sphere(p))
+    }
+
+    /// `sum L dw` per channel (f64).
+    pub fn power(&self) -> [f64; 3] {
+        let dw = self.pixel_solid_angle();
+        let mut t = [0.0; 3];
+        for p in &self.pixels {
+            (0..3).for_each(|c| t[c] += p[c] as f64 * dw);
+        }
+        t
+    }
+}
+
+/// The cell of an `n x n` equal-area map that probe-frame direction `d` falls in.
+fn cell_of(d: DVec3, n: usize) -> (usize, usize) {
+    let p = equal_area_sphere_to_square(probe_to_pbrt(d));
+    let clamp = |v: f64| ((v * n as f64).floor().max(0.0) as usize).min(n - 1);
+    (clamp(p.x), clamp(p.y))
+}
+
+/// Number of pixels of `probe` that carry light.
+fn lit_pixels(probe: &Probe) -> usize {
+    match probe.layout {
+        Layout::LatLong => probe.width * probe.height,
+        Layout::Angular => (0..probe.height)
+            .map(|y| (0..probe.width).filter(|&x| probe.layout.carries_light(x, y, probe.width, probe.height)).count())
+            .sum(),
+    }
+}
+
+/// The map size that keeps the probe's resolution: as many pixels as the probe has
+/// pixels carrying light (so a pixel covers the probe's mean pixel solid angle),
+/// rounded up to an even side. A 1024 x 512 lat-long map gives 724.
+pub fn default_size(probe: &Probe) -> usize {
+    let n = (lit_pixels(probe) as f64).sqrt().ceil() as usize;
+    (n + n % 2).max(2)
+}
+
+/// Sub-pixels per axis for [`resample`]: enough that the largest source pixel's
+/// sub-pixels cover at most an eighth of a map cell, so that a source pixel's
+/// energy is spread over the cells it overlaps in proportion to the overlap (to
+/// about a sub-pixel). A lat-long source at [`default_size`] gets 4 (its largest
+/// pixels, at the equator, are about one cell); the centre of an angular map,
+/// whose pixels are 2.5 times the mean, gets 5 or 6. At most 16.
+pub fn default_supersampling(probe: &Probe, size: usize) -> usize {
+    let cell = 4.0 * PI / (size * size) as f64;
+    let (w, h) = (probe.width, probe.height);
+    let largest = match probe.layout {
+        Layout::LatLong => crate::probe::layout::latlong_row_solid_angle(h / 2, w, h),
+        Layout::Angular => PI * PI * (2.0 / w as f64) * (2.0 / h as f64),
+    };
+    ((8.0 * largest / cell).sqrt().ceil() as usize).clamp(1, 16)
+}
+
+/// `probe` as an `size x size` equal-area map with exact energy.
+///
+/// Each source pixel is split into `k x k` sub-pixels, each carrying its exact share
+/// of the pixel's `L dw` (lat-long: the exact band area of its sub-row; angular: the
+/// pixel's midpoint `dw` shared in proportion to the layout's Jacobian at the
+/// sub-pixel centres, so the shares add up to the probe's own `dw`). Each share goes
+/// to the cell its centre's direction falls in, and each cell's sum is divided by
+/// the cell's solid angle `4 pi / N^2`. The map's `sum L dw` is then the probe's,
+/// to f32 rounding of the stored radiance (about 1e-7 relative).
+pub fn resample(probe: &Probe, size: usize, k: usize) -> EqualAreaMap {
+    let (n, k) = (size.max(1), k.max(1));
+    let mut energy = vec![[0f64; 3]; n * n];
+    let (w, h) = (probe.width, probe.height);
+    let mut shares = Vec::with_capacity(k * k);
+    for y in 0..h {
+        for x in 0..w {
+            let dw = probe.solid_angle(x, y);
+            if dw <= 0.0 {
+                continue;
+            }
+            let l = probe.pixel(x, y);
+            sub_pixel_shares(probe, x, y, k, &mut shares);
+            for &(px, py, share) in &shares {
+                // A sub-pixel centre outside an angular circle carries no share (see above).
+                let Some(d) = probe.layout.direction_at(px, py, w, h) else { continue };
+                let (i, j) = cell_of(d, n);
+                let e = &mut energy[j * n + i];
+                (0..3).for_each(|c| e[c] += l[c] as f64 * dw * share);
+            }
+        }
+    }
+    let cell = 4.0 * PI / (n * n) as f64;
+    let pixels = energy.iter().map(|e| e.map(|v| (v / cell) as f32)).collect();
+    EqualAreaMap { size: n, pixels }
+}
+
+/// Positions and solid-angle fractions (summing to 1) of the `k x k` sub-pixels of
+/// pixel `(x, y)`.
+fn sub_pixel_shares(probe: &Probe, x: usize, y: usize, k: usize, out: &mut Vec<(f64, f64, f64)>) {
+    out.clear();
+    let (w, h) = (probe.width, probe.height);
+    let at = |i: usize| (i as f64 + 0.5) / k as f64;
+    match probe.layout {
+        Layout::LatLong => {
+            // Exact band fractions: (cos t0 - cos t1) of each sub-row over the row's.
+            let theta = |j: f64| PI * (y as f64 + j / k as f64) / h as f64;
+            let row = theta(0.0).cos() - theta(k as f64).cos();
+            for j in 0..k {
+                let band = theta(j as f64).cos() - theta(j as f64 + 1.0).cos();
+                let share = if row > 0.0 { band / row } else { 1.0 / k as f64 } / k as f64;
+                for i in 0..k {
+                    out.push((x as f64 + at(i), y as f64 + at(j), share));
+                }
+            }
+        }
+        Layout::Angular => {
+            for j in 0..k {
+                for i in 0..k {
+                    let (px, py) = (x as f64 + at(i), y as f64 + at(j));
+                    out.push((px, py, probe.layout.jacobian_at(px, py, w, h)));
+                }
+            }
+            let total: f64 = out.iter().map(|s| s.2).sum();
+            if total > 0.0 {
+                out.iter_mut().for_each(|s| s.2 /= total);
+            } else {
+                out.clear();
+                out.push((x as f64 + 0.5, y as f64 + 0.5, 1.0));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Square -> sphere -> square is the identity, over the whole square.
+    #[test]
+    fn square_sphere_square_round_trips() {
+        let m = 101;
+        for j in 0..m {
+            for i in 0..m {
+                let p = DVec2::new(i as f64 / (m - 1) as f64, j as f64 / (m - 1) as f64);
+                let d = equal_area_square_to_sphere(p);
+                assert!((d.length() - 1.0).abs() < 1e-12, "{p:?}");
+                let q = equal_area_sphere_to_square(d);
+                // The square's boundary folds onto itself (u = 0 and u = 1 meet at -z):
+                // compare the directions there.
+                let back = equal_area_square_to_sphere(q);
+                assert!((back - d).length() < 1e-9, "{p:?} -> {d:?} -> {q:?}");
+                if (0.0..1.0).contains(&p.x) && p.x > 0.0 && p.y > 0.0 && p.y < 1.0 {
+                    assert!((q - p).length() < 1e-9, "{p:?} -> {q:?}");
+                }
+            }
+        }
+    }
+
+    /// The centre is +z, the corners -z, the edge midpoints the equator.
+    #[test]
+    fn landmarks_are_pbrt_v4s() {
+        let at = |x: f64, y: f64| equal_area_square_to_sphere(DVec2::new(x, y));
+        assert!((at(0.5, 0.5) - DVec3::Z).length() < 1e-12);
+        for (x, y) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+            assert!((at(x, y) - DVec3::NEG_Z).length() < 1e-12);
+        }
+        assert!((at(1.0, 0.5) - DVec3::X).length() < 1e-12);
+        assert!((at(0.5, 1.0) - DVec3::Y).length() < 1e-12);
+        assert!((at(0.0, 0.5) - DVec3::NEG_X).length() < 1e-12);
+    }
+
+    /// Area preservation: the Jacobian |dd/dp| of the square -> sphere map is 4 pi
+    /// everywhere (central differences away from the folds).
+    #[test]
+    fn jacobian_is_four_pi() {
+        let h = 1e-6;
+        let mut state = 12345u64;
+        let mut rnd = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..2000 {
+            let p = DVec2::new(0.001 + 0.998 * rnd(), 0.001 + 0.998 * rnd());
+            let (u, v) = (2.0 * p.x - 1.0, 2.0 * p.y - 1.0);
+            // Skip the creases (|u| + |v| = 1 and the axes), where the map is not smooth.
+            if (u.abs() + v.abs() - 1.0).abs() < 1e-4 || u.abs() < 1e-4 || v.abs() < 1e-4 {
+                continue;
+            }
+            let f = |q: DVec2| equal_area_square_to_sphere(q);
+            let dx = (f(p + DVec2::X * h) - f(p - DVec2::X * h)) / (2.0 * h);
+            let dy = (f(p + DVec2::Y * h) - f(p - DVec2::Y * h)) / (2.0 * h);
+            let jac = dx.cross(dy).length();
+            assert!((jac - 4.0 * PI).abs() < 1e-4 * 4.0 * PI, "{p:?}: {jac}");
+        }
+    }
+
+    /// Every pixel of a small map receives the same share of uniformly spread
+    /// directions (Monte Carlo over a Fibonacci lattice): each covers 4 pi / N^2.
+    #[test]
+    fn every_pixel_covers_the_same_solid_angle() {
+        let n = 8;
+        let count = 2_000_000;
+        let mut hits = vec![0usize; n * n];
+        for d in crate::render::check::fibonacci_sphere(count) {
+            let (i, j) = cell_of(d, n);
+            hits[j * n + i] += 1;
+        }
+        let mean = count as f64 / (n * n) as f64;
+        for (c, &h) in hits.iter().enumerate() {
+            assert!((h as f64 - mean).abs() < 2e-3 * mean, "cell {c}: {h} against {mean}");
+        }
+    }
+
+    /// The probe frame and pbrt's agree with CONVENTIONS section 4, and invert.
+    #[test]
+    fn frames_invert() {
+        let d = DVec3::new(0.3, -0.5, 0.8).normalize();
+        assert!((pbrt_to_probe(probe_to_pbrt(d)) - d).length() < 1e-15);
+        // The probe's forward (-Z) is pbrt's -x: the square's left edge midpoint.
+        let p = equal_area_sphere_to_square(probe_to_pbrt(DVec3::NEG_Z));
+        assert!((p - DVec2::new(0.0, 0.5)).length() < 1e-12);
+        // The probe's up (+Y) is pbrt's +z: the centre.
+        let p = equal_area_sphere_to_square(probe_to_pbrt(DVec3::Y));
+        assert!((p - DVec2::new(0.5, 0.5)).length() < 1e-12);
+    }
+
+    /// A pixel's direction lies in that pixel.
+    #[test]
+    fn direction_and_pixel_of_agree() {
+        let map = EqualAreaMap { size: 64, pixels: vec![[0.0; 3]; 64 * 64] };
+        for j in 0..64 {
+            for i in 0..64 {
+                assert_eq!(map.pixel_of(map.direction(i, j)), (i, j));
+            }
+        }
+    }
+
+    /// Sub-pixel shares add up to 1 in both layouts.
+    #[test]
+    fn shares_sum_to_one() {
+        let mut out = Vec::new();
+        for (layout, w, h) in [(Layout::LatLong, 64, 32), (Layout::Angular, 64, 64)] {
+            let probe = Probe { width: w, height: h, layout, pixels: vec![[1.0; 3]; w * h] };
+            for (x, y) in [(0, 0), (5, 31), (31, 10), (32, 32)] {
+                if probe.solid_angle(x, y) == 0.0 {
+                    continue;
+                }
+                sub_pixel_shares(&probe, x, y, 5, &mut out);
+                let total: f64 = out.iter().map(|s| s.2).sum();
+                assert!((total - 1.0).abs() < 1e-12, "{layout:?} ({x},{y}): {total}");
+            }
+        }
+    }
+}

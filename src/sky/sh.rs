@@ -1,0 +1,261 @@
+//! Irradiance as 9 spherical-harmonic coefficients per channel: Ramamoorthi and
+//! Hanrahan, "An Efficient Representation for Irradiance Environment Maps"
+//! (SIGGRAPH 2001), what real-time engines and AR toolkits take beside one main light.
+//!
+//! Projection (their eq. 10): `L_lm = sum_p L_p Y_lm(w_p) dw_p` over the probe's
+//! pixels with their exact solid angles (CONVENTIONS section 2). Irradiance (their
+//! eq. 7 and 8): `E(n) = sum_lm A_l L_lm Y_lm(n)` with `A_0 = pi`, `A_1 = 2 pi / 3`,
+//! `A_2 = pi / 4`. The real basis is theirs (eq. 3), in the probe frame (x right,
+//! y up, z backwards: CONVENTIONS section 1), in the order
+//! `[L00, L1-1, L10, L11, L2-2, L2-1, L20, L21, L22]` where `Y1-1 ~ y`, `Y10 ~ z`,
+//! `Y11 ~ x`.
+//!
+//! Three bands cannot follow a sun: truncation rings, and the ringing can make the
+//! irradiance of normals facing away from the sun negative. The coefficients are
+//! therefore windowed by `sigma_l = 1 / (1 + lambda l^2 (l+1)^2)` (the smoothing
+//! window of Sloan's "Stupid Spherical Harmonics Tricks", 2008) with the smallest
+//! `lambda` (bisection) for which no normal of any channel gets negative irradiance;
+//! `lambda = 0`, no window at all, when none does. The minimum over normals is found
+//! on a Fibonacci lattice refined by a local search on the sphere.
+
+use crate::probe::{PixelGeometry, Probe};
+use glam::DVec3;
+use std::f64::consts::PI;
+
+/// `A_l` for the 9 coefficients in order (Ramamoorthi and Hanrahan eq. 8).
+const A: [f64; 9] =
+    [PI, 2.0 * PI / 3.0, 2.0 * PI / 3.0, 2.0 * PI / 3.0, PI / 4.0, PI / 4.0, PI / 4.0, PI / 4.0, PI / 4.0];
+
+/// The band `l` of each coefficient.
+const BAND: [usize; 9] = [0, 1, 1, 1, 2, 2, 2, 2, 2];
+
+/// The normalisation constants of the real SH basis (Ramamoorthi and Hanrahan eq. 3,
+/// given there to 6 digits): `1/(2 sqrt pi)`, `sqrt(3/(4 pi))`, `sqrt(15/pi)/2`,
+/// `sqrt(5/pi)/4`, `sqrt(15/pi)/4`, to full double precision.
+const K0: f64 = 0.28209479177387814;
+const K1: f64 = 0.4886025119029199;
+const K2: f64 = 1.0925484305920792;
+const K20: f64 = 0.31539156525252005;
+const K22: f64 = 0.5462742152960396;
+
+/// The 9 real SH basis functions at unit direction `d`.
+pub fn basis(d: DVec3) -> [f64; 9] {
+    let (x, y, z) = (d.x, d.y, d.z);
+    [K0, K1 * y, K1 * z, K1 * x, K2 * x * y, K2 * y * z, K20 * (3.0 * z * z - 1.0), K2 * x * z, K22 * (x * x - y * y)]
+}
+
+/// A probe's irradiance as 9 windowed SH coefficients per channel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Irradiance {
+    /// Windowed radiance coefficients `sigma_l L_lm`, `[coefficient][channel]`.
+    pub coefficients: [[f64; 3]; 9],
+    /// The window's strength (0: the plain projection).
+    pub lambda: f64,
+    /// `sigma_l` for l = 0, 1, 2.
+    pub window: [f64; 3],
+}
+
+impl Irradiance {
+    /// Project `probe` and window the result so that no normal gets negative irradiance.
+    pub fn of(probe: &Probe) -> Self {
+        Irradiance::windowed(project(probe))
+    }
+
+    /// Window projected coefficients `l` with the smallest `lambda` that leaves
+    /// every normal's irradiance non-negative in every channel.
+    pub fn windowed(l: [[f64; 3]; 9]) -> Self {
+        let plain = Irradiance::with_lambda(&l, 0.0);
+        if plain.minimum() >= 0.0 {
+            return plain;
+        }
+        // A large enough lambda leaves band 0 alone, pi L00 Y00 >= 0 for a
+        // non-negative map: grow the bracket until it holds, then bisect.
+        let mut hi = 1e-3;
+        while Irradiance::with_lambda(&l, hi).minimum() < 0.0 {
+            hi *= 4.0;
+            if hi > 1e12 {
+                // Only a map with negative radiance gets here: keep band 0 only.
+                return Irradiance::with_lambda(&l, f64::INFINITY);
+            }
+        }
+        let mut lo = 0.0;
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            if Irradiance::with_lambda(&l, mid).minimum() >= 0.0 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        Irradiance::with_lambda(&l, hi)
+    }
+
+    fn with_lambda(l: &[[f64; 3]; 9], lambda: f64) -> Self {
+        let sigma = |band: usize| {
+            let k = (band * band * (band + 1) * (band + 1)) as f64;
+            if lambda.is_infinite() { if band == 0 { 1.0 } else { 0.0 } } else { 1.0 / (1.0 + lambda * k) }
+        };
+        let window = [sigma(0), sigma(1), sigma(2)];
+        let mut coefficients = *l;
+        for (i, c) in coefficients.iter_mut().enumerate() {
+            c.iter_mut().for_each(|v| *v *= window[BAND[i]]);
+        }
+        Irradiance { coefficients, lambda, window }
+    }
+
+    /// Irradiance `E(n)` per channel at unit normal `n`.
+    pub fn evaluate(&self, n: DVec3) -> [f64; 3] {
+        let y = basis(n);
+        let mut e = [0.0; 3];
+        for i in 0..9 {
+            (0..3).for_each(|c| e[c] += A[i] * self.coefficients[i][c] * y[i]);
+        }
+        e
+    }
+
+    /// The smallest irradiance of any channel over all normals: the minimum of a
+    /// Fibonacci lattice of 4096 normals, each of the 16 lowest refined by a local
+    /// search on the sphere (E is a quadratic in n: smooth, with few minima).
+    pub fn minimum(&self) -> f64 {
+        let lowest = |n: DVec3| self.evaluate(n).into_iter().fold(f64::INFINITY, f64::min);
+        let mut samples: Vec<(f64, DVec3)> =
+            crate::render::check::fibonacci_sphere(4096).into_iter().map(|n| (lowest(n), n)).collect();
+        samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+        samples.iter().take(16).map(|&(e, n)| refine_minimum(&lowest, n, e)).fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// Pattern search on the sphere from `n` (value `e`): try steps along two tangent
+/// directions, halve the step when none improves.
+fn refine_minimum(f: &impl Fn(DVec3) -> f64, mut n: DVec3, mut e: f64) -> f64 {
+    let mut step = 0.05;
+    while step > 1e-7 {
+        let (t1, t2) = n.any_orthonormal_pair();
+        let mut improved = false;
+        for t in [t1, -t1, t2, -t2, t1 + t2, t1 - t2, -t1 + t2, -t1 - t2] {
+            let m = (n + t * step).normalize();
+            let v = f(m);
+            if v < e {
+                (n, e, improved) = (m, v, true);
+                break;
+            }
+        }
+        if !improved {
+            step *= 0.5;
+        }
+    }
+    e
+}
+
+/// The plain projection `L_lm = sum_p L_p Y_lm(w_p) dw_p` (rows in parallel, summed in row order).
+pub fn project(probe: &Probe) -> [[f64; 3]; 9] {
+    use rayon::prelude::*;
+    let geometry = PixelGeometry::new(probe);
+    let rows: Vec<[[f64; 3]; 9]> = (0..probe.height)
+        .into_par_iter()
+        .map(|y| {
+            let mut acc = [[0.0; 3]; 9];
+            for x in 0..probe.width {
+                let Some((dw, w)) = geometry.at(x, y) else { continue };
+                let l = probe.pixel(x, y);
+                let b = basis(w);
+                for i in 0..9 {
+                    (0..3).for_each(|c| acc[i][c] += l[c] as f64 * b[i] * dw);
+                }
+            }
+            acc
+        })
+        .collect();
+    rows.into_iter().fold([[0.0; 3]; 9], |mut t, r| {
+        for i in 0..9 {
+            (0..3).for_each(|c| t[i][c] += r[i][c]);
+        }
+        t
+    })
+}
+
+/// The exact irradiance `sum_p L_p dw_p max(0, n . w_p)` of `probe` at each normal.
+pub fn exact_irradiance(probe: &Probe, normals: &[DVec3]) -> Vec<[f64; 3]> {
+    use rayon::prelude::*;
+    let geometry = PixelGeometry::new(probe);
+    // The pixels once, as (dw L, w): each normal is then a pass over a flat list.
+    let pixels: Vec<([f64; 3], DVec3)> = (0..probe.height)
+        .flat_map(|y| (0..probe.width).map(move |x| (x, y)))
+        .filter_map(|(x, y)| {
+            let (dw, w) = geometry.at(x, y)?;
+            let l = probe.pixel(x, y);
+            Some((l.map(|v| v as f64 * dw), w))
+        })
+        .collect();
+    normals
+        .par_iter()
+        .map(|&n| {
+            let mut e = [0.0; 3];
+            for (p, w) in &pixels {
+                let c = n.dot(*w);
+                if c > 0.0 {
+                    (0..3).for_each(|k| e[k] += p[k] * c);
+                }
+            }
+            e
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::probe::Layout;
+
+    fn latlong(w: usize, h: usize, f: impl Fn(DVec3) -> f32) -> Probe {
+        let mut p = Probe { width: w, height: h, layout: Layout::LatLong, pixels: vec![[0.0; 3]; w * h] };
+        for y in 0..h {
+            for x in 0..w {
+                let d = p.direction(x, y).unwrap();
+                p.pixels[y * w + x] = [f(d); 3];
+            }
+        }
+        p
+    }
+
+    /// A constant sky of radiance 1 gives pi everywhere, with no window (to the
+    /// pixel-centre quadrature's O(1/H^2) error in the band-2 terms).
+    #[test]
+    fn constant_sky_gives_pi() {
+        let sh = Irradiance::of(&latlong(128, 64, |_| 1.0));
+        assert_eq!(sh.lambda, 0.0);
+        for n in crate::render::check::fibonacci_sphere(50) {
+            let e = sh.evaluate(n)[0];
+            assert!((e - PI).abs() < 1e-3, "{e}");
+        }
+    }
+
+    /// Radiance `1 + d.y` (a linear sky) is band-limited: SH irradiance is exact,
+    /// `pi + (2 pi / 3) n.y`.
+    #[test]
+    fn linear_sky_is_exact() {
+        let sh = Irradiance::of(&latlong(256, 128, |d| 1.0 + d.y as f32));
+        for n in crate::render::check::fibonacci_sphere(50) {
+            let e = sh.evaluate(n)[0];
+            let want = PI + 2.0 * PI / 3.0 * n.y;
+            assert!((e - want).abs() < 1e-4 * want, "{n:?}: {e} against {want}");
+        }
+    }
+
+    /// A one-pixel sun rings into negative irradiance unwindowed; the window
+    /// removes it and keeps the total (band 0) untouched.
+    #[test]
+    fn a_sun_is_windowed_to_non_negative() {
+        let sun = DVec3::new(0.3, 0.8, -0.5).normalize();
+        let probe = latlong(256, 128, |d| if d.dot(sun) > 0.9995 { 1e4 } else { 0.01 });
+        let plain = Irradiance::with_lambda(&project(&probe), 0.0);
+        assert!(plain.minimum() < 0.0, "the test needs a map that rings");
+        let sh = Irradiance::of(&probe);
+        assert!(sh.lambda > 0.0);
+        assert!(sh.minimum() >= 0.0);
+        assert_eq!(sh.coefficients[0], plain.coefficients[0]);
+        for n in crate::render::check::fibonacci_sphere(100_000) {
+            assert!(sh.evaluate(n).iter().all(|&e| e >= 0.0), "{n:?}");
+        }
+    }
+}
