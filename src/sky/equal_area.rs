@@ -108,30 +108,21 @@ fn cell_of(d: DVec3, n: usize) -> (usize, usize) {
     (clamp(p.x), clamp(p.y))
 }
 
-/// Number of pixels of `probe` that carry light.
-fn lit_pixels(probe: &Probe) -> usize {
-    match probe.layout {
-        Layout::LatLong => probe.width * probe.height,
-        Layout::Angular => (0..probe.height)
-            .map(|y| (0..probe.width).filter(|&x| probe.layout.carries_light(x, y, probe.width, probe.height)).count())
-            .sum(),
-    }
-}
-
-/// The map size that keeps the probe's resolution: as many pixels as the probe has
-/// pixels carrying light (so a pixel covers the probe's mean pixel solid angle),
-/// rounded up to an even side. A 1024 x 512 lat-long map gives 724.
+/// The map size: the probe's width (a lat-long map's width, an angular map's
+/// side). pbrt looks up the nearest pixel, so a direction is only as precise as a
+/// cell: at this size a cell (`sqrt(4 pi) / N` across) is 0.7 of a lat-long pixel
+/// at the equator, so the hot pixel of a lat-long map stays within half its pixel
+/// (a 1024 x 512 map gives 1024 x 1024, twice its pixel count).
 pub fn default_size(probe: &Probe) -> usize {
-    let n = (lit_pixels(probe) as f64).sqrt().ceil() as usize;
-    (n + n % 2).max(2)
+    probe.width.max(2)
 }
 
 /// Sub-pixels per axis for [`resample`]: enough that the largest source pixel's
 /// sub-pixels cover at most an eighth of a map cell, so that a source pixel's
 /// energy is spread over the cells it overlaps in proportion to the overlap (to
-/// about a sub-pixel). A lat-long source at [`default_size`] gets 4 (its largest
-/// pixels, at the equator, are about one cell); the centre of an angular map,
-/// whose pixels are 2.5 times the mean, gets 5 or 6. At most 16.
+/// about a sub-pixel). A lat-long source at [`default_size`] gets 5 (its largest
+/// pixels, at the equator, cover 3.1 cells); an angular map's centre pixels get 7.
+/// At most 16.
 pub fn default_supersampling(probe: &Probe, size: usize) -> usize {
     let cell = 4.0 * PI / (size * size) as f64;
     let (w, h) = (probe.width, probe.height);

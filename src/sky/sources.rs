@@ -18,7 +18,11 @@
 //!
 //! **Sky level.** Each region's sky is the per-channel median of a ring of
 //! non-candidate pixels around it (inner radius twice the region's, plus two
-//! pitches; at least a degree wide). A region is a source when its peak luminance
+//! pitches; at least a degree wide). The region then grows over every connected
+//! pixel above `threshold x` that sky (so a source keeps all its bright pixels,
+//! and a large bright area, whose inside its own background hides, is one large
+//! region rather than pieces of its edge), and its ring is measured again. A
+//! region is a source when its peak luminance
 //! exceeds `threshold x` that sky, its pixels cover at most `max_solid_angle`
 //! (1% of the sphere by default: interiors give their lamps or nothing, never a
 //! large dim region) and it carries at least `min_share` of the probe's energy.
@@ -29,15 +33,20 @@
 //! as a disc, `omega = 2 pi (1 - cos(theta / 2))`, where omega is the power over
 //! the disc's radiance, fitted (least squares over each pixel's covered fraction of
 //! a disc at the centroid) because a 0.53-degree sun is one or two pixels of a 1k
-//! map and the plain pixel count would make it twice as wide.
+//! map and the plain pixel count would make it twice as wide. A source smaller
+//! than its pixels can resolve (a sun on the corner of four 0.35-degree pixels fits
+//! any disc up to 0.7 degree) reports the range of sizes its pixels allow
+//! ([`DiscFit`]) and takes `unresolved_diameter` (the sun's) when inside it.
 //!
 //! **The residual** is the probe with every source pixel replaced by its source's
 //! sky level (stored as f32, and the power computed against that stored value), so
 //! that `residual + sources = probe` to f64 rounding.
 //!
-//! **Clipped suns.** The brightest spot is flagged when it is a plateau (several
-//! connected pixels at the very brightest value, or half-float saturation at
-//! 65504), or when it is a compact spot fewer than `sun_min_ratio` times its sky
+//! **Clipped suns.** The brightest spot is flagged when it saturates half floats
+//! (65504), when it is a plateau (4 or more connected pixels within 3% of the
+//! brightest value, at 2 to `sun_min_ratio` times its sky, no larger than
+//! `max_solid_angle`: a smooth sky's broad maximum is no plateau), or when it is a
+//! spot 5 to `sun_min_ratio` times its sky
 //! (an unclipped sun is 1e4 to 1e6 times a clear sky; camera-clipped suns in the
 //! shared probes are 10 to 600). [`restore_clipped_sun`] gives it a chosen power.
 
@@ -56,16 +65,26 @@ pub struct Options {
     pub threshold: f64,
     /// The largest solid angle (sr) a source's pixels may cover: 1% of the sphere.
     pub max_solid_angle: f64,
-    /// The smallest share of the probe's luminance energy a source may carry (1e-3):
-    /// below it a spot is too faint to be worth a light.
+    /// The smallest share of the probe's luminance energy a source may carry (1%):
+    /// fainter spots (the dozens of small lamps and window panes of the shared
+    /// interiors) are not worth a light of their own and stay in the residual.
     pub min_share: f64,
     /// A sun fewer times brighter than its sky than this is flagged as clipped (1000).
     pub sun_min_ratio: f64,
+    /// The diameter (degrees) given to a source too small for its pixels to tell
+    /// its size, when the pixels allow it: the sun's 0.53.
+    pub unresolved_diameter: f64,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { threshold: 20.0, max_solid_angle: 0.01 * 4.0 * PI, min_share: 1e-3, sun_min_ratio: 1000.0 }
+        Options {
+            threshold: 20.0,
+            max_solid_angle: 0.01 * 4.0 * PI,
+            min_share: 0.01,
+            sun_min_ratio: 1000.0,
+            unresolved_diameter: 0.53,
+        }
     }
 }
 
@@ -88,6 +107,8 @@ pub struct Source {
     pub solid_angle: f64,
     /// Full angular diameter (radians) of the disc of that solid angle.
     pub angular_diameter: f64,
+    /// How well the pixels determine the size.
+    pub disc: DiscFit,
     /// Indices (`y * width + x`) of its pixels.
     pub pixels: Vec<usize>,
     /// Solid angle of its pixels (sr).
@@ -107,12 +128,14 @@ pub struct Rejected {
 #[derive(Clone, Debug)]
 pub struct Clipped {
     pub direction: DVec3,
+    /// Index of its brightest pixel.
+    pub pixel: usize,
     pub peak: f64,
     /// Luminance of the sky around it.
     pub sky: f64,
     /// `peak / sky`.
     pub ratio: f64,
-    /// Connected pixels at the brightest value (within 1e-4).
+    /// Connected pixels at the brightest value (within 3%).
     pub plateau_pixels: usize,
     /// The source it became, if any (index into `sources`).
     pub source: Option<usize>,
@@ -180,7 +203,17 @@ pub fn extract(probe: &Probe, options: &Options) -> Extraction {
 
     let mut sources = Vec::new();
     let mut rejected = Vec::new();
+    // Brightest region first; a region another one grew over is part of it.
+    let mut regions = regions;
+    let peak_of = |r: &Vec<usize>| r.iter().map(|&i| pixel_luminance(probe.pixels[i])).fold(0.0, f64::max);
+    regions.sort_by(|a, b| peak_of(b).total_cmp(&peak_of(a)));
+    let mut claimed: HashSet<usize> = HashSet::new();
     for region in regions {
+        if region.iter().any(|i| claimed.contains(i)) {
+            continue;
+        }
+        let region = grow(probe, &geometry, &region, &candidate_set, threshold, options.max_solid_angle);
+        claimed.extend(region.iter().copied());
         match judge(probe, &geometry, &region, &candidate_set, total_energy, threshold, options) {
             Ok(s) => sources.push(s),
             Err(r) => rejected.push(r),
@@ -427,9 +460,24 @@ fn pixels_within(probe: &Probe, centre: DVec3, radius: f64) -> Vec<(usize, DVec3
                 y1 = pts.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max) + 3.0;
             }
             let clamp = |v: f64, n: usize| (v.max(0.0) as usize).min(n);
+            // A cap around the rim holds only directions at alpha >= alpha_c - radius,
+            // i.e. radii r >= r_min: per row, skip the columns inside that circle.
+            let r_min = if alpha + radius < PI - 1e-9 { 0.0 } else { ((alpha - radius) / PI).max(0.0) };
             for y in clamp(y0, h)..clamp(y1.ceil(), h) {
-                for x in clamp(x0, w)..clamp(x1.ceil(), w) {
-                    visit(x, y);
+                let b = 1.0 - 2.0 * (y as f64 + 0.5) / h as f64;
+                let inner = (r_min * r_min - b * b).max(0.0).sqrt();
+                // Columns whose |a| < inner, less a pixel of margin, cannot be in the cap:
+                // visit the two runs outside it.
+                let cut = inner - 2.0 / w as f64;
+                let (lo, hi) = (clamp(x0, w), clamp(x1.ceil(), w));
+                if cut <= 0.0 {
+                    (lo..hi).for_each(|x| visit(x, y));
+                } else {
+                    // |a| >= cut  <=>  x <= (1 - cut) w/2 - 0.5  or  x >= (1 + cut) w/2 - 0.5.
+                    let left = ((1.0 - cut) * 0.5 * w as f64 - 0.5).floor().max(-1.0) as i64;
+                    let right = ((1.0 + cut) * 0.5 * w as f64 - 0.5).ceil().max(0.0) as usize;
+                    (lo..hi.min((left + 1).max(0) as usize)).for_each(|x| visit(x, y));
+                    (right.max(lo)..hi).for_each(|x| visit(x, y));
                 }
             }
         }
@@ -457,6 +505,62 @@ fn ring_sky(probe: &Probe, centre: DVec3, radius: f64, candidates: &HashSet<usiz
     (sky, ring.len())
 }
 
+/// A region's plain luminance centroid (to place its ring) and its angular radius
+/// about it (to its farthest pixel centre, plus half a pitch).
+fn centre_and_radius(probe: &Probe, geometry: &PixelGeometry, region: &[usize]) -> (DVec3, f64) {
+    let w = probe.width;
+    let at = |i: usize| geometry.at(i % w, i / w).unwrap_or((0.0, DVec3::Y));
+    let m = region.iter().fold(DVec3::ZERO, |m, &i| {
+        let (dw, d) = at(i);
+        m + d * pixel_luminance(probe.pixels[i]) * dw
+    });
+    let centre = m.try_normalize().unwrap_or_else(|| at(region[0]).1);
+    let radius = region.iter().map(|&i| angle(at(i).1, centre)).fold(0.0, f64::max) + 0.5 * pixel_pitch(probe);
+    (centre, radius)
+}
+
+/// `region` grown over every connected pixel brighter than `threshold x` the sky
+/// of its ring: the background finds a source's core, this gives it all of its
+/// pixels above the sky, and makes a large bright area (whose own background hides
+/// its inside, leaving candidates only along its edge) one region too large to be
+/// a source. Growth stops past `max_solid_angle`.
+fn grow(
+    probe: &Probe,
+    geometry: &PixelGeometry,
+    region: &[usize],
+    candidates: &HashSet<usize>,
+    threshold: f64,
+    max_solid_angle: f64,
+) -> Vec<usize> {
+    let w = probe.width;
+    let (centre, radius) = centre_and_radius(probe, geometry, region);
+    let (sky, ring_pixels) = ring_sky(probe, centre, radius, candidates);
+    if ring_pixels == 0 {
+        return region.to_vec();
+    }
+    let level = threshold * pixel_luminance(sky);
+    let reach = 1.5 * pixel_pitch(probe);
+    let mut members: HashSet<usize> = region.iter().copied().collect();
+    let mut solid_angle: f64 = region.iter().map(|&i| geometry.at(i % w, i / w).map_or(0.0, |g| g.0)).sum();
+    let mut stack = region.to_vec();
+    while let Some(i) = stack.pop() {
+        if solid_angle > max_solid_angle {
+            break;
+        }
+        let Some((_, d)) = geometry.at(i % w, i / w) else { continue };
+        for (j, _) in pixels_within(probe, d, reach) {
+            if !members.contains(&j) && pixel_luminance(probe.pixels[j]) > level {
+                members.insert(j);
+                solid_angle += geometry.at(j % w, j / w).map_or(0.0, |g| g.0);
+                stack.push(j);
+            }
+        }
+    }
+    let mut out: Vec<usize> = members.into_iter().collect();
+    out.sort_unstable();
+    out
+}
+
 /// Accept `region` as a source, or say why not.
 fn judge(
     probe: &Probe,
@@ -471,12 +575,7 @@ fn judge(
     let at = |i: usize| geometry.at(i % w, i / w).expect("candidates carry light");
     let pixel_solid_angle: f64 = region.iter().map(|&i| at(i).0).sum();
     let peak = region.iter().map(|&i| pixel_luminance(probe.pixels[i])).fold(0.0, f64::max);
-    // A first centre (plain luminance centroid) to place the ring.
-    let first = region.iter().fold(DVec3::ZERO, |m, &i| {
-        let (dw, d) = at(i);
-        m + d * pixel_luminance(probe.pixels[i]) * dw
-    });
-    let first = first.try_normalize().unwrap_or_else(|| at(region[0]).1);
+    let (first, radius) = centre_and_radius(probe, geometry, region);
     let reject = |reason: String| Rejected { direction: first, peak, pixel_solid_angle, reason };
     if pixel_solid_angle > options.max_solid_angle {
         return Err(reject(format!(
@@ -484,8 +583,6 @@ fn judge(
             options.max_solid_angle
         )));
     }
-    let pitch = pixel_pitch(probe);
-    let radius = region.iter().map(|&i| angle(at(i).1, first)).fold(0.0, f64::max) + 0.5 * pitch;
     let (sky, ring_pixels) = ring_sky(probe, first, radius, candidates);
     let sky_y = pixel_luminance(sky);
     if ring_pixels == 0 {
@@ -508,7 +605,8 @@ fn judge(
         return Err(reject(format!("carries {share:.2e} of the energy, less than {:.0e}", options.min_share)));
     }
     let direction = moment.try_normalize().unwrap_or(first);
-    let solid_angle = disc_solid_angle(probe, region, direction, sky_y, energy, pixel_solid_angle);
+    let prior = options.unresolved_diameter.to_radians();
+    let disc = fit_disc(probe, region, direction, sky_y, energy, pixel_solid_angle, prior);
     Ok(Source {
         direction,
         power,
@@ -516,8 +614,9 @@ fn judge(
         share,
         sky,
         peak,
-        solid_angle,
-        angular_diameter: disc_diameter(solid_angle),
+        solid_angle: disc.solid_angle,
+        angular_diameter: disc_diameter(disc.solid_angle),
+        disc,
         pixels: region.to_vec(),
         pixel_solid_angle,
     })
@@ -538,67 +637,165 @@ pub fn disc_diameter(omega: f64) -> f64 {
 /// (their partly covered rim pixels are a small part of them).
 const FIT_MAX_PIXELS: usize = 5000;
 
-/// The solid angle of the uniform disc centred on `centre` that best explains the
-/// region's excess luminance: for each trial radius rho, every pixel's covered
-/// fraction `c_p(rho)` (sub-pixel samples weighted by the layout's Jacobian), the
-/// least-squares radiance `R = sum e_p c_p / sum c_p^2`, and the rho of smallest
-/// residual `sum (e_p - R c_p)^2`. The solid angle is then `energy / R`, so that a
-/// disc of radiance R and that size carries exactly the source's power.
-fn disc_solid_angle(probe: &Probe, region: &[usize], centre: DVec3, sky_y: f64, energy: f64, plain: f64) -> f64 {
-    if region.len() > FIT_MAX_PIXELS {
-        return plain;
+/// The size of a source as a uniform disc.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DiscFit {
+    /// Solid angle (sr) of the disc: the source's energy over the disc radiance.
+    pub solid_angle: f64,
+    /// Full angular diameters (radians) the pixels cannot tell apart: a source
+    /// smaller than a pixel or two may be any size in this range.
+    pub range: (f64, f64),
+    /// Whether the pixels pin the size down (the range within 20%).
+    pub resolved: bool,
+}
+
+/// The uniform disc that explains the region's excess luminance.
+///
+/// For a trial centre and radius rho: every pixel's covered fraction `c_p(rho)`
+/// (sub-pixel samples weighted by the layout's Jacobian), the least-squares radiance
+/// `R = sum e_p c_p / sum c_p^2` and the misfit `sum (e_p - R c_p)^2`. Trial
+/// centres: the energy centroid, and for sources of a few pixels (whose apparent
+/// size depends on where exactly they sit) a 9 x 9 grid within a quarter pixel
+/// pitch of it. Every trial whose misfit is within 1e-3 of `sum e_p^2` of the best
+/// is consistent with the pixels (about 3% disagreement in radiance per pixel: RGBE
+/// stores 0.4 to 0.8%, and real suns are not uniform discs). When the
+/// consistent diameters span more than 20% the source is unresolved, and the one
+/// closest to `prior` (the sun's 0.53 degree by default: a source under a pixel or
+/// two is most likely the sun) is taken. The solid angle is then `energy / R`, so
+/// that a disc of radiance R and that size carries exactly the source's power.
+fn fit_disc(
+    probe: &Probe,
+    region: &[usize],
+    centre: DVec3,
+    sky_y: f64,
+    energy: f64,
+    plain: f64,
+    prior: f64,
+) -> DiscFit {
+    let as_plain = || {
+        let d = disc_diameter(plain);
+        DiscFit { solid_angle: plain, range: (d, d), resolved: true }
+    };
+    if region.len() > FIT_MAX_PIXELS || energy <= 0.0 {
+        return as_plain();
     }
-    let k = if region.len() <= 500 { 16 } else { 8 };
-    let (w, h) = (probe.width, probe.height);
-    // Per pixel: its excess and its sub-samples' (angle to the centre, weight), sorted by angle.
-    let pixels: Vec<(f64, Vec<(f64, f64)>)> = region
-        .iter()
-        .map(|&i| {
-            let (x, y) = (i % w, i / w);
-            let mut subs = Vec::with_capacity(k * k);
-            for j in 0..k {
-                for s in 0..k {
-                    let px = x as f64 + (s as f64 + 0.5) / k as f64;
-                    let py = y as f64 + (j as f64 + 0.5) / k as f64;
-                    if let Some(d) = probe.layout.direction_at(px, py, w, h) {
-                        subs.push((angle(d, centre), probe.layout.jacobian_at(px, py, w, h)));
+    let samples = DiscSamples::new(probe, region, sky_y);
+    let centres = if region.len() <= 64 { tangent_grid(centre, 0.25 * pixel_pitch(probe), 4) } else { vec![centre] };
+    let trials: Vec<(f64, f64, f64)> = centres.iter().flat_map(|&c| samples.scan(c, 200)).collect();
+    let Some(best) = trials.iter().min_by(|a, b| a.1.total_cmp(&b.1)).copied() else { return as_plain() };
+    let tolerance = best.1 + 1e-3 * samples.signal;
+    let consistent: Vec<&(f64, f64, f64)> = trials.iter().filter(|t| t.1 <= tolerance).collect();
+    let lo = consistent.iter().map(|t| t.0).fold(f64::INFINITY, f64::min);
+    let hi = consistent.iter().map(|t| t.0).fold(0.0, f64::max);
+    let resolved = hi <= 1.2 * lo;
+    let chosen = if resolved {
+        best
+    } else {
+        let half = 0.5 * prior;
+        **consistent
+            .iter()
+            .min_by(|a, b| (a.0 - half).abs().total_cmp(&(b.0 - half).abs()))
+            .expect("best is consistent")
+    };
+    DiscFit { solid_angle: energy / chosen.2, range: (2.0 * lo, 2.0 * hi), resolved }
+}
+
+/// `centre` and the points of a `(2 n + 1)^2` grid of side `2 span` around it in its tangent plane.
+fn tangent_grid(centre: DVec3, span: f64, n: i32) -> Vec<DVec3> {
+    let (t1, t2) = centre.any_orthonormal_pair();
+    let step = span / n as f64;
+    let mut out = vec![centre];
+    for i in -n..=n {
+        for j in -n..=n {
+            if (i, j) != (0, 0) {
+                out.push((centre + (t1 * i as f64 + t2 * j as f64) * step).normalize());
+            }
+        }
+    }
+    out
+}
+
+/// A region's pixels as sub-pixel samples, for [`fit_disc`].
+struct DiscSamples {
+    /// Per pixel: its excess luminance and its samples' (direction, weight), weights summing to 1.
+    pixels: Vec<(f64, Vec<(DVec3, f64)>)>,
+    /// `sum e_p^2`.
+    signal: f64,
+}
+
+impl DiscSamples {
+    fn new(probe: &Probe, region: &[usize], sky_y: f64) -> Self {
+        // Sub-samples per axis: a coverage of a few percent needs many (64^2 for a
+        // sun of a few pixels), and the cost grows with the pixel count.
+        let k = match region.len() {
+            0..=64 => 64,
+            65..=500 => 16,
+            _ => 8,
+        };
+        let (w, h) = (probe.width, probe.height);
+        let pixels: Vec<(f64, Vec<(DVec3, f64)>)> = region
+            .iter()
+            .map(|&i| {
+                let (x, y) = (i % w, i / w);
+                let mut subs = Vec::with_capacity(k * k);
+                for j in 0..k {
+                    for s in 0..k {
+                        let px = x as f64 + (s as f64 + 0.5) / k as f64;
+                        let py = y as f64 + (j as f64 + 0.5) / k as f64;
+                        if let Some(d) = probe.layout.direction_at(px, py, w, h) {
+                            subs.push((d, probe.layout.jacobian_at(px, py, w, h)));
+                        }
                     }
                 }
-            }
-            let total: f64 = subs.iter().map(|s| s.1).sum();
-            subs.iter_mut().for_each(|s| s.1 /= total.max(f64::MIN_POSITIVE));
-            subs.sort_by(|a, b| a.0.total_cmp(&b.0));
-            (pixel_luminance(probe.pixels[i]) - sky_y, subs)
-        })
-        .collect();
-    let fit = |rho: f64| {
-        let cover: Vec<f64> =
-            pixels.iter().map(|(_, subs)| subs.iter().take_while(|s| s.0 < rho).map(|s| s.1).sum()).collect();
-        let (ec, cc) = pixels.iter().zip(&cover).fold((0.0, 0.0), |(ec, cc), ((e, _), c)| (ec + e * c, cc + c * c));
-        if cc <= 0.0 {
-            return (f64::INFINITY, 0.0);
-        }
-        let r = ec / cc;
-        let err: f64 = pixels.iter().zip(&cover).map(|((e, _), c)| (e - r * c).powi(2)).sum();
-        (err, r)
-    };
-    let largest = pixels.iter().flat_map(|(_, s)| s.last()).map(|s| s.0).fold(0.0, f64::max);
-    // Coarse scan, then a finer one around the best.
-    let scan = |lo: f64, hi: f64, steps: usize| {
-        let mut best = (f64::INFINITY, 0.0, lo);
-        for s in 0..=steps {
-            let rho = lo + (hi - lo) * s as f64 / steps as f64;
-            let (err, r) = fit(rho);
-            if err < best.0 {
-                best = (err, r, rho);
-            }
-        }
-        best
-    };
-    let step = largest / 200.0;
-    let coarse = scan(step, largest, 199);
-    let (_, radiance, _) = scan((coarse.2 - step).max(step * 0.01), coarse.2 + step, 100);
-    if radiance > 0.0 && energy > 0.0 { energy / radiance } else { plain }
+                let total: f64 = subs.iter().map(|s| s.1).sum();
+                subs.iter_mut().for_each(|s| s.1 /= total.max(f64::MIN_POSITIVE));
+                (pixel_luminance(probe.pixels[i]) - sky_y, subs)
+            })
+            .collect();
+        let signal = pixels.iter().map(|(e, _)| e * e).sum();
+        DiscSamples { pixels, signal }
+    }
+
+    /// `(rho, misfit, R)` for `steps` radii up to the farthest sample, about `centre`.
+    fn scan(&self, centre: DVec3, steps: usize) -> Vec<(f64, f64, f64)> {
+        // Per pixel: its samples' angles, sorted, with the running sum of weights.
+        let cumulative: Vec<(f64, Vec<(f64, f64)>)> = self
+            .pixels
+            .iter()
+            .map(|(e, subs)| {
+                let mut a: Vec<(f64, f64)> = subs.iter().map(|&(d, wt)| (angle(d, centre), wt)).collect();
+                a.sort_by(|p, q| p.0.total_cmp(&q.0));
+                let mut run = 0.0;
+                a.iter_mut().for_each(|s| {
+                    run += s.1;
+                    s.1 = run;
+                });
+                (*e, a)
+            })
+            .collect();
+        let largest = cumulative.iter().flat_map(|(_, s)| s.last()).map(|s| s.0).fold(0.0, f64::max);
+        let cover = |subs: &[(f64, f64)], rho: f64| match subs.partition_point(|s| s.0 < rho) {
+            0 => 0.0,
+            n => subs[n - 1].1,
+        };
+        (1..=steps)
+            .filter_map(|s| {
+                let rho = largest * s as f64 / steps as f64;
+                let (mut ec, mut cc) = (0.0, 0.0);
+                for (e, subs) in &cumulative {
+                    let c = cover(subs, rho);
+                    ec += e * c;
+                    cc += c * c;
+                }
+                if cc <= 0.0 || ec <= 0.0 {
+                    return None;
+                }
+                let r = ec / cc;
+                let err = cumulative.iter().map(|(e, subs)| (e - r * cover(subs, rho)).powi(2)).sum();
+                Some((rho, err, r))
+            })
+            .collect()
+    }
 }
 
 /// The clipped-sun test of the module header, on the brightest spot.
@@ -619,52 +816,67 @@ fn find_clipped(
         return None;
     }
     let direction = geometry.at(brightest % w, brightest / w)?.1;
-    let plateau = plateau(probe, geometry, brightest, peak);
+    let plateau_pixels = plateau_region(probe, geometry, brightest, peak);
+    let plateau = plateau_pixels.len();
+    let plateau_solid_angle: f64 = plateau_pixels.iter().map(|&i| geometry.at(i % w, i / w).map_or(0.0, |g| g.0)).sum();
     let saturated = probe.pixels[brightest].contains(&HALF_MAX);
     let source = sources.iter().position(|s| s.pixels.contains(&brightest));
     let radius = ((plateau as f64).sqrt() * pixel_pitch(probe)).max(pixel_pitch(probe));
     let (sky, _) = ring_sky(probe, direction, radius, candidates);
     let sky_y = pixel_luminance(sky);
     let ratio = if sky_y > 0.0 { peak / sky_y } else { f64::INFINITY };
-    // A single pixel standing alone (the shared spot probe) is a delta light, not a plateau.
+    // A flat top is clipping only when low: a synthetic uniform sun 1e4 x its sky is
+    // flat too. A single bright pixel alone (the shared spot probe) is a delta light.
+    let weak = ratio < options.sun_min_ratio;
     let reason = if saturated {
         format!("the brightest spot is clipped at 65504, the largest half float ({plateau} pixel(s))")
-    } else if plateau >= PLATEAU_PIXELS {
-        format!("the brightest spot is a plateau: {plateau} connected pixels share the brightest value {peak:.4}")
-    } else if ratio < options.sun_min_ratio && ratio >= options.threshold.min(options.sun_min_ratio) {
+    } else if weak
+        && plateau >= PLATEAU_PIXELS
+        && ratio >= PLATEAU_MIN_RATIO
+        && plateau_solid_angle <= options.max_solid_angle
+    {
+        format!(
+            "the brightest spot is a plateau: {plateau} connected pixels share the brightest value {peak:.4}, only {ratio:.1} x the sky around it"
+        )
+    } else if weak && ratio >= WEAK_SPOT_RATIO {
         format!(
             "the brightest spot is only {ratio:.1} x the sky around it (an unclipped sun is 1e4 to 1e6 x): if it is the sun, it is clipped"
         )
     } else {
         return None;
     };
-    Some(Clipped { direction, peak, sky: sky_y, ratio, plateau_pixels: plateau, source, reason })
+    Some(Clipped { direction, pixel: brightest, peak, sky: sky_y, ratio, plateau_pixels: plateau, source, reason })
 }
 
-/// Pixels at (within 1e-4 of) the brightest value that make a plateau.
+/// Pixels at (within [`PLATEAU_TOLERANCE`] of) the brightest value that make a plateau.
 const PLATEAU_PIXELS: usize = 4;
 
-/// The number of pixels connected (on the sphere) to `start` whose luminance is
-/// within 1e-4 of `peak`.
-fn plateau(probe: &Probe, geometry: &PixelGeometry, start: usize, peak: f64) -> usize {
+/// How far below the brightest value a plateau pixel may be: a few RGBE mantissa
+/// steps (1/128 to 1/256 each), the noise left on the shared probes' clipped suns
+/// (cedar_city's spreads over 12.56..12.81).
+const PLATEAU_TOLERANCE: f64 = 0.03;
+
+/// A plateau at most this many times its sky is a flat bright area (a studio's
+/// soft box), not a clipped sun standing out of its sky.
+const PLATEAU_MIN_RATIO: f64 = 2.0;
+
+/// A brightest spot without a plateau is flagged only when it stands out at least
+/// this much (else it is no spot at all: an overcast sky's brightest pixel).
+const WEAK_SPOT_RATIO: f64 = 5.0;
+
+/// The pixels connected (on the sphere, as for sources) to `start` whose luminance
+/// is within [`PLATEAU_TOLERANCE`] of `peak`: one scan for the pixels that bright,
+/// then the regions.
+fn plateau_region(probe: &Probe, geometry: &PixelGeometry, start: usize, peak: f64) -> Vec<usize> {
+    let level = peak * (1.0 - PLATEAU_TOLERANCE);
     let w = probe.width;
-    let level = peak * (1.0 - 1e-4);
-    let reach = 1.5 * pixel_pitch(probe);
-    let mut seen = HashSet::from([start]);
-    let mut stack = vec![start];
-    while let Some(i) = stack.pop() {
-        let Some((_, d)) = geometry.at(i % w, i / w) else { continue };
-        for (j, _) in pixels_within(probe, d, reach) {
-            if !seen.contains(&j) && pixel_luminance(probe.pixels[j]) >= level {
-                seen.insert(j);
-                stack.push(j);
-            }
-            if seen.len() > 100_000 {
-                return seen.len();
-            }
-        }
-    }
-    seen.len()
+    let bright: Vec<(usize, DVec3)> = (0..probe.pixels.len())
+        .filter_map(|i| {
+            let (_, d) = geometry.at(i % w, i / w)?;
+            (pixel_luminance(probe.pixels[i]) >= level).then_some((i, d))
+        })
+        .collect();
+    connected_regions(probe, &bright).into_iter().find(|r| r.contains(&start)).unwrap_or_else(|| vec![start])
 }
 
 /// How to give a clipped sun its power back.
@@ -734,24 +946,7 @@ fn cut_plateau(split: &mut Extraction, clipped: &Clipped) -> Result<usize, Strin
     let probe = &split.residual;
     let geometry = PixelGeometry::new(probe);
     let w = probe.width;
-    let level = clipped.peak * (1.0 - 1e-4);
-    let reach = 1.5 * pixel_pitch(probe);
-    let start = {
-        let (x, y) = probe.layout.pixel_of(clipped.direction, w, probe.height);
-        y * w + x
-    };
-    let mut region = HashSet::from([start]);
-    let mut stack = vec![start];
-    while let Some(i) = stack.pop() {
-        let Some((_, d)) = geometry.at(i % w, i / w) else { continue };
-        for (j, _) in pixels_within(probe, d, reach) {
-            if !region.contains(&j) && pixel_luminance(probe.pixels[j]) >= level {
-                region.insert(j);
-                stack.push(j);
-            }
-        }
-    }
-    let mut pixels: Vec<usize> = region.into_iter().collect();
+    let mut pixels = plateau_region(probe, &geometry, clipped.pixel, clipped.peak);
     pixels.sort_unstable();
     let pixel_solid_angle: f64 = pixels.iter().map(|&i| geometry.at(i % w, i / w).map_or(0.0, |g| g.0)).sum();
     let radius = (pixel_solid_angle / PI).sqrt() + pixel_pitch(probe);
@@ -774,6 +969,11 @@ fn cut_plateau(split: &mut Extraction, clipped: &Clipped) -> Result<usize, Strin
         peak: clipped.peak,
         solid_angle: pixel_solid_angle,
         angular_diameter: disc_diameter(pixel_solid_angle),
+        disc: DiscFit {
+            solid_angle: pixel_solid_angle,
+            range: (disc_diameter(pixel_solid_angle), disc_diameter(pixel_solid_angle)),
+            resolved: true,
+        },
         pixels,
         pixel_solid_angle,
     });
