@@ -6,7 +6,8 @@
 //! all `n` lights land above the horizon) happens in the grid; this module only
 //! removes or merges lights of a finished conversion.
 
-use crate::lights::{Conversion, LeftOut, Light, add_rgb};
+use crate::color;
+use crate::lights::{Conversion, LeftOut, Light};
 use glam::DVec3;
 
 /// Drop every light whose direction is not above the plane with normal `normal`
@@ -53,8 +54,8 @@ fn merge_into(k: &mut Light, d: &Light) {
     if m.length() > 0.0 {
         k.direction = m.normalize();
     }
-    k.rgb = add_rgb(k.rgb, d.rgb);
-    k.power = add_rgb(k.power, d.power);
+    k.rgb = color::add(k.rgb, d.rgb);
+    k.power = color::add(k.power, d.power);
     k.energy += d.energy;
     k.solid_angle += d.solid_angle;
 }
@@ -62,7 +63,7 @@ fn merge_into(k: &mut Light, d: &Light) {
 /// Book `dropped` as left out for `reason` and refresh the totals.
 fn record(c: &mut Conversion, reason: String, dropped: &[Light]) {
     if !dropped.is_empty() {
-        let power = dropped.iter().fold([0.0; 3], |a, l| add_rgb(a, l.power));
+        let power = dropped.iter().fold([0.0; 3], |a, l| color::add(a, l.power));
         c.left_out.push(LeftOut { reason, lights: dropped.len(), power });
     }
     c.refresh_totals();

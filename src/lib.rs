@@ -6,11 +6,14 @@
 //! (a light per region) -> [`frame`] (probe, pbrt and Mitsuba axes) -> [`emit`]
 //! (pbrt snippets and JSON, written atomically).
 
+pub mod alloc;
+pub mod color;
 pub mod cull;
 pub mod emit;
 pub mod frame;
 pub mod glyphs;
 pub mod lights;
+pub mod output;
 pub mod overlay;
 pub mod partition;
 pub mod probe;

@@ -8,6 +8,7 @@
 //! - `|m|` measures concentration: with `--intensity moment` a channel's intensity is
 //!   `|R_c|`, `R_c = sum L_pc dw_p w_p`, exact for a normal that sees the whole region.
 
+use crate::color;
 use crate::partition::{CellBox, EnergyGrid, Partition};
 use crate::probe::{LUMINANCE_WEIGHTS, PixelGeometry, Probe, luminance};
 use glam::DVec3;
@@ -79,7 +80,7 @@ impl RegionSums {
 
     /// Add another part of the same region.
     pub fn merge(&mut self, other: &RegionSums) {
-        self.power = add_rgb(self.power, other.power);
+        self.power = color::add(self.power, other.power);
         for (m, o) in self.moment.iter_mut().zip(&other.moment) {
             *m += *o;
         }
@@ -340,7 +341,7 @@ impl Conversion {
 
     /// Recompute `lights_power` and `energy_fraction` after lights were removed or merged.
     pub fn refresh_totals(&mut self) {
-        self.lights_power = self.lights.iter().fold([0.0; 3], |a, l| add_rgb(a, l.power));
+        self.lights_power = self.lights.iter().fold([0.0; 3], |a, l| color::add(a, l.power));
         let total = luminance(self.probe_power);
         for l in &mut self.lights {
             l.energy_fraction = if total > 0.0 { l.energy / total } else { 0.0 };
@@ -358,8 +359,8 @@ pub fn convert(grid: &EnergyGrid, n: usize, intensity: Intensity) -> Conversion 
 pub fn convert_with(grid: &EnergyGrid, n: usize, intensity: Intensity, method: crate::partition::Method) -> Conversion {
     let partition = crate::partition::partition(grid, n, method);
     let sums = region_sums(grid, &partition.regions);
-    let lights_power = sums.iter().fold([0.0; 3], |acc, s| add_rgb(acc, s.power));
-    let probe_power = add_rgb(grid.domain_power(), grid.outside_power());
+    let lights_power = sums.iter().fold([0.0; 3], |acc, s| color::add(acc, s.power));
+    let probe_power = color::add(grid.domain_power(), grid.outside_power());
     let lights = lights_from_sums(grid, &partition.regions, &sums, intensity, luminance(probe_power));
     let mut left_out = Vec::new();
     if let crate::partition::Domain::Hemisphere(n) = grid.domain {
@@ -370,12 +371,6 @@ pub fn convert_with(grid: &EnergyGrid, n: usize, intensity: Intensity, method: c
         });
     }
     Conversion { partition, lights, probe_power, lights_power, left_out }
-}
-
-/// Channel-wise sum of two RGB triples.
-#[inline]
-pub fn add_rgb(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
 #[cfg(test)]

@@ -8,6 +8,7 @@ use probecut::cull;
 use probecut::emit::{self, Document, GridInfo, Settings, SourceInfo};
 use probecut::lights::Intensity;
 use probecut::lights::{self, Conversion};
+use probecut::output;
 use probecut::partition::{Domain, EnergyGrid};
 use probecut::probe::read::Decoded;
 use probecut::probe::{Probe, luminance};
@@ -193,7 +194,7 @@ fn document<'a>(
 fn write_outputs(
     args: &ConvertArgs,
     doc: &Document,
-    overlay: impl FnOnce() -> anyhow::Result<Option<(emit::Staged, String)>>,
+    overlay: impl FnOnce() -> anyhow::Result<Option<(output::Staged, String)>>,
 ) -> anyhow::Result<Vec<String>> {
     let stem = output_stem(args);
     let default_path = |ext: &str| args.out_dir.join(format!("{stem}.{ext}"));
@@ -208,7 +209,7 @@ fn write_outputs(
         version: if args.pbrt_version == 3 { emit::pbrt::PbrtVersion::V3 } else { emit::pbrt::PbrtVersion::V4 },
         transform: args.pbrt_transform.clone(),
     };
-    let stage_all = || -> anyhow::Result<Vec<(emit::Staged, String)>> {
+    let stage_all = || -> anyhow::Result<Vec<(output::Staged, String)>> {
         let mut staged = Vec::new();
         for (path, emitter) in [(&pbrt_path, &pbrt as &dyn emit::Emitter), (&json_path, &emit::json::Json)] {
             let s =

@@ -180,7 +180,7 @@ pub mod interrupts {
                 );
                 return;
             }
-            probecut::emit::remove_temporary_files();
+            probecut::output::remove_temporary_files();
             eprintln!("probecut: interrupted");
             std::process::exit(130);
         });

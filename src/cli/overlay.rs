@@ -88,7 +88,7 @@ pub fn stage_if_asked(
     probe: &Probe,
     grid: &EnergyGrid,
     conversion: &Conversion,
-) -> anyhow::Result<Option<(probecut::emit::Staged, String)>> {
+) -> anyhow::Result<Option<(probecut::output::Staged, String)>> {
     let Some(path) = &args.overlay else { return Ok(None) };
     if path.as_os_str() == "-" {
         bail!("the overlay is a PNG file: give it a path, not `-`");

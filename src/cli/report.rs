@@ -4,7 +4,7 @@ use super::check::SEED;
 use super::load::{Loaded, lit_grid, load};
 use super::{IntensityArg, LayoutArg, MethodArg};
 use anyhow::{Context, bail};
-use probecut::emit::write_atomic;
+use probecut::output::write_atomic;
 use probecut::render::check::default_cache_dir;
 use probecut::render::{Progress, Scene};
 use probecut::report::export::{self, Csv, Exporter, Json, Markdown, Table};

@@ -262,8 +262,8 @@ pub fn write_png(path: &Path, image: &RgbImage) -> io::Result<()> {
 }
 
 /// Stage an 8-bit RGB image as PNG for `path` (see [`crate::emit::stage`]).
-pub fn stage_png(path: &Path, image: &RgbImage) -> io::Result<crate::emit::Staged> {
-    crate::emit::stage_png(path, image.width(), image.height(), image.as_raw())
+pub fn stage_png(path: &Path, image: &RgbImage) -> io::Result<crate::output::Staged> {
+    crate::output::stage_png(path, image.width(), image.height(), image.as_raw())
 }
 
 /// From lat-long grid positions to output image positions.

@@ -8,7 +8,7 @@
 //! direction falls in, so the grid holds exactly the probe's energy; the lights are
 //! later summed over the original pixels, so their directions are exact too.
 
-use crate::lights::add_rgb;
+use crate::color;
 use crate::probe::{Layout, PixelGeometry, Probe, pixel_luminance};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -250,7 +250,7 @@ impl<'a> EnergyGrid<'a> {
     fn fill_tables(&mut self) {
         let (w, h) = (self.width, self.height);
         let stride = w + 1;
-        let mut sat = crate::probe::read::zeroed(0f64, (h + 1) * stride);
+        let mut sat = crate::alloc::zeroed(0f64, (h + 1) * stride);
         let this = &*self;
         let bands: Vec<(Vec<RowSums>, Vec<u32>)> = sat[stride..]
             .par_chunks_mut(BAND_ROWS * stride)
@@ -279,8 +279,8 @@ impl<'a> EnergyGrid<'a> {
         self.total = self.sat_at(w, h);
         let rows = bands.iter().flat_map(|(rows, _)| rows);
         if matches!(self.source, CellSource::Identity) {
-            self.domain_power = rows.clone().fold([0.0; 3], |acc, r| add_rgb(acc, r.inside));
-            self.outside_power = rows.clone().fold([0.0; 3], |acc, r| add_rgb(acc, r.outside));
+            self.domain_power = rows.clone().fold([0.0; 3], |acc, r| color::add(acc, r.inside));
+            self.outside_power = rows.clone().fold([0.0; 3], |acc, r| color::add(acc, r.outside));
         }
         let empty_cells: usize = rows.map(|r| r.empty_cells).sum();
         self.occupancy = if empty_cells == 0 {
@@ -322,7 +322,7 @@ impl<'a> EnergyGrid<'a> {
                 let row = &self.probe.pixels[y * w..(y + 1) * w];
                 let mut sum = [0f64; 3];
                 for (p, (o, &a)) in row.iter().zip(out) {
-                    sum = add_rgb(sum, [p[0] as f64, p[1] as f64, p[2] as f64]);
+                    sum = color::add(sum, [p[0] as f64, p[1] as f64, p[2] as f64]);
                     let e = pixel_luminance(*p) * dw;
                     s += e;
                     zeros += (e <= 0.0) as usize;
@@ -373,10 +373,10 @@ impl<'a> EnergyGrid<'a> {
         let p = self.probe.pixel(x, y);
         let power = [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw];
         if self.domain.contains(d) {
-            *inside = add_rgb(*inside, power);
+            *inside = color::add(*inside, power);
             pixel_luminance(p) * dw
         } else {
-            *outside = add_rgb(*outside, power);
+            *outside = color::add(*outside, power);
             0.0
         }
     }
@@ -385,7 +385,7 @@ impl<'a> EnergyGrid<'a> {
     /// with many empty cells).
     fn count_table(&self) -> Vec<u32> {
         let stride = self.width + 1;
-        let mut count = crate::probe::read::zeroed(0u32, stride * (self.height + 1));
+        let mut count = crate::alloc::zeroed(0u32, stride * (self.height + 1));
         count[stride..].par_chunks_mut(stride).enumerate().for_each(|(y, crow)| {
             let mut c = 0u32;
             let plain = self.is_plain_latlong();
@@ -519,9 +519,9 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
             let power = [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw];
             if c != u32::MAX {
                 energy[c as usize] += pixel_luminance(*p) * dw;
-                domain_power = add_rgb(domain_power, power);
+                domain_power = color::add(domain_power, power);
             } else {
-                outside_power = add_rgb(outside_power, power);
+                outside_power = color::add(outside_power, power);
             }
         }
     }

@@ -8,20 +8,8 @@ pub use layout::Layout;
 
 use glam::DVec3;
 
-/// Rec.709 / sRGB luminance weights (`CONVENTIONS.md` section 2).
-pub const LUMINANCE_WEIGHTS: [f64; 3] = [0.2126, 0.7152, 0.0722];
-
-/// Luminance `Y = 0.2126 R + 0.7152 G + 0.0722 B`.
-#[inline]
-pub fn luminance(rgb: [f64; 3]) -> f64 {
-    LUMINANCE_WEIGHTS[0] * rgb[0] + LUMINANCE_WEIGHTS[1] * rgb[1] + LUMINANCE_WEIGHTS[2] * rgb[2]
-}
-
-/// Luminance of an f32 pixel, computed in f64.
-#[inline]
-pub fn pixel_luminance(p: [f32; 3]) -> f64 {
-    luminance([p[0] as f64, p[1] as f64, p[2] as f64])
-}
+// Luminance lives with the colour type; re-exported here where probes are read.
+pub use crate::color::{LUMINANCE_WEIGHTS, luminance, pixel_luminance};
 
 /// A decoded environment map in the probe frame.
 #[derive(Clone, Debug)]

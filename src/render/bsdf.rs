@@ -10,7 +10,8 @@ use super::sampling::{sample_cosine_hemisphere, sample_uniform_disk_polar};
 use glam::DVec3;
 use std::f64::consts::{FRAC_1_PI, PI};
 
-pub type Rgb = [f64; 3];
+pub use crate::color::Rgb;
+use crate::color::scale;
 
 /// A material as the scene file names it.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -150,11 +151,6 @@ fn fresnel_eval(kind: FresnelKind, f0: Rgb, cos: f64) -> Rgb {
 #[inline]
 pub fn reflect(wo: DVec3, n: DVec3) -> DVec3 {
     -wo + 2.0 * wo.dot(n) * n
-}
-
-#[inline]
-fn scale(c: Rgb, k: f64) -> Rgb {
-    [c[0] * k, c[1] * k, c[2] * k]
 }
 
 /// Isotropic Trowbridge-Reitz (GGX) microfacet distribution with Smith's

@@ -363,7 +363,7 @@ fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> anyhow::Resul
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    crate::emit::write_atomic(path, |out| {
+    crate::output::write_atomic(path, |out| {
         out.write_all(CACHE_MAGIC)?;
         out.write_all(&key.to_le_bytes())?;
         out.write_all(&(r.image.width as u32).to_le_bytes())?;

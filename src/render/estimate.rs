@@ -9,12 +9,12 @@
 //!   the image is the same bits whatever the number of threads.
 
 use super::Progress;
-use super::bsdf::Rgb;
 use super::environment::EnvironmentLight;
 use super::geometry::ShadingFrame;
 use super::image::Image;
 use super::sampling::{Pcg32, R4, power_heuristic};
 use super::scene::{Hit, Scene};
+use crate::color::Rgb;
 use crate::lights::Light;
 use crate::probe::Probe;
 use glam::DVec3;

@@ -1,8 +1,8 @@
 //! Float images and their output: OpenEXR (linear, for the numbers), PNG (sRGB,
 //! for people), and the pictures of a check: false-colour error maps with a scale.
 
-use crate::emit::write_atomic;
 use crate::glyphs::srgb_encode;
+use crate::output::write_atomic;
 use anyhow::Context;
 use std::io;
 use std::path::Path;
@@ -87,8 +87,8 @@ impl Picture {
     }
 
     pub fn write_png(&self, path: &Path) -> anyhow::Result<()> {
-        crate::emit::stage_png(path, self.width as u32, self.height as u32, self.data.as_flattened())
-            .and_then(crate::emit::Staged::commit)
+        crate::output::stage_png(path, self.width as u32, self.height as u32, self.data.as_flattened())
+            .and_then(crate::output::Staged::commit)
             .with_context(|| format!("cannot write {}", path.display()))
     }
 

@@ -263,7 +263,7 @@ pub fn picture(report: &Report) -> anyhow::Result<Picture> {
 pub fn write(report: &Report, dir: &Path, stem: &str) -> anyhow::Result<Vec<std::path::PathBuf>> {
     let svg_path = dir.join(format!("{stem}.svg"));
     let text = svg(report)?;
-    crate::emit::write_atomic(&svg_path, |out| out.write_all(text.as_bytes()))?;
+    crate::output::write_atomic(&svg_path, |out| out.write_all(text.as_bytes()))?;
     let png_path = dir.join(format!("{stem}.png"));
     picture(report)?.write_png(&png_path)?;
     Ok(vec![svg_path, png_path])

@@ -2,12 +2,11 @@
 //! their first bytes, not their names. Every decoder returns linear RGB radiance,
 //! top row first.
 
-mod bulk;
 mod exr;
 mod pfm;
 mod radiance;
 
-pub(crate) use bulk::zeroed;
+use crate::alloc::zeroed;
 
 use super::{Layout, Probe};
 use std::fmt;
