@@ -5,7 +5,7 @@
 use glam::DVec3;
 
 /// The axes in which output directions are written.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Frame {
     /// pbrt's lat-long frame: `d_pbrt = (d.z, -d.x, d.y)` (a reflection: pbrt's map is mirrored).

@@ -8,6 +8,7 @@
 
 pub mod alloc;
 pub mod color;
+pub mod convert;
 pub mod cull;
 pub mod emit;
 pub mod frame;

@@ -15,10 +15,10 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 /// How a light's intensity is derived from its region.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Intensity {
-    /// `sum L dw`: the region's whole energy (Debevec).
+    /// `sum L dw` over the region: the region's whole energy (Debevec).
     #[default]
     Sum,
     /// `|sum L dw w|` per channel: preserves the first moment.

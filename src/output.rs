@@ -150,3 +150,26 @@ pub fn stage_png(path: &Path, width: u32, height: u32, rgb8: &[u8]) -> io::Resul
             .map_err(io::Error::other)
     })
 }
+
+/// A file format for values of type `T`: the one trait behind the light formats
+/// ([`crate::emit::Emitter`]) and the report's tables (`report::export`).
+pub trait Format<T: ?Sized>: Sync {
+    /// The format's name, as the command line and messages give it.
+    fn name(&self) -> &'static str;
+    /// File name extension of its files (without the dot).
+    fn extension(&self) -> &'static str;
+    /// Write `value` in this format.
+    fn write(&self, value: &T, out: &mut dyn Write) -> io::Result<()>;
+}
+
+/// Stage `value` written in `format` for `path` (see [`stage`]).
+pub fn stage_as<T: ?Sized>(format: &dyn Format<T>, value: &T, path: &Path) -> io::Result<Staged> {
+    stage(path, |out| format.write(value, out))
+}
+
+/// `value` written in `format`, as a string (tests, the terminal).
+pub fn to_string<T: ?Sized>(format: &dyn Format<T>, value: &T) -> String {
+    let mut buf = Vec::new();
+    format.write(value, &mut buf).expect("writing to memory does not fail");
+    String::from_utf8_lossy(&buf).into_owned()
+}

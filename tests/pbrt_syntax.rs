@@ -5,10 +5,11 @@
 mod common;
 
 use common::*;
+use probecut::convert::Options;
 use probecut::emit::pbrt::{Pbrt, PbrtVersion};
-use probecut::emit::{Document, Emitter, GridInfo, SourceInfo};
+use probecut::emit::{Document, SourceInfo, Style};
 use probecut::frame::Frame;
-use probecut::lights::Intensity;
+use probecut::output::to_string;
 use probecut::probe::read::{LayoutChoice, read_probe};
 
 #[derive(Debug, PartialEq)]
@@ -143,26 +144,21 @@ fn check(text: &str, version: u8) -> Vec<([f64; 3], [f64; 3])> {
 fn snippets_parse_as_pbrt_v3_and_v4() {
     let path = shipped("quarry_01_latlong.hdr");
     let (probe, decoded) = read_probe(&path, LayoutChoice::Auto).unwrap();
-    let c = convert(&probe, 64);
-    let doc = Document {
-        source: SourceInfo {
-            path: path.display().to_string(),
-            format: decoded.format.to_string(),
-            layout: probe.layout,
-            width: probe.width,
-            height: probe.height,
-        },
-        grid: GridInfo { image: "probe", width: probe.width, height: probe.height },
-        conversion: &c,
-        frame: Frame::Pbrt,
-        intensity: Intensity::Sum,
-        settings: Default::default(),
-        notes: vec!["a note\nwith a newline".into()],
+    let outcome = Options { lights: 64, ..Options::default() }.run(&probe).unwrap();
+    let c = &outcome.conversion;
+    let source = SourceInfo {
+        path: path.display().to_string(),
+        format: decoded.format.to_string(),
+        layout: probe.layout,
+        width: probe.width,
+        height: probe.height,
     };
     for (version, v) in [(PbrtVersion::V3, 3), (PbrtVersion::V4, 4)] {
-        let mut out = Vec::new();
-        Pbrt { version, transform: Some("Rotate -90 1 0 0".into()) }.write(&doc, &mut out).unwrap();
-        let text = String::from_utf8(out).unwrap();
+        let style =
+            Style { pbrt_version: version, pbrt_transform: Some("Rotate -90 1 0 0".into()), ..Style::default() };
+        let doc =
+            Document::new(source.clone(), &outcome, &Options::default(), style, vec!["a note\nwith a newline".into()]);
+        let text = to_string(&Pbrt, &doc);
         let lights = check(&text, v);
         assert_eq!(lights.len(), 64);
         // The written numbers are the lights (f32 precision), directions in pbrt's frame.

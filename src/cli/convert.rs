@@ -1,17 +1,16 @@
-//! `probecut convert`: probe -> median cut -> pbrt snippet + JSON.
+//! `probecut convert`: flags -> [`probecut::convert::Options`] -> the library's one
+//! call -> every asked-for format, staged and written all or none, then the check.
 
-use super::load::{Loaded, lit_grid, load};
-use super::{FrameArg, IntensityArg, LayoutArg};
 use anyhow::{Context, bail};
 use glam::DVec3;
-use probecut::cull;
-use probecut::emit::{self, Document, GridInfo, Settings, SourceInfo};
+use probecut::convert::{ConvertError, Loaded, Options, load};
+use probecut::emit::{self, Document, Emitter, PbrtVersion, SourceInfo, Style};
+use probecut::frame::Frame;
 use probecut::lights::Intensity;
-use probecut::lights::{self, Conversion};
 use probecut::output;
-use probecut::partition::{Domain, EnergyGrid};
-use probecut::probe::read::Decoded;
-use probecut::probe::{Probe, luminance};
+use probecut::partition::Method;
+use probecut::probe::Probe;
+use probecut::probe::read::{Decoded, LayoutChoice};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -23,16 +22,16 @@ pub struct ConvertArgs {
     #[arg(short = 'n', long = "lights", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub n: u32,
     #[arg(long, value_enum, default_value_t)]
-    pub layout: LayoutArg,
+    pub layout: LayoutChoice,
     /// How a light's intensity is derived from its region.
     #[arg(long, value_enum, default_value_t)]
-    pub intensity: IntensityArg,
+    pub intensity: Intensity,
     /// How regions are cut: Debevec's median cut, or variance minimisation (Viriyothai & Debevec 2009).
     #[arg(long, value_enum, default_value_t)]
-    pub method: super::MethodArg,
+    pub method: Method,
     /// Axes of the output directions.
     #[arg(long, value_enum, default_value_t)]
-    pub frame: FrameArg,
+    pub frame: Frame,
     /// pbrt snippet to write (`-` for stdout). Default: OUT_DIR/<probe>-<n>.pbrt
     #[arg(long)]
     pub pbrt: Option<PathBuf>,
@@ -45,6 +44,9 @@ pub struct ConvertArgs {
     /// JSON light list to write (`-` for stdout). Default: OUT_DIR/<probe>-<n>.json
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Also write format NAME, to OUT_DIR/<probe>-<n>.<ext> or to FILE (`-` for stdout). Repeatable.
+    #[arg(long = "format", value_name = "NAME[=FILE]", value_parser = parse_format)]
+    pub formats: Vec<FormatRequest>,
     /// Directory for the outputs not named explicitly.
     #[arg(long, default_value = "probecut-out")]
     pub out_dir: PathBuf,
@@ -73,63 +75,30 @@ pub struct ConvertArgs {
 }
 
 pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
-    if args.pbrt.as_deref() == Some(Path::new("-")) && args.json.as_deref() == Some(Path::new("-")) {
-        bail!("--pbrt - and --json - would mix two formats on standard output: send one of them to a file");
-    }
+    let outputs = output_paths(&args)?;
     // A bad --check-scene must fail before anything is written.
     let check = super::check::plan(&args.check)?;
+    let options = options(&args);
     let t0 = Instant::now();
-    let Loaded { probe, decoded, mut notes } = load(&args.probe, args.layout, args.sanitize)?;
-    if probe.layout == probecut::probe::Layout::LatLong && probe.width != 2 * probe.height {
-        notes.push(format!(
-            "a {}x{} image read as lat-long: not 2:1, so its pixels are not square on the sphere",
-            probe.width, probe.height
-        ));
-    }
+    let Loaded { probe, decoded, notes } =
+        load(&args.probe, args.layout, args.sanitize).map_err(|e| at(&args.probe, e))?;
     let t_decode = t0.elapsed();
-
     let t1 = Instant::now();
-    let domain = args.hemisphere.map_or(Domain::Sphere, Domain::Hemisphere);
-    let grid = lit_grid(&probe, domain, &args.probe)?;
-    let mut conversion = lights::convert_with(&grid, args.n as usize, args.intensity.into(), args.method.into());
-    if let Some(normal) = args.cull_below {
-        cull::cull_below(&mut conversion, normal);
-    }
-    if let Some(fraction) = args.min_energy {
-        let before = conversion.lights.len();
-        cull::drop_dim(&mut conversion, fraction, args.fold);
-        let folded = before - conversion.lights.len();
-        if args.fold && folded > 0 {
-            notes.push(format!(
-                "--min-energy {fraction} --fold: {folded} light{} below that share folded into their nearest kept light",
-                plural(folded)
-            ));
-        }
-    }
+    let outcome = options.run(&probe).map_err(|e| at(&args.probe, e))?;
     let t_cut = t1.elapsed();
-    if let Some(s) = conversion.partition.shortfall {
-        notes.push(format!("made {} lights, not {}: {s}", conversion.partition.regions.len(), args.n));
-    }
-    let probe_energy = luminance(conversion.probe_power);
-    for l in &conversion.left_out {
-        let share = 100.0 * luminance(l.power) / probe_energy;
-        notes.push(match l.lights {
-            0 => format!("left out {share:.6}% of the probe's energy: {}", l.reason),
-            k => format!("left out {k} light{} holding {share:.6}% of the probe's energy: {}", plural(k), l.reason),
-        });
-    }
-    let doc = document(&args, &probe, &decoded, &grid, &conversion, notes);
-    let overlay = || super::overlay::stage_if_asked(&args.overlay, &probe, &grid, &conversion);
-    let written = write_outputs(&args, &doc, overlay)?;
+    let notes = notes.into_iter().chain(outcome.notes.iter().cloned()).collect();
+    let doc = Document::new(source_info(&args, &probe, &decoded), &outcome, &options, style(&args), notes);
+    let overlay = || super::overlay::stage_if_asked(&args.overlay, &probe, &outcome.grid, &outcome.conversion);
+    let written = write_outputs(&args, &outputs, &doc, overlay)?;
 
-    let ratio = conversion.energy_ratio();
+    let conversion = &outcome.conversion;
     eprintln!(
         "{}: {} light{} (asked {}), energy lights/probe {:.9}, {:.1} ms (decode {:.1} ms, cut {:.1} ms) -> {}",
         args.probe.display(),
         conversion.lights.len(),
         plural(conversion.lights.len()),
         args.n,
-        ratio,
+        conversion.energy_ratio(),
         t0.elapsed().as_secs_f64() * 1e3,
         t_decode.as_secs_f64() * 1e3,
         t_cut.as_secs_f64() * 1e3,
@@ -138,10 +107,48 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     for note in &doc.notes {
         eprintln!("note: {note}");
     }
-    let name = output_stem(&args);
-    // Lights made for a hemisphere are checked against the light that hemisphere receives.
-    let check_domain = args.hemisphere.or(args.cull_below).map_or(Domain::Sphere, Domain::Hemisphere);
-    super::check::run(check, &probe, &conversion.lights, check_domain, &args.out_dir, &name)
+    let name = output_stem(&args, &options);
+    super::check::run(check, &probe, &conversion.lights, options.lit_domain(), &args.out_dir, &name)
+}
+
+/// A library error with the probe's path in front, as every message names its file.
+pub fn at(path: &Path, e: ConvertError) -> anyhow::Error {
+    match e {
+        // Read errors name the file themselves.
+        ConvertError::Read(e) => e.into(),
+        e => anyhow::anyhow!("{}: {e}", path.display()),
+    }
+}
+
+/// The library's options from the flags.
+fn options(args: &ConvertArgs) -> Options {
+    Options {
+        lights: args.n as usize,
+        method: args.method,
+        intensity: args.intensity,
+        hemisphere: args.hemisphere,
+        cull_below: args.cull_below,
+        min_energy: args.min_energy,
+        fold: args.fold,
+    }
+}
+
+fn style(args: &ConvertArgs) -> Style {
+    Style {
+        frame: args.frame,
+        pbrt_version: if args.pbrt_version == 3 { PbrtVersion::V3 } else { PbrtVersion::V4 },
+        pbrt_transform: args.pbrt_transform.clone(),
+    }
+}
+
+fn source_info(args: &ConvertArgs, probe: &Probe, decoded: &Decoded) -> SourceInfo {
+    SourceInfo {
+        path: args.probe.display().to_string(),
+        format: decoded.format.to_string(),
+        layout: probe.layout,
+        width: probe.width,
+        height: probe.height,
+    }
 }
 
 /// A share of the energy in [0, 1).
@@ -152,68 +159,88 @@ fn parse_fraction(s: &str) -> Result<f64, String> {
     }
 }
 
-fn document<'a>(
-    args: &ConvertArgs,
-    probe: &Probe,
-    decoded: &Decoded,
-    grid: &EnergyGrid,
-    conversion: &'a Conversion,
-    notes: Vec<String>,
-) -> Document<'a> {
-    Document {
-        source: SourceInfo {
-            path: args.probe.display().to_string(),
-            format: decoded.format.to_string(),
-            layout: probe.layout,
-            width: probe.width,
-            height: probe.height,
-        },
-        grid: GridInfo {
-            image: if grid.is_resampled() { "latlong-resampled" } else { "probe" },
-            width: grid.width,
-            height: grid.height,
-        },
-        conversion,
-        frame: args.frame.into(),
-        intensity: args.intensity.into(),
-        settings: Settings {
-            method: probecut::partition::Method::from(args.method).name(),
-            intensity: Intensity::from(args.intensity).name(),
-            hemisphere: args.hemisphere.map(|v| v.to_array()),
-            cull_below: args.cull_below.map(|v| v.to_array()),
-            min_energy: args.min_energy,
-            fold: args.fold,
-            pbrt_transform: args.pbrt_transform.clone(),
-        },
-        notes,
+/// `--format NAME` or `--format NAME=FILE`.
+#[derive(Clone)]
+pub struct FormatRequest {
+    pub format: &'static dyn Emitter,
+    pub path: Option<PathBuf>,
+}
+
+impl std::fmt::Debug for FormatRequest {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}={:?}", self.format.name(), self.path)
     }
 }
 
-/// Write the pbrt snippet, the JSON list and the overlay (if any), all or nothing:
-/// each is staged in full first and only then put in place. Returns the paths.
+fn parse_format(s: &str) -> Result<FormatRequest, String> {
+    let (name, path) = match s.split_once('=') {
+        Some((name, path)) => (name, Some(PathBuf::from(path))),
+        None => (s, None),
+    };
+    let format = emit::find(name).ok_or_else(|| {
+        let names: Vec<&str> = emit::FORMATS.iter().map(|f| f.name()).collect();
+        format!("unknown format {name:?}: choose from {}", names.join(", "))
+    })?;
+    Ok(FormatRequest { format, path })
+}
+
+/// Every format to write and where: the default formats (`--pbrt`, `--json` name
+/// their files), then each `--format`; refused when two would write one file.
+fn output_paths(args: &ConvertArgs) -> anyhow::Result<Vec<(&'static dyn Emitter, PathBuf)>> {
+    let stem = output_stem(args, &options(args));
+    let default_path = |f: &dyn Emitter| args.out_dir.join(format!("{stem}.{}", f.extension()));
+    let named = |f: &dyn Emitter| match f.name() {
+        "pbrt" => args.pbrt.clone(),
+        "json" => args.json.clone(),
+        _ => None,
+    };
+    let mut outputs: Vec<(&'static dyn Emitter, PathBuf)> = Vec::new();
+    let requests = emit::FORMATS
+        .iter()
+        .filter(|f| f.by_default())
+        .map(|&f| FormatRequest { format: f, path: named(f) })
+        .chain(args.formats.iter().cloned());
+    for r in requests {
+        let path = r.path.clone().unwrap_or_else(|| default_path(r.format));
+        match outputs.iter_mut().find(|(f, _)| f.name() == r.format.name()) {
+            Some(o) if r.path.is_some() => o.1 = path,
+            Some(_) => {}
+            None => outputs.push((r.format, path)),
+        }
+    }
+    let mut paths: Vec<&Path> = outputs.iter().map(|(_, p)| p.as_path()).collect();
+    paths.extend(args.overlay.overlay.as_deref());
+    if paths.iter().filter(|p| p.as_os_str() == "-").count() > 1 {
+        bail!("two formats would be mixed on standard output (`-`): send all but one of them to files");
+    }
+    // A device (`/dev/null`) may take several outputs; a file would keep only the last.
+    let is_device = |p: &Path| std::fs::metadata(p).is_ok_and(|m| !m.is_file() && !m.is_dir());
+    for (i, p) in paths.iter().enumerate() {
+        if p.as_os_str() != "-" && !is_device(p) && paths[..i].contains(p) {
+            bail!("two outputs would be written to {}: give each its own file", p.display());
+        }
+    }
+    Ok(outputs)
+}
+
+/// Write every output, all or nothing: each is staged in full first and only then
+/// put in place. Returns the paths.
 fn write_outputs(
     args: &ConvertArgs,
+    outputs: &[(&'static dyn Emitter, PathBuf)],
     doc: &Document,
     overlay: impl FnOnce() -> anyhow::Result<Option<(output::Staged, String)>>,
 ) -> anyhow::Result<Vec<String>> {
-    let stem = output_stem(args);
-    let default_path = |ext: &str| args.out_dir.join(format!("{stem}.{ext}"));
-    let pbrt_path = args.pbrt.clone().unwrap_or_else(|| default_path("pbrt"));
-    let json_path = args.json.clone().unwrap_or_else(|| default_path("json"));
-    let created_out_dir = (args.pbrt.is_none() || args.json.is_none()) && !args.out_dir.exists();
+    let created_out_dir = outputs.iter().any(|(_, p)| p.starts_with(&args.out_dir)) && !args.out_dir.exists();
     if created_out_dir {
         std::fs::create_dir_all(&args.out_dir)
             .with_context(|| format!("cannot create output directory {}", args.out_dir.display()))?;
     }
-    let pbrt = emit::pbrt::Pbrt {
-        version: if args.pbrt_version == 3 { emit::pbrt::PbrtVersion::V3 } else { emit::pbrt::PbrtVersion::V4 },
-        transform: args.pbrt_transform.clone(),
-    };
     let stage_all = || -> anyhow::Result<Vec<(output::Staged, String)>> {
         let mut staged = Vec::new();
-        for (path, emitter) in [(&pbrt_path, &pbrt as &dyn emit::Emitter), (&json_path, &emit::json::Json)] {
+        for (emitter, path) in outputs {
             let s =
-                emit::stage_document(emitter, doc, path).with_context(|| format!("cannot write {}", shown(path)))?;
+                emit::stage_document(*emitter, doc, path).with_context(|| format!("cannot write {}", shown(path)))?;
             staged.push((s, shown(path)));
         }
         staged.extend(overlay()?);
@@ -238,25 +265,9 @@ fn write_outputs(
 
 /// `<probe stem>-<n>[-options]`: the name of every output not named explicitly;
 /// options that change the lights add a suffix, so runs do not overwrite each other.
-fn output_stem(args: &ConvertArgs) -> String {
+fn output_stem(args: &ConvertArgs, options: &Options) -> String {
     let probe = args.probe.file_stem().map_or_else(|| "probe".into(), |s| s.to_string_lossy().into_owned());
-    let mut stem = format!("{probe}-{}", args.n);
-    if let super::MethodArg::Variance = args.method {
-        stem.push_str("-variance");
-    }
-    if let super::IntensityArg::Moment = args.intensity {
-        stem.push_str("-moment");
-    }
-    if args.hemisphere.is_some() {
-        stem.push_str("-hemisphere");
-    }
-    if args.cull_below.is_some() {
-        stem.push_str("-culled");
-    }
-    if args.min_energy.is_some() {
-        stem.push_str(if args.fold { "-folded" } else { "-min-energy" });
-    }
-    stem
+    format!("{probe}-{}{}", args.n, options.name_suffix())
 }
 
 fn plural(k: usize) -> &'static str {

@@ -2,16 +2,11 @@
 
 mod check;
 mod convert;
-mod load;
 mod overlay;
 mod render;
 mod report;
 
-use clap::{Parser, Subcommand, ValueEnum};
-use probecut::frame::Frame;
-use probecut::lights::Intensity;
-use probecut::probe::Layout;
-use probecut::probe::read::LayoutChoice;
+use clap::{Parser, Subcommand};
 
 #[derive(Parser, Debug)]
 #[command(name = "probecut", version, about = "Turn an HDR light probe into directional lights (median cut)")]
@@ -32,78 +27,22 @@ enum Command {
     Report(report::ReportArgs),
 }
 
-/// Probe layout on the command line.
-#[derive(Clone, Copy, Debug, Default, ValueEnum)]
-pub enum LayoutArg {
-    /// 2:1 is lat-long, 1:1 is angular, anything else is an error.
-    #[default]
-    Auto,
-    Latlong,
-    Angular,
+/// The library's [`probecut::convert::load`], its errors naming the file.
+pub fn load(
+    path: &std::path::Path,
+    layout: probecut::probe::read::LayoutChoice,
+    sanitize: bool,
+) -> anyhow::Result<probecut::convert::Loaded> {
+    probecut::convert::load(path, layout, sanitize).map_err(|e| convert::at(path, e))
 }
 
-impl From<LayoutArg> for LayoutChoice {
-    fn from(l: LayoutArg) -> Self {
-        match l {
-            LayoutArg::Auto => LayoutChoice::Auto,
-            LayoutArg::Latlong => LayoutChoice::Fixed(Layout::LatLong),
-            LayoutArg::Angular => LayoutChoice::Fixed(Layout::Angular),
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, Default, ValueEnum)]
-pub enum FrameArg {
-    #[default]
-    Pbrt,
-    Mitsuba,
-    Probe,
-}
-
-impl From<FrameArg> for Frame {
-    fn from(f: FrameArg) -> Self {
-        match f {
-            FrameArg::Pbrt => Frame::Pbrt,
-            FrameArg::Mitsuba => Frame::Mitsuba,
-            FrameArg::Probe => Frame::Probe,
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, Default, PartialEq, ValueEnum)]
-pub enum IntensityArg {
-    /// sum L dw over the region (keeps the probe's energy).
-    #[default]
-    Sum,
-    /// |sum L dw w| per channel (keeps the first moment).
-    Moment,
-}
-
-impl From<IntensityArg> for Intensity {
-    fn from(i: IntensityArg) -> Self {
-        match i {
-            IntensityArg::Sum => Intensity::Sum,
-            IntensityArg::Moment => Intensity::Moment,
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, Default, ValueEnum)]
-pub enum MethodArg {
-    /// Split the longest side at half the energy (Debevec 2005).
-    #[default]
-    MedianCut,
-    /// Split where the larger half's variance of direction is least (Viriyothai & Debevec 2009).
-    Variance,
-}
-
-impl From<MethodArg> for probecut::partition::Method {
-    fn from(m: MethodArg) -> Self {
-        match m {
-            MethodArg::MedianCut => probecut::partition::Method::MedianCut,
-            MethodArg::Variance => probecut::partition::Method::Variance,
-        }
-    }
+/// The library's [`probecut::convert::lit_grid`], its errors naming the file.
+pub fn lit_grid<'a>(
+    probe: &'a probecut::probe::Probe,
+    domain: probecut::partition::Domain,
+    path: &std::path::Path,
+) -> anyhow::Result<probecut::partition::EnergyGrid<'a>> {
+    probecut::convert::lit_grid(probe, domain).map_err(|e| convert::at(path, e))
 }
 
 /// An axis or normal: `+y`, `-x`, `z`, three numbers `x,y,z` (normalised), or

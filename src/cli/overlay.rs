@@ -3,10 +3,10 @@
 //! without writing the light files, so its numbers match a JSON made by
 //! `convert` with the same `-n`.
 
-use super::LayoutArg;
-use super::load::{Loaded, lit_grid, load};
+use super::{lit_grid, load};
 use anyhow::{Context, bail};
 use clap::ValueEnum;
+use probecut::convert::Loaded;
 use probecut::lights::{self, Conversion, Intensity};
 use probecut::overlay::{self, OverlayOptions, View};
 use probecut::partition::{Domain, EnergyGrid};
@@ -60,7 +60,7 @@ pub struct OverlayCommand {
     #[arg(short = 'n', long = "lights", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub n: u32,
     #[arg(long, value_enum, default_value_t)]
-    pub layout: LayoutArg,
+    pub layout: probecut::probe::read::LayoutChoice,
     /// The PNG to write.
     #[arg(short = 'o', long = "output", value_name = "PNG")]
     pub output: PathBuf,

@@ -1,10 +1,10 @@
 //! `probecut render`: render a scene under the probe or under its lights.
 
 use super::check::{SEED, print_report, write_pictures};
-use super::load::{Loaded, lit_grid, load};
-use super::{IntensityArg, LayoutArg};
+use super::{lit_grid, load};
 use anyhow::bail;
 use clap::ValueEnum;
+use probecut::convert::Loaded;
 use probecut::lights;
 use probecut::partition::Domain;
 use probecut::render::check::{self, default_cache_dir};
@@ -30,7 +30,7 @@ pub struct RenderArgs {
     #[arg(short = 'n', long = "lights", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub n: u32,
     #[arg(long, value_enum, default_value_t)]
-    pub intensity: IntensityArg,
+    pub intensity: probecut::lights::Intensity,
     /// Samples per pixel (probe estimator; each is one light and one BSDF sample).
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub spp: u32,
@@ -55,7 +55,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub compare: bool,
     #[arg(long, value_enum, default_value_t)]
-    pub layout: LayoutArg,
+    pub layout: probecut::probe::read::LayoutChoice,
     /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
     #[arg(long)]
     pub sanitize: bool,
@@ -93,7 +93,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let result = match args.estimator {
         EstimatorArg::Lights => {
             let grid = lit_grid(&probe, Domain::Sphere, &args.probe)?;
-            let conversion = lights::convert(&grid, args.n as usize, args.intensity.into());
+            let conversion = lights::convert(&grid, args.n as usize, args.intensity);
             let r = render(&scene, &probe, &LightsEstimator { lights: &conversion.lights }, &progress);
             progress.finish();
             eprintln!(

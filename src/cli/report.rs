@@ -1,9 +1,9 @@
 //! `probecut report`: error against run time for the lights and the probe estimator.
 
 use super::check::SEED;
-use super::load::{Loaded, lit_grid, load};
-use super::{IntensityArg, LayoutArg, MethodArg};
+use super::{lit_grid, load};
 use anyhow::{Context, bail};
+use probecut::convert::Loaded;
 use probecut::output::write_atomic;
 use probecut::render::check::default_cache_dir;
 use probecut::render::{Progress, Scene};
@@ -37,10 +37,10 @@ pub struct ReportArgs {
     pub reference_spp: Option<u32>,
     /// Intensity rules of the lights to sweep.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "sum,moment")]
-    pub intensity: Vec<IntensityArg>,
+    pub intensity: Vec<probecut::lights::Intensity>,
     /// Partitioning methods to sweep.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "median-cut,variance")]
-    pub method: Vec<MethodArg>,
+    pub method: Vec<probecut::partition::Method>,
     /// Timed runs per point (median) for renders quicker than half a second.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
     pub repeats: u32,
@@ -51,7 +51,7 @@ pub struct ReportArgs {
     #[arg(long, default_value = "probecut-out")]
     pub out_dir: PathBuf,
     #[arg(long, value_enum, default_value_t)]
-    pub layout: LayoutArg,
+    pub layout: probecut::probe::read::LayoutChoice,
     /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
     #[arg(long)]
     pub sanitize: bool,
@@ -85,8 +85,8 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
     let config = SweepConfig {
         counts: sorted(&args.counts).into_iter().map(|n| n as usize).collect(),
         spp: sorted(&args.spp),
-        methods: dedup(args.method.iter().map(|&m| m.into())),
-        intensities: dedup(args.intensity.iter().map(|&i| i.into())),
+        methods: dedup(args.method.iter().copied()),
+        intensities: dedup(args.intensity.iter().copied()),
         reference_spp: args
             .reference_spp
             .unwrap_or_else(|| args.spp.iter().max().map_or(1024, |&m| m.saturating_mul(16).clamp(1024, 4096))),

@@ -2,7 +2,9 @@
 //! document's frame; `rgb` is what pbrt's `L` gets.
 
 use super::{Document, Emitter, GridInfo, SourceInfo};
+use crate::frame::Frame;
 use crate::lights::Intensity;
+use crate::output::Format;
 use crate::partition::CellBox;
 use std::io::{self, Write};
 
@@ -59,13 +61,35 @@ struct JsonRegion {
 }
 
 impl Emitter for Json {
+    fn frame(&self, doc: &Document) -> Frame {
+        doc.frame
+    }
+
+    fn units(&self) -> &'static str {
+        "rgb = irradiance at normal incidence (the region's sum L dw), in the probe's units"
+    }
+
+    fn by_default(&self) -> bool {
+        true
+    }
+}
+
+impl Format<Document<'_>> for Json {
+    fn name(&self) -> &'static str {
+        "json"
+    }
+
+    fn extension(&self) -> &'static str {
+        "json"
+    }
+
     fn write(&self, doc: &Document, out: &mut dyn Write) -> io::Result<()> {
         let c = doc.conversion;
         let lights = c
             .lights
             .iter()
             .map(|l| JsonLight {
-                direction: doc.frame.from_probe(l.direction).to_array(),
+                direction: self.frame(doc).from_probe(l.direction).to_array(),
                 rgb: l.rgb,
                 solid_angle: l.solid_angle,
                 energy_fraction: l.energy_fraction,
@@ -75,7 +99,7 @@ impl Emitter for Json {
             .collect();
         let json = JsonDocument {
             probecut_version: env!("CARGO_PKG_VERSION"),
-            frame: doc.frame.name(),
+            frame: self.frame(doc).name(),
             probe: JsonProbe { source: &doc.source, energy_rgb: c.probe_power },
             partition: JsonPartition {
                 method: c.partition.method.name(),

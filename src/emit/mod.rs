@@ -4,11 +4,13 @@
 pub mod json;
 pub mod pbrt;
 
+use crate::convert::{Options, Outcome};
 use crate::frame::Frame;
 use crate::lights::{Conversion, Intensity};
-use crate::output::{Staged, stage};
+use crate::output::{self, Format, Staged};
 use crate::probe::Layout;
-use std::io::{self, Write};
+pub use pbrt::PbrtVersion;
+use std::io;
 use std::path::Path;
 
 /// Where the lights came from.
@@ -37,12 +39,55 @@ pub struct Document<'a> {
     pub source: SourceInfo,
     pub grid: GridInfo,
     pub conversion: &'a Conversion,
+    /// The axes of the formats that let the user choose them (the JSON's `--frame`);
+    /// the others write in their own renderer's axes ([`Emitter::frame`]).
     pub frame: Frame,
     pub intensity: Intensity,
+    pub pbrt_version: PbrtVersion,
     /// The options that shaped the lights, so that a result can be reproduced.
     pub settings: Settings,
     /// One-line remarks that belong in the file header (sanitised pixels, shortfall...).
     pub notes: Vec<String>,
+}
+
+impl<'a> Document<'a> {
+    /// The document of a finished conversion of `source` made with `options`.
+    pub fn new(source: SourceInfo, outcome: &'a Outcome, options: &Options, style: Style, notes: Vec<String>) -> Self {
+        let grid = &outcome.grid;
+        Document {
+            source,
+            grid: GridInfo {
+                image: if grid.is_resampled() { "latlong-resampled" } else { "probe" },
+                width: grid.width,
+                height: grid.height,
+            },
+            conversion: &outcome.conversion,
+            frame: style.frame,
+            intensity: options.intensity,
+            pbrt_version: style.pbrt_version,
+            settings: Settings {
+                method: options.method.name(),
+                intensity: options.intensity.name(),
+                hemisphere: options.hemisphere.map(|v| v.to_array()),
+                cull_below: options.cull_below.map(|v| v.to_array()),
+                min_energy: options.min_energy,
+                fold: options.fold,
+                pbrt_transform: style.pbrt_transform,
+            },
+            notes,
+        }
+    }
+}
+
+/// How the outputs are written, beyond what the lights are.
+#[derive(Clone, Debug, Default)]
+pub struct Style {
+    /// Axes of the JSON list.
+    pub frame: Frame,
+    pub pbrt_version: PbrtVersion,
+    /// pbrt transform statements (e.g. `Rotate -90 1 0 0`), as the user has them on
+    /// their `LightSource "infinite"`, copied into the pbrt snippet's block.
+    pub pbrt_transform: Option<String>,
 }
 
 /// The conversion options beyond the count, as written into the outputs.
@@ -74,15 +119,31 @@ impl Settings {
     }
 }
 
-/// An output format.
-pub trait Emitter {
-    /// Write `doc` to `out`.
-    fn write(&self, doc: &Document, out: &mut dyn Write) -> io::Result<()>;
+/// A light format: a [`Format`] of [`Document`]s that also says in which axes its
+/// directions are and what its intensity numbers mean.
+pub trait Emitter: for<'a> Format<Document<'a>> {
+    /// The axes the written directions are in.
+    fn frame(&self, doc: &Document) -> Frame;
+    /// What the written intensity numbers mean, in a few words (for headers and `--help`).
+    fn units(&self) -> &'static str;
+    /// Whether `convert` writes this format when no format is named.
+    fn by_default(&self) -> bool {
+        false
+    }
 }
 
-/// Stage `doc` written by `emitter` for `path` (see [`stage`]).
+/// Every light format, in the order `--help` lists them. A new format is a module
+/// of this folder and one entry here; the command line and default names follow.
+pub static FORMATS: &[&dyn Emitter] = &[&pbrt::Pbrt, &json::Json];
+
+/// The format named `name`.
+pub fn find(name: &str) -> Option<&'static dyn Emitter> {
+    FORMATS.iter().copied().find(|f| f.name() == name)
+}
+
+/// Stage `doc` written by `emitter` for `path` (see [`crate::output::stage`]).
 pub fn stage_document(emitter: &dyn Emitter, doc: &Document, path: &Path) -> io::Result<Staged> {
-    stage(path, |out| emitter.write(doc, out))
+    output::stage(path, |out| emitter.write(doc, out))
 }
 
 /// A number as pbrt and people both read it: plain for ordinary magnitudes,

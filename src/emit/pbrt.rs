@@ -7,6 +7,7 @@
 
 use super::{Document, Emitter, format_number};
 use crate::frame::Frame;
+use crate::output::Format;
 use crate::probe::luminance;
 use std::io::{self, Write};
 
@@ -18,19 +19,37 @@ pub enum PbrtVersion {
     V4,
 }
 
-/// The pbrt emitter: a version and an optional transform copied into the block.
-#[derive(Clone, Debug, Default)]
-pub struct Pbrt {
-    pub version: PbrtVersion,
-    /// pbrt transform statements (e.g. `Rotate -90 1 0 0`), as the user has them on
-    /// their `LightSource "infinite"`.
-    pub transform: Option<String>,
-}
+/// The pbrt emitter: `doc.pbrt_version`'s syntax, with the document's transform
+/// (if any) copied into the block.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Pbrt;
 
 impl Emitter for Pbrt {
+    fn frame(&self, _: &Document) -> Frame {
+        Frame::Pbrt
+    }
+
+    fn units(&self) -> &'static str {
+        "\"rgb L\" = irradiance at normal incidence (the region's sum L dw), in the probe's units"
+    }
+
+    fn by_default(&self) -> bool {
+        true
+    }
+}
+
+impl Format<Document<'_>> for Pbrt {
+    fn name(&self) -> &'static str {
+        "pbrt"
+    }
+
+    fn extension(&self) -> &'static str {
+        "pbrt"
+    }
+
     fn write(&self, doc: &Document, out: &mut dyn Write) -> io::Result<()> {
         let c = doc.conversion;
-        let (v, point) = match self.version {
+        let (v, point) = match doc.pbrt_version {
             PbrtVersion::V3 => ("pbrt-v3", "point"),
             PbrtVersion::V4 => ("pbrt-v4", "point3"),
         };
@@ -54,7 +73,7 @@ impl Emitter for Pbrt {
         )?;
         writeln!(out, "# settings: {}", doc.settings.as_flags())?;
         // pbrt reads pbrt's axes whatever --frame says (that option is for the JSON).
-        writeln!(out, "# frame: {}", Frame::Pbrt.description())?;
+        writeln!(out, "# frame: {}", self.frame(doc).description())?;
         writeln!(
             out,
             "# energy (sum L dw, RGB): probe [{} {} {}], lights [{} {} {}]; luminance ratio {:.9}",
@@ -69,7 +88,7 @@ impl Emitter for Pbrt {
         for note in &doc.notes {
             writeln!(out, "# note: {}", note.replace('\n', " "))?;
         }
-        match self.version {
+        match doc.pbrt_version {
             PbrtVersion::V4 => writeln!(
                 out,
                 "# Include this file inside the world block (after WorldBegin): pbrt-v4 rejects lights before it."
@@ -77,13 +96,13 @@ impl Emitter for Pbrt {
             PbrtVersion::V3 => writeln!(out, "# Include this file between WorldBegin and WorldEnd.")?,
         }
         writeln!(out, "AttributeBegin")?;
-        if let Some(t) = &self.transform {
+        if let Some(t) = &doc.settings.pbrt_transform {
             for line in t.lines() {
                 writeln!(out, "  {}", line.trim())?;
             }
         }
         for l in &c.lights {
-            let d = Frame::Pbrt.from_probe(l.direction);
+            let d = self.frame(doc).from_probe(l.direction);
             writeln!(
                 out,
                 "  LightSource \"distant\" \"{point} from\" [{} {} {}] \"{point} to\" [0 0 0] \"rgb L\" [{} {} {}]",

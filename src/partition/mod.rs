@@ -22,7 +22,7 @@ mod variance;
 pub use grid::{CellBox, Domain, EnergyGrid};
 
 /// How a region is cut in two.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// Debevec 2005: across the longest side, at half the energy.
@@ -34,6 +34,7 @@ pub enum Method {
 }
 
 impl Method {
+    /// The name on the command line (clap's kebab-case) and in outputs (serde's).
     pub fn name(self) -> &'static str {
         match self {
             Method::MedianCut => "median-cut",

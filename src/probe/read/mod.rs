@@ -124,6 +124,21 @@ pub fn read_probe(path: &Path, layout: LayoutChoice) -> Result<(Probe, Decoded),
     Ok((probe, decoded))
 }
 
+/// `--layout auto|latlong|angular`.
+impl clap::ValueEnum for LayoutChoice {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[LayoutChoice::Auto, LayoutChoice::Fixed(Layout::LatLong), LayoutChoice::Fixed(Layout::Angular)]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        let (name, help) = match self {
+            LayoutChoice::Auto => ("auto", "2:1 is lat-long, 1:1 is angular, anything else is an error"),
+            LayoutChoice::Fixed(layout) => (layout.name(), ""),
+        };
+        Some(clap::builder::PossibleValue::new(name).help(help))
+    }
+}
+
 /// Decide the layout: 2:1 is lat-long, 1:1 is angular, anything else must be named.
 pub fn resolve_layout(path: &str, width: usize, height: usize, choice: LayoutChoice) -> Result<Layout, ReadError> {
     match choice {
