@@ -152,7 +152,7 @@ pub fn stage_png(path: &Path, width: u32, height: u32, rgb8: &[u8]) -> io::Resul
 }
 
 /// A file format for values of type `T`: the one trait behind the light formats
-/// ([`crate::emit::Emitter`]) and the report's tables (`report::export`).
+/// (`emit::Emitter`, above this layer) and the report's tables (`report::export`).
 pub trait Format<T: ?Sized>: Sync {
     /// The format's name, as the command line and messages give it.
     fn name(&self) -> &'static str;

@@ -67,7 +67,8 @@ fn every_sweep_point_is_there_with_its_error_time_and_settings() {
     }
     for p in &report.points {
         assert!(p.rel_rmse.is_finite() && p.rel_rmse > 0.0, "{p:?}");
-        assert!(p.max_rel.is_finite() && p.max_rel >= p.rel_rmse * 0.0, "{p:?}");
+        // The largest pixel error bounds the RMS one (up to the 1% floor of the denominators).
+        assert!(p.max_rel.is_finite() && p.max_rel * 1.0001 >= p.rel_rmse, "{p:?}");
         assert!(p.render_seconds > 0.0 && p.setup_seconds > 0.0, "{p:?}");
         assert!((p.seconds - (p.setup_seconds + p.render_seconds)).abs() < 1e-12, "{p:?}");
         assert_eq!(p.runs, 1);
@@ -176,8 +177,12 @@ fn csv_and_json_hold_every_point_and_agree() {
 fn the_plot_files_are_written_and_show_the_curves() {
     let report = sweep(&small_probe(), &small_scene(), &small_config());
     let dir = tempfile::tempdir().unwrap();
-    let written = plot::write(&report, dir.path(), "small").unwrap();
-    assert_eq!(written.len(), 2);
+    let staged = plot::stage(&report, dir.path(), "small").unwrap();
+    assert_eq!(staged.len(), 2);
+    assert!(!dir.path().join("small.png").exists(), "nothing in place before the commit");
+    for (s, _) in staged {
+        s.commit().unwrap();
+    }
     let png = image::open(dir.path().join("small.png")).expect("the PNG decodes").to_rgb8();
     assert_eq!((png.width(), png.height()), plot::SIZE);
     // Not blank: the curves' colours are there.
@@ -187,7 +192,8 @@ fn the_plot_files_are_written_and_show_the_curves() {
     let svg = std::fs::read_to_string(dir.path().join("small.svg")).unwrap();
     assert!(svg.starts_with("<svg"));
     for (name, _) in report.curves().iter().filter(|(n, _)| n.starts_with("lights")) {
-        assert!(svg.contains(&format!(">{name}<")) || svg.contains(name.as_str()), "legend for {name}");
+        // plotters writes each text element's content on a line of its own.
+        assert!(svg.lines().any(|l| l.trim() == name), "legend for {name}");
     }
     assert!(svg.contains("probe: map + BSDF sampling"));
     assert!(svg.contains("reference noise floor"));

@@ -89,11 +89,16 @@ pub fn write_pictures(report: &CheckReport, out_dir: &Path, stem: &str) -> anyho
     std::fs::create_dir_all(out_dir)
         .with_context(|| format!("cannot create output directory {}", out_dir.display()))?;
     let png = out_dir.join(format!("{stem}.png"));
-    check::composite(report, None).write_png(&png)?;
+    check::composite(report, None).write_png(&png).with_context(|| format!("cannot write {}", png.display()))?;
     let reference = out_dir.join(format!("{stem}-reference.exr"));
-    report.reference.render.image.write_exr(&reference)?;
+    report
+        .reference
+        .render
+        .image
+        .write_exr(&reference)
+        .with_context(|| format!("cannot write {}", reference.display()))?;
     let lights = out_dir.join(format!("{stem}-lights.exr"));
-    report.lights.image.write_exr(&lights)?;
+    report.lights.image.write_exr(&lights).with_context(|| format!("cannot write {}", lights.display()))?;
     Ok(vec![png, reference, lights])
 }
 

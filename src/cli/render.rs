@@ -2,7 +2,7 @@
 
 use super::check::{SEED, print_report, write_pictures};
 use super::{lit_grid, load};
-use anyhow::bail;
+use anyhow::{Context, bail};
 use clap::ValueEnum;
 use probecut::convert::Loaded;
 use probecut::lights;
@@ -124,10 +124,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         }
     };
     if ext.as_deref() == Some("exr") {
-        result.image.write_exr(&out)?;
+        result.image.write_exr(&out).with_context(|| format!("cannot write {}", out.display()))?;
     } else {
         let exposure = args.exposure.unwrap_or_else(|| result.image.auto_exposure(Some(&result.hit)));
-        result.image.to_picture(exposure).write_png(&out)?;
+        result.image.to_picture(exposure).write_png(&out).with_context(|| format!("cannot write {}", out.display()))?;
     }
     eprintln!("wrote {}", out.display());
 

@@ -4,10 +4,10 @@ use super::check::SEED;
 use super::{lit_grid, load};
 use anyhow::{Context, bail};
 use probecut::convert::Loaded;
-use probecut::output::write_atomic;
+use probecut::output;
 use probecut::render::check::default_cache_dir;
 use probecut::render::{Progress, Scene};
-use probecut::report::export::{self, Csv, Exporter, Json, Markdown, Table};
+use probecut::report::export::{self, Table};
 use probecut::report::{self, SweepConfig, plot};
 use std::path::PathBuf;
 
@@ -114,15 +114,20 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
 
     print!("{}", export::to_string(&Table, &report));
     let stem = format!("{probe_name}-{scene_name}");
-    let mut written = Vec::new();
-    for exporter in [&Csv as &dyn Exporter, &Json, &Markdown] {
-        let path = args.out_dir.join(format!("{stem}.{}", exporter.extension()));
-        write_atomic(&path, |out| exporter.write(&report, out))
-            .with_context(|| format!("cannot write {}", path.display()))?;
-        written.push(path);
+    // Every file staged first, then all put in place: a failure writes none of them.
+    let mut staged = Vec::new();
+    for format in export::FILE_FORMATS {
+        let path = args.out_dir.join(format!("{stem}.{}", format.extension()));
+        let s =
+            output::stage_as(*format, &report, &path).with_context(|| format!("cannot write {}", path.display()))?;
+        staged.push((s, path));
     }
-    written.extend(plot::write(&report, &args.out_dir, &stem)?);
-    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    staged.extend(plot::stage(&report, &args.out_dir, &stem).context("cannot write the plot")?);
+    let mut names = Vec::new();
+    for (s, path) in staged {
+        s.commit().with_context(|| format!("cannot write {}", path.display()))?;
+        names.push(path.display().to_string());
+    }
     eprintln!("wrote {}", names.join(", "));
     Ok(())
 }

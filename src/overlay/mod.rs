@@ -261,7 +261,7 @@ pub fn write_png(path: &Path, image: &RgbImage) -> io::Result<()> {
     stage_png(path, image)?.commit()
 }
 
-/// Stage an 8-bit RGB image as PNG for `path` (see [`crate::emit::stage`]).
+/// Stage an 8-bit RGB image as PNG for `path` (see [`crate::output::stage`]).
 pub fn stage_png(path: &Path, image: &RgbImage) -> io::Result<crate::output::Staged> {
     crate::output::stage_png(path, image.width(), image.height(), image.as_raw())
 }

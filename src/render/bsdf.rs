@@ -41,13 +41,17 @@ pub enum FresnelKind {
 }
 
 impl Material {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), super::Invalid> {
         let unit = |c: &Rgb| c.iter().all(|v| (0.0..=1.0).contains(v));
         match self {
-            Material::Diffuse { albedo } if !unit(albedo) => Err(format!("diffuse albedo {albedo:?} is not in [0, 1]")),
-            Material::Glossy { f0, .. } if !unit(f0) => Err(format!("glossy f0 {f0:?} is not in [0, 1]")),
+            Material::Diffuse { albedo } if !unit(albedo) => {
+                Err(super::Invalid(format!("diffuse albedo {albedo:?} is not in [0, 1]")))
+            }
+            Material::Glossy { f0, .. } if !unit(f0) => {
+                Err(super::Invalid(format!("glossy f0 {f0:?} is not in [0, 1]")))
+            }
             Material::Glossy { alpha, .. } if !(1e-3..=1.0).contains(alpha) => {
-                Err(format!("glossy alpha {alpha} is not in [0.001, 1]"))
+                Err(super::Invalid(format!("glossy alpha {alpha} is not in [0.001, 1]")))
             }
             _ => Ok(()),
         }

@@ -24,19 +24,22 @@ fn default_up() -> DVec3 {
 pub const MAX_SIDE: usize = 16384;
 
 impl Camera {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), super::Invalid> {
         let forward = self.to - self.from;
         if !(forward.is_finite() && self.up.is_finite()) || forward.length() == 0.0 {
-            return Err("camera: from and to must be distinct finite points".into());
+            return Err(super::Invalid("camera: from and to must be distinct finite points".into()));
         }
         if forward.normalize().cross(self.up).length() < 1e-9 {
-            return Err("camera: up is parallel to the view direction (or zero)".into());
+            return Err(super::Invalid("camera: up is parallel to the view direction (or zero)".into()));
         }
         if !(self.vfov > 0.0 && self.vfov < 180.0) {
-            return Err(format!("camera: vfov {} is not in (0, 180) degrees", self.vfov));
+            return Err(super::Invalid(format!("camera: vfov {} is not in (0, 180) degrees", self.vfov)));
         }
         if !(1..=MAX_SIDE).contains(&self.width) || !(1..=MAX_SIDE).contains(&self.height) {
-            return Err(format!("camera: {}x{} is not an image size in 1..={MAX_SIDE}", self.width, self.height));
+            return Err(super::Invalid(format!(
+                "camera: {}x{} is not an image size in 1..={MAX_SIDE}",
+                self.width, self.height
+            )));
         }
         Ok(())
     }

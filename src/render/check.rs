@@ -359,7 +359,7 @@ fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> Option<Rend
     Some(Render { image, noise, hit, shadow_rays, seconds })
 }
 
-fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> anyhow::Result<()> {
+fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> std::io::Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
@@ -375,8 +375,7 @@ fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> anyhow::Resul
             out.write_all(bytemuck::cast_slice(p))?;
         }
         out.write_all(&r.hit.iter().map(|&h| h as u8).collect::<Vec<_>>())
-    })?;
-    Ok(())
+    })
 }
 
 /// The reference for `scene` under `probe`: from `cache_dir` if there, else rendered

@@ -3,7 +3,6 @@
 
 use crate::glyphs::srgb_encode;
 use crate::output::write_atomic;
-use anyhow::Context;
 use std::io;
 use std::path::Path;
 
@@ -29,7 +28,7 @@ impl Image {
     }
 
     /// Write as OpenEXR (32-bit float RGB, ZIP), atomically.
-    pub fn write_exr(&self, path: &Path) -> anyhow::Result<()> {
+    pub fn write_exr(&self, path: &Path) -> io::Result<()> {
         use exr::prelude::*;
         let (w, h) = (self.width, self.height);
         let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
@@ -38,9 +37,8 @@ impl Image {
         });
         let image = exr::image::Image::from_channels((w, h), channels);
         let mut buf = io::Cursor::new(Vec::new());
-        image.write().to_buffered(&mut buf).map_err(|e| anyhow::anyhow!("encoding EXR: {e}"))?;
+        image.write().to_buffered(&mut buf).map_err(|e| io::Error::other(format!("encoding EXR: {e}")))?;
         write_atomic(path, |out| out.write_all(buf.get_ref()))
-            .with_context(|| format!("cannot write {}", path.display()))
     }
 
     /// Tone map: scale by `2^exposure`, clamp, sRGB transfer function.
@@ -86,10 +84,9 @@ impl Picture {
         Picture { width: w, height: h, data }
     }
 
-    pub fn write_png(&self, path: &Path) -> anyhow::Result<()> {
+    pub fn write_png(&self, path: &Path) -> io::Result<()> {
         crate::output::stage_png(path, self.width as u32, self.height as u32, self.data.as_flattened())
             .and_then(crate::output::Staged::commit)
-            .with_context(|| format!("cannot write {}", path.display()))
     }
 
     /// Draw `text` (digits, `.`, `%`, `-`, `x`, space) with its top-left at `(x0, y0)`,

@@ -21,7 +21,12 @@ pub mod scene;
 
 pub use check::{CheckReport, check};
 pub use estimate::{LightsEstimator, ProbeEstimator, Render, render};
-pub use scene::Scene;
+pub use scene::{Scene, SceneError};
+
+/// A scene, camera or material that breaks a rule, in one line.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Invalid(pub String);
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::sync::atomic::{AtomicBool, Ordering};

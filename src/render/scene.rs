@@ -2,12 +2,23 @@
 //! (+Y up, `CONVENTIONS.md` section 1), so the probe lights them with no transform.
 //! Read from JSON (`docs/scenes.md`) or taken from a built-in preset.
 
+use super::Invalid;
 use super::bsdf::{FresnelKind, Material};
 use super::camera::Camera;
 use super::geometry::{Ray, Shape};
-use anyhow::{Context, bail};
 use glam::DVec3;
 use std::path::Path;
+
+/// Why a scene could not be had.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("cannot read scene {path}: {error}")]
+    Read { path: String, error: std::io::Error },
+    #[error("scene {path}: {message}")]
+    Invalid { path: String, message: String },
+    #[error("no scene file {spec} and no preset of that name (presets: {presets})")]
+    Unknown { spec: String, presets: String },
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -79,13 +90,14 @@ impl Scene {
     }
 
     /// Read and validate a JSON scene file.
-    pub fn from_json_file(path: &Path) -> anyhow::Result<Scene> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read scene {}", path.display()))?;
-        Scene::from_json(&text).with_context(|| format!("scene {}", path.display()))
+    pub fn from_json_file(path: &Path) -> Result<Scene, SceneError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|error| SceneError::Read { path: shown.clone(), error })?;
+        Scene::from_json(&text).map_err(|Invalid(message)| SceneError::Invalid { path: shown, message })
     }
 
-    pub fn from_json(text: &str) -> anyhow::Result<Scene> {
-        let mut scene: Scene = serde_json::from_str(text)?;
+    pub fn from_json(text: &str) -> Result<Scene, Invalid> {
+        let mut scene: Scene = serde_json::from_str(text).map_err(|e| Invalid(e.to_string()))?;
         scene.normalize()?;
         Ok(scene)
     }
@@ -93,7 +105,7 @@ impl Scene {
     /// A preset name or a path to a JSON file.
     /// [`Scene::from_name_or_file`], with a short name for file names: the preset's
     /// name, or the file's stem.
-    pub fn from_name_or_file_named(spec: &str) -> anyhow::Result<(Scene, String)> {
+    pub fn from_name_or_file_named(spec: &str) -> Result<(Scene, String), SceneError> {
         let scene = Scene::from_name_or_file(spec)?;
         let name = if Scene::preset(spec).is_some() {
             spec.to_string()
@@ -103,11 +115,11 @@ impl Scene {
         Ok((scene, name))
     }
 
-    pub fn from_name_or_file(spec: &str) -> anyhow::Result<Scene> {
+    pub fn from_name_or_file(spec: &str) -> Result<Scene, SceneError> {
         match Scene::preset(spec) {
             Some(s) => Ok(s),
             None if Path::new(spec).exists() => Scene::from_json_file(Path::new(spec)),
-            None => bail!("no scene file {spec} and no preset of that name (presets: {})", PRESETS.join(", ")),
+            None => Err(SceneError::Unknown { spec: spec.to_string(), presets: PRESETS.join(", ") }),
         }
     }
 
@@ -126,11 +138,11 @@ impl Scene {
     }
 
     /// Check every field and make plane normals unit length.
-    pub fn normalize(&mut self) -> anyhow::Result<()> {
-        self.camera.validate().map_err(anyhow::Error::msg)?;
+    pub fn normalize(&mut self) -> Result<(), Invalid> {
+        self.camera.validate()?;
         for (i, o) in self.objects.iter_mut().enumerate() {
-            let err = |m: String| anyhow::anyhow!("object {i}: {m}");
-            o.material.validate().map_err(err)?;
+            let err = |m: String| Invalid(format!("object {i}: {m}"));
+            o.material.validate().map_err(|Invalid(m)| err(m))?;
             match &mut o.shape {
                 Shape::Sphere { center, radius } => {
                     if !(center.is_finite() && *radius > 0.0 && radius.is_finite()) {

@@ -10,11 +10,13 @@
 
 use super::{CrossoverKind, EstimatorKind, Report};
 use crate::lights::Intensity;
+use crate::output::{self, Staged};
 use crate::partition::Method;
 use crate::render::image::Picture;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use std::path::Path;
+use std::io;
+use std::path::{Path, PathBuf};
 
 pub const SIZE: (u32, u32) = (1200, 660);
 const FONT: &str = "sans-serif";
@@ -82,11 +84,11 @@ enum Key {
 const CROSS_RED: RGBColor = RGBColor(200, 0, 40);
 const NOISE_GREY: RGBColor = RGBColor(120, 120, 120);
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, report: &Report) -> anyhow::Result<()>
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, report: &Report) -> io::Result<()>
 where
     DB::ErrorType: 'static,
 {
-    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing the plot: {err}");
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| io::Error::other(format!("drawing the plot: {err}"));
     root.fill(&WHITE).map_err(e)?;
     let title =
         format!("{} on {} ({}x{}): error against time", report.probe, report.scene, report.width, report.height);
@@ -236,7 +238,7 @@ fn draw_legend<DB: DrawingBackend>(
 }
 
 /// The plot as SVG text.
-pub fn svg(report: &Report) -> anyhow::Result<String> {
+pub fn svg(report: &Report) -> io::Result<String> {
     register_font();
     let mut text = String::new();
     {
@@ -247,7 +249,7 @@ pub fn svg(report: &Report) -> anyhow::Result<String> {
 }
 
 /// The plot as an RGB picture.
-pub fn picture(report: &Report) -> anyhow::Result<Picture> {
+pub fn picture(report: &Report) -> io::Result<Picture> {
     register_font();
     let (w, h) = SIZE;
     let mut buffer = vec![0u8; (w * h * 3) as usize];
@@ -259,12 +261,14 @@ pub fn picture(report: &Report) -> anyhow::Result<Picture> {
     Ok(Picture { width: w as usize, height: h as usize, data })
 }
 
-/// Write `<stem>.svg` and `<stem>.png` in `dir`, each atomically.
-pub fn write(report: &Report, dir: &Path, stem: &str) -> anyhow::Result<Vec<std::path::PathBuf>> {
+/// Stage `<stem>.svg` and `<stem>.png` in `dir` (see [`crate::output::stage`]):
+/// nothing is in place until the caller commits them.
+pub fn stage(report: &Report, dir: &Path, stem: &str) -> io::Result<Vec<(Staged, PathBuf)>> {
     let svg_path = dir.join(format!("{stem}.svg"));
     let text = svg(report)?;
-    crate::output::write_atomic(&svg_path, |out| out.write_all(text.as_bytes()))?;
+    let svg = output::stage(&svg_path, |out| out.write_all(text.as_bytes()))?;
     let png_path = dir.join(format!("{stem}.png"));
-    picture(report)?.write_png(&png_path)?;
-    Ok(vec![svg_path, png_path])
+    let p = picture(report)?;
+    let png = output::stage_png(&png_path, p.width as u32, p.height as u32, p.data.as_flattened())?;
+    Ok(vec![(svg, svg_path), (png, png_path)])
 }

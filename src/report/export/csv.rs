@@ -1,7 +1,7 @@
 //! CSV: one row per sweep point with its settings, error and times; the report's
 //! settings repeated on every row so that files from many runs can be concatenated.
 
-use super::Exporter;
+use super::Format;
 use crate::report::Report;
 use std::io::{self, Write};
 
@@ -36,7 +36,11 @@ fn field(s: &str) -> String {
     if s.contains([',', '"', '\n']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
 }
 
-impl Exporter for Csv {
+impl Format<Report> for Csv {
+    fn name(&self) -> &'static str {
+        "csv"
+    }
+
     fn extension(&self) -> &'static str {
         "csv"
     }

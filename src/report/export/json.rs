@@ -1,13 +1,17 @@
 //! JSON: the whole [`Report`] (settings, reference, every point, crossovers).
 
-use super::Exporter;
+use super::Format;
 use crate::report::Report;
 use std::io::{self, Write};
 
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Json;
 
-impl Exporter for Json {
+impl Format<Report> for Json {
+    fn name(&self) -> &'static str {
+        "json"
+    }
+
     fn extension(&self) -> &'static str {
         "json"
     }

@@ -1,13 +1,17 @@
 //! Markdown: the summary as a list and every point as a table (docs/report.md).
 
-use super::{Exporter, rows, summary};
+use super::{Format, rows, summary};
 use crate::report::Report;
 use std::io::{self, Write};
 
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Markdown;
 
-impl Exporter for Markdown {
+impl Format<Report> for Markdown {
+    fn name(&self) -> &'static str {
+        "markdown"
+    }
+
     fn extension(&self) -> &'static str {
         "md"
     }

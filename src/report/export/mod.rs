@@ -1,4 +1,4 @@
-//! The report's data in several formats, one small module each behind [`Exporter`]
+//! The report's data in several formats, one small module each behind [`Format`]
 //! (after hyperfine's `export/`): an aligned text table for the terminal, CSV and
 //! JSON with every point, and Markdown for `docs/report.md`.
 
@@ -13,20 +13,11 @@ pub use markdown::Markdown;
 pub use table::Table;
 
 use super::Report;
-use std::io::{self, Write};
 
-pub trait Exporter {
-    /// File name extension (without the dot).
-    fn extension(&self) -> &'static str;
-    fn write(&self, report: &Report, out: &mut dyn Write) -> io::Result<()>;
-}
+pub use crate::output::{Format, to_string};
 
-/// The exporter into a string (tests, the terminal).
-pub fn to_string(exporter: &dyn Exporter, report: &Report) -> String {
-    let mut buf = Vec::new();
-    exporter.write(report, &mut buf).expect("writing to memory does not fail");
-    String::from_utf8(buf).expect("exporters write UTF-8")
-}
+/// The formats written beside the plot, in this order.
+pub static FILE_FORMATS: &[&dyn Format<Report>] = &[&Csv, &Json, &Markdown];
 
 /// A time for people: `850 us`, `12.3 ms`, `1.20 s`.
 pub fn seconds_label(s: f64) -> String {

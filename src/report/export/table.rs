@@ -1,13 +1,17 @@
 //! An aligned text table for the terminal: text left, numbers right.
 
-use super::{Exporter, rows, summary};
+use super::{Format, rows, summary};
 use crate::report::Report;
 use std::io::{self, Write};
 
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Table;
 
-impl Exporter for Table {
+impl Format<Report> for Table {
+    fn name(&self) -> &'static str {
+        "table"
+    }
+
     fn extension(&self) -> &'static str {
         "txt"
     }
