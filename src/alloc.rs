@@ -1,10 +1,10 @@
 //! Large zeroed buffers (decoded images, summed-area tables) backed by huge pages.
 //!
-//! A fresh 36 MB table costs 9 000 page faults with 4 KiB pages; on the shared test
-//! machine those faults (and the kernel's bookkeeping around them) were over half the
-//! time of building the table. Linux's transparent huge pages are set to `madvise`
-//! there (and by default on many distributions), so we ask for them: 2 MiB pages
-//! make it 18 faults. Elsewhere this is a plain zeroed `Vec`.
+//! A fresh 36 MB table costs 9 000 page faults with 4 KiB pages, and those faults
+//! (with the kernel's bookkeeping around them) can cost more than filling the table
+//! (docs/performance.md has the measurement). Linux's transparent huge pages are
+//! often set to `madvise`, so we ask for them: 2 MiB pages make it 18 faults.
+//! Elsewhere this is a plain zeroed `Vec`.
 
 /// Buffers smaller than this are left to the allocator's normal pages.
 const MIN_BYTES: usize = 4 << 20;

@@ -19,5 +19,6 @@ pub mod overlay;
 pub mod partition;
 pub mod probe;
 pub mod render;
+#[cfg(feature = "report")]
 pub mod report;
 pub mod synthetic;

@@ -180,7 +180,7 @@ const MAX_REGIONS_BY_ROWS: usize = 1 << 16;
 /// [`fold_row`]. The same operations in the same order as summing region by
 /// region ([`latlong_region_sums`]), so the same bits, but the pixels stream through
 /// the cache in memory order instead of one short segment per region per row
-/// (16 -> 11.5 ms on one thread for the 3000x1500 studio probe at 256 lights).
+/// (docs/performance.md has the gain).
 fn latlong_sums_by_rows(probe: &Probe, geometry: &PixelGeometry, regions: &[CellBox]) -> Vec<RegionSums> {
     let (w, h) = (probe.width, probe.height);
     let columns = geometry.latlong_columns();

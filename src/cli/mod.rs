@@ -4,6 +4,7 @@ mod check;
 mod convert;
 mod overlay;
 mod render;
+#[cfg(feature = "report")]
 mod report;
 
 use clap::{Parser, Subcommand};
@@ -24,6 +25,7 @@ enum Command {
     /// Render a scene under the probe (reference) or under its N lights.
     Render(render::RenderArgs),
     /// Error against run time: sweep light counts and samples per pixel against one reference.
+    #[cfg(feature = "report")]
     Report(report::ReportArgs),
 }
 
@@ -95,6 +97,7 @@ pub fn run() -> anyhow::Result<()> {
         Command::Convert(args) => convert::run(args),
         Command::Overlay(args) => overlay::run(args),
         Command::Render(args) => render::run(args),
+        #[cfg(feature = "report")]
         Command::Report(args) => report::run(args),
     }
 }
@@ -126,6 +129,7 @@ pub mod interrupts {
     }
 
     /// The flag a cooperative command polls.
+    #[cfg_attr(not(feature = "report"), allow(dead_code))]
     pub fn cooperate() -> &'static AtomicBool {
         COOPERATIVE.store(true, Ordering::SeqCst);
         &INTERRUPTED

@@ -35,11 +35,11 @@ pub struct ReportArgs {
     /// Default: 16x the largest --spp, between 1024 and 4096.
     #[arg(long, value_parser = clap::value_parser!(u32).range(2..=10_000_000))]
     pub reference_spp: Option<u32>,
-    /// Intensity rules of the lights to sweep.
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "sum,moment")]
+    /// Intensity rules of the lights to sweep. Default: every rule.
+    #[arg(long, value_enum, value_delimiter = ',')]
     pub intensity: Vec<probecut::lights::Intensity>,
-    /// Partitioning methods to sweep.
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "median-cut,variance")]
+    /// Partitioning methods to sweep. Default: every method.
+    #[arg(long, value_enum, value_delimiter = ',')]
     pub method: Vec<probecut::partition::Method>,
     /// Timed runs per point (median) for renders quicker than half a second.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
@@ -85,8 +85,8 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
     let config = SweepConfig {
         counts: sorted(&args.counts).into_iter().map(|n| n as usize).collect(),
         spp: sorted(&args.spp),
-        methods: dedup(args.method.iter().copied()),
-        intensities: dedup(args.intensity.iter().copied()),
+        methods: dedup(or_all(&args.method).iter().copied()),
+        intensities: dedup(or_all(&args.intensity).iter().copied()),
         reference_spp: args
             .reference_spp
             .unwrap_or_else(|| args.spp.iter().max().map_or(1024, |&m| m.saturating_mul(16).clamp(1024, 4096))),
@@ -130,6 +130,11 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
     }
     eprintln!("wrote {}", names.join(", "));
     Ok(())
+}
+
+/// The values given, or every value of the enum when none was.
+fn or_all<T: clap::ValueEnum + Clone>(given: &[T]) -> Vec<T> {
+    if given.is_empty() { T::value_variants().to_vec() } else { given.to_vec() }
 }
 
 fn dedup<T: PartialEq>(items: impl Iterator<Item = T>) -> Vec<T> {

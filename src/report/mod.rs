@@ -6,7 +6,7 @@
 //! - [`sweep`]: runs the renders, times them, measures every error with
 //!   [`crate::render::check::image_error`] (the check's own metric);
 //! - [`crossover`]: where a lights curve meets the sampling curve;
-//! - [`export`]: the table, CSV, JSON and Markdown behind one [`export::Exporter`]
+//! - [`export`]: the table, CSV, JSON and Markdown behind the one [`crate::output::Format`]
 //!   trait (after hyperfine's `export/`);
 //! - [`plot`]: the log-log plot of error against time, SVG and PNG.
 
@@ -29,6 +29,16 @@ pub enum EstimatorKind {
     Lights,
     /// Importance sampling of the full map with MIS (unbiased, noisy).
     Probe,
+}
+
+impl EstimatorKind {
+    /// The name in curve names, CSV and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            EstimatorKind::Lights => "lights",
+            EstimatorKind::Probe => "probe",
+        }
+    }
 }
 
 /// One render of the sweep, with its settings, its error and its cost.
@@ -62,11 +72,8 @@ pub struct Point {
 impl Point {
     /// The curve this point belongs to, e.g. `lights median-cut sum` or `probe`.
     pub fn curve(&self) -> String {
-        match (self.estimator, self.method, self.intensity) {
-            (EstimatorKind::Lights, Some(m), Some(i)) => format!("lights {} {}", m.name(), i.name()),
-            (EstimatorKind::Lights, ..) => "lights".into(),
-            (EstimatorKind::Probe, ..) => "probe".into(),
-        }
+        let settings = self.method.map(|m| m.name()).into_iter().chain(self.intensity.map(|i| i.name()));
+        std::iter::once(self.estimator.name()).chain(settings).collect::<Vec<_>>().join(" ")
     }
 
     /// The sweep parameter: light count (asked) or samples per pixel.

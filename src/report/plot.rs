@@ -13,6 +13,7 @@ use crate::lights::Intensity;
 use crate::output::{self, Staged};
 use crate::partition::Method;
 use crate::render::image::Picture;
+use clap::ValueEnum;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::io;
@@ -35,11 +36,24 @@ fn intensity_dash(i: Option<Intensity>) -> bool {
     i == Some(Intensity::Moment)
 }
 
+/// Sampling is black; each partition method gets the next colour of a palette
+/// (Tableau 10's first colours), in the order `Method` lists them, so a new method
+/// needs no entry here.
 fn colour(estimator: EstimatorKind, method: Option<Method>) -> RGBColor {
+    const PALETTE: [RGBColor; 6] = [
+        RGBColor(31, 110, 200),
+        RGBColor(230, 120, 0),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+    ];
     match (estimator, method) {
-        (EstimatorKind::Probe, _) => RGBColor(20, 20, 20),
-        (_, Some(Method::Variance)) => RGBColor(230, 120, 0),
-        _ => RGBColor(31, 110, 200),
+        (EstimatorKind::Lights, Some(m)) => {
+            let index = Method::value_variants().iter().position(|v| *v == m).unwrap_or(0);
+            PALETTE[index % PALETTE.len()]
+        }
+        _ => RGBColor(20, 20, 20),
     }
 }
 

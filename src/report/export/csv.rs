@@ -49,17 +49,13 @@ impl Format<Report> for Csv {
         writeln!(out, "{}", COLUMNS.join(","))?;
         let opt = |v: Option<String>| v.unwrap_or_default();
         for p in &report.points {
-            let estimator = match p.estimator {
-                crate::report::EstimatorKind::Lights => "lights",
-                crate::report::EstimatorKind::Probe => "probe",
-            };
             let row = [
                 field(&report.probe),
                 field(&report.scene),
                 report.width.to_string(),
                 report.height.to_string(),
                 p.curve(),
-                estimator.to_string(),
+                p.estimator.name().to_string(),
                 opt(p.method.map(|m| m.name().to_string())),
                 opt(p.intensity.map(|i| i.name().to_string())),
                 opt(p.lights_asked.map(|n| n.to_string())),
