@@ -65,6 +65,9 @@ pub enum ConvertError {
     NoLight,
     #[error("no light above the --hemisphere horizon")]
     NoLightAboveHorizon,
+    /// Culling left no light at all: writing an empty light set would lose the probe silently.
+    #[error("no light is left: {0}")]
+    NothingLeft(String),
 }
 
 /// A decoded probe and the remarks that belong in the outputs.
@@ -136,9 +139,21 @@ impl Options {
         let mut notes = Vec::new();
         if let Some(normal) = self.cull_below {
             cull::cull_below(&mut conversion, normal);
+            if conversion.lights.is_empty() {
+                return Err(ConvertError::NothingLeft(format!(
+                    "every light is below the --cull-below horizon ({})",
+                    left_out_notes(&conversion).join("; ")
+                )));
+            }
         }
         if let Some(fraction) = self.min_energy {
             let before = conversion.lights.len();
+            if conversion.lights.iter().all(|l| l.energy_fraction < fraction) {
+                let brightest = conversion.lights.iter().map(|l| l.energy_fraction).fold(0.0, f64::max);
+                return Err(ConvertError::NothingLeft(format!(
+                    "--min-energy {fraction} drops all {before} lights (the brightest holds {brightest:.6} of the energy): ask for fewer lights or a smaller share"
+                )));
+            }
             cull::drop_dim(&mut conversion, fraction, self.fold);
             let folded = before - conversion.lights.len();
             if self.fold && folded > 0 {
@@ -196,13 +211,20 @@ fn left_out_notes(c: &Conversion) -> Vec<String> {
     c.left_out
         .iter()
         .map(|l| {
-            let share = 100.0 * luminance(l.power) / probe_energy;
+            let share = percent(luminance(l.power) / probe_energy);
             match l.lights {
-                0 => format!("left out {share:.6}% of the probe's energy: {}", l.reason),
-                k => format!("left out {k} light{} holding {share:.6}% of the probe's energy: {}", plural(k), l.reason),
+                0 => format!("left out {share} of the probe's energy: {}", l.reason),
+                k => format!("left out {k} light{} holding {share} of the probe's energy: {}", plural(k), l.reason),
             }
         })
         .collect()
+}
+
+/// A share as a percentage with six significant digits (`0.00123457%`), never a
+/// misleading `0.000000%` for a small but non-zero share.
+fn percent(share: f64) -> String {
+    let p = 100.0 * share;
+    if p == 0.0 || p.abs() >= 1e-3 { format!("{p:.6}%") } else { format!("{p:.5e}%") }
 }
 
 fn plural(k: usize) -> &'static str {

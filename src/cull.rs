@@ -16,7 +16,11 @@ pub fn cull_below(c: &mut Conversion, normal: DVec3) {
     let normal = normal.normalize();
     let (kept, dropped): (Vec<Light>, Vec<Light>) = c.lights.drain(..).partition(|l| normal.dot(l.direction) > 0.0);
     c.lights = kept;
-    record(c, format!("below the horizon of ({:.4}, {:.4}, {:.4})", normal.x, normal.y, normal.z), &dropped);
+    record(
+        c,
+        format!("below the horizon of ({:.4}, {:.4}, {:.4}) in the probe frame", normal.x, normal.y, normal.z),
+        &dropped,
+    );
 }
 
 /// Drop lights whose share of the probe's energy is below `min_fraction`. With

@@ -38,7 +38,9 @@ impl Frame {
     /// One line saying what the axes are, for file headers.
     pub fn description(self) -> &'static str {
         match self {
-            Frame::Pbrt => "pbrt lat-long frame (+Z up; same axes as LightSource \"infinite\" of the lat-long map)",
+            Frame::Pbrt => {
+                "pbrt's lat-long frame (+Z up): the axes of LightSource \"infinite\" given this probe as a lat-long map"
+            }
             Frame::Mitsuba => "Mitsuba 3 envmap frame (+Y up)",
             Frame::Probe => "probe frame (+Y up, image centre -Z, +X right)",
         }

@@ -339,6 +339,12 @@ impl Conversion {
         if p > 0.0 { luminance(self.lights_power) / p } else { 0.0 }
     }
 
+    /// The intensities written (`sum of rgb`): the regions' power for `Intensity::Sum`,
+    /// less for `Intensity::Moment`.
+    pub fn intensities(&self) -> [f64; 3] {
+        color::sum(self.lights.iter().map(|l| l.rgb))
+    }
+
     /// Recompute `lights_power` and `energy_fraction` after lights were removed or merged.
     pub fn refresh_totals(&mut self) {
         self.lights_power = self.lights.iter().fold([0.0; 3], |a, l| color::add(a, l.power));
@@ -363,9 +369,15 @@ pub fn convert_with(grid: &EnergyGrid, n: usize, intensity: Intensity, method: c
     let probe_power = color::add(grid.domain_power(), grid.outside_power());
     let lights = lights_from_sums(grid, &partition.regions, &sums, intensity, luminance(probe_power));
     let mut left_out = Vec::new();
-    if let crate::partition::Domain::Hemisphere(n) = grid.domain {
+    // Nothing to book when no light lies below the horizon.
+    if let crate::partition::Domain::Hemisphere(n) = grid.domain
+        && grid.outside_power() != [0.0; 3]
+    {
         left_out.push(LeftOut {
-            reason: format!("below the horizon of ({:.4}, {:.4}, {:.4}): not partitioned", n.x, n.y, n.z),
+            reason: format!(
+                "below the horizon of ({:.4}, {:.4}, {:.4}) in the probe frame: not partitioned",
+                n.x, n.y, n.z
+            ),
             lights: 0,
             power: grid.outside_power(),
         });

@@ -50,11 +50,18 @@ pub fn stage(path: &Path, fill: impl FnOnce(&mut dyn Write) -> io::Result<()>) -
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    if !dir.is_dir() {
-        return Err(io::Error::new(io::ErrorKind::NotFound, format!("there is no directory {}", dir.display())));
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) => return Err(io::Error::other(format!("{} is a file, not a directory", dir.display()))),
+        Err(_) => {
+            return Err(io::Error::new(io::ErrorKind::NotFound, format!("there is no directory {}", dir.display())));
+        }
     }
+    stale::remove_in(dir);
     let mut builder = tempfile::Builder::new();
-    builder.prefix(".probecut-").suffix(".tmp");
+    // The process id in the name tells a later run whose temporary file it is (see `stale`).
+    let prefix = format!("{}{}-", stale::PREFIX, std::process::id());
+    builder.prefix(&prefix).suffix(stale::SUFFIX);
     // A temporary file is private (0600); the output should be readable like any file.
     #[cfg(unix)]
     builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644));
@@ -85,7 +92,27 @@ impl Drop for TempGuard {
     }
 }
 
+/// Put every staged output in place, all or none as far as the system allows:
+/// standard output and devices first (the writes that can fail), then the renames,
+/// which an interrupt waits for (a signal never leaves half a set). If a write
+/// fails, the files not yet renamed are dropped and nothing of them is left.
+pub fn commit_all(staged: Vec<Staged>) -> Result<(), (PathBuf, io::Error)> {
+    let _no_interrupt = in_flight::COMMITTING.lock().unwrap_or_else(|e| e.into_inner());
+    let (streams, files): (Vec<Staged>, Vec<Staged>) =
+        staged.into_iter().partition(|s| matches!(s.kind, StagedKind::Bytes(_)));
+    for s in streams.into_iter().chain(files) {
+        let target = s.target.clone();
+        s.commit().map_err(|e| (target, e))?;
+    }
+    Ok(())
+}
+
 impl Staged {
+    /// Where this output goes.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
     /// Put the output in place.
     pub fn commit(self) -> io::Result<()> {
         match self.kind {
@@ -97,6 +124,7 @@ impl Staged {
                 result
             }
             StagedKind::Bytes(bytes) if self.target.as_os_str() == "-" => {
+                stdout_is_open()?;
                 let mut out = io::stdout().lock();
                 out.write_all(&bytes)?;
                 out.flush()
@@ -110,6 +138,42 @@ impl Staged {
     }
 }
 
+/// Whether standard output was closed when the process started.
+static STDOUT_CLOSED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Note whether standard output is open: call first thing in `main`, before any file
+/// is opened (a file opened later may be given descriptor 1 and look like stdout).
+/// Rust's standard output quietly discards writes to a closed descriptor
+/// (`probecut ... --json - >&-`), which would lose the output with exit 0.
+pub fn note_stdout_state() {
+    #[cfg(target_os = "linux")]
+    {
+        // Rust's runtime reopens a closed descriptor 0-2 on /dev/null, read-write,
+        // before `main`; a shell's `>/dev/null` opens it write-only. So a read-write
+        // /dev/null on descriptor 1 is a stdout that was closed.
+        use std::os::unix::fs::MetadataExt;
+        let null = std::fs::metadata("/dev/null").map(|m| m.rdev()).ok();
+        // SAFETY: fstat and F_GETFL only read the descriptor's state into our buffer.
+        let (stat, flags) = unsafe {
+            let mut st: libc::stat = std::mem::zeroed();
+            let ok = libc::fstat(1, &mut st) == 0;
+            (ok.then_some(st), libc::fcntl(1, libc::F_GETFL))
+        };
+        let closed = match stat {
+            None => true,
+            Some(st) => Some(st.st_rdev) == null && flags != -1 && flags & libc::O_ACCMODE == libc::O_RDWR,
+        };
+        STDOUT_CLOSED.store(closed, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+fn stdout_is_open() -> io::Result<()> {
+    if STDOUT_CLOSED.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(io::Error::other("standard output is closed"));
+    }
+    Ok(())
+}
+
 /// The temporary files being written right now, so that an interrupt (Ctrl-C),
 /// which skips destructors, can still remove them: see [`remove_temporary_files`].
 mod in_flight {
@@ -117,6 +181,9 @@ mod in_flight {
     use std::sync::Mutex;
 
     static PATHS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+    /// Held while a set of outputs is being put in place, and by the interrupt
+    /// handler before it removes anything: a signal waits for the renames to end.
+    pub(super) static COMMITTING: Mutex<()> = Mutex::new(());
 
     pub(super) fn register(p: &Path) {
         PATHS.lock().unwrap_or_else(|e| e.into_inner()).push(p.to_path_buf());
@@ -127,9 +194,60 @@ mod in_flight {
     }
 
     pub(super) fn remove_all() {
+        let _commits_done = COMMITTING.lock().unwrap_or_else(|e| e.into_inner());
         for p in PATHS.lock().unwrap_or_else(|e| e.into_inner()).drain(..) {
             let _ = std::fs::remove_file(p);
         }
+    }
+}
+
+/// Temporary files left behind by a process that was killed outright (SIGKILL,
+/// a power cut): named `.probecut-<pid>-<random>.tmp`, they are removed by the next
+/// run that writes into the same directory, once their process is gone.
+mod stale {
+    use std::collections::HashSet;
+    use std::path::{Path, PathBuf};
+    use std::sync::Mutex;
+
+    pub(super) const PREFIX: &str = ".probecut-";
+    pub(super) const SUFFIX: &str = ".tmp";
+
+    /// Directories already swept by this process.
+    static SWEPT: Mutex<Option<HashSet<PathBuf>>> = Mutex::new(None);
+
+    /// Remove the stale temporary files of `dir`, once per process and directory.
+    pub(super) fn remove_in(dir: &Path) {
+        let key = std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
+        if !SWEPT.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert_with(HashSet::new).insert(key) {
+            return;
+        }
+        let Ok(entries) = std::fs::read_dir(dir) else { return };
+        for entry in entries.flatten() {
+            let name = entry.file_name();
+            if let Some(pid) = owner(&name.to_string_lossy())
+                && !alive(pid)
+            {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
+
+    /// The process id in a temporary file's name, if it is one of ours.
+    pub(super) fn owner(name: &str) -> Option<u32> {
+        let rest = name.strip_prefix(PREFIX)?.strip_suffix(SUFFIX)?;
+        rest.split_once('-')?.0.parse().ok()
+    }
+
+    /// Whether process `pid` still runs (then its files are its own business).
+    fn alive(pid: u32) -> bool {
+        if pid == std::process::id() {
+            return true;
+        }
+        #[cfg(target_os = "linux")]
+        return Path::new(&format!("/proc/{pid}")).exists();
+        // Elsewhere, leave every file alone rather than guess.
+        #[cfg(not(target_os = "linux"))]
+        return true;
     }
 }
 
@@ -172,4 +290,36 @@ pub fn to_string<T: ?Sized>(format: &dyn Format<T>, value: &T) -> String {
     let mut buf = Vec::new();
     format.write(value, &mut buf).expect("writing to memory does not fail");
     String::from_utf8_lossy(&buf).into_owned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stale_temporary_file_of_a_dead_process_is_removed() {
+        let dir = tempfile::tempdir().unwrap();
+        // Process ids above the kernel's pid_max (4194304) never run.
+        let stale = dir.path().join(".probecut-4194999-abc.tmp");
+        let foreign = dir.path().join(".probecut-notours.tmp");
+        let own = dir.path().join(format!(".probecut-{}-xyz.tmp", std::process::id()));
+        for p in [&stale, &foreign, &own] {
+            std::fs::write(p, b"x").unwrap();
+        }
+        write_atomic(&dir.path().join("out.txt"), |w| w.write_all(b"ok")).unwrap();
+        assert!(!stale.exists(), "the dead process's file is removed");
+        assert!(foreign.exists() && own.exists(), "files not provably stale are kept");
+        assert_eq!(std::fs::read(dir.path().join("out.txt")).unwrap(), b"ok");
+        assert_eq!(stale::owner(".probecut-12-r4nd.tmp"), Some(12));
+        assert_eq!(stale::owner("probecut-12-r.tmp"), None);
+    }
+
+    #[test]
+    fn a_file_where_a_directory_should_be_is_named_as_such() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("plain");
+        std::fs::write(&file, b"x").unwrap();
+        let err = write_atomic(&file.join("out.txt"), |w| w.write_all(b"ok")).unwrap_err();
+        assert!(err.to_string().contains("is a file, not a directory"), "{err}");
+    }
 }

@@ -299,7 +299,9 @@ mod cli {
             "{quick}"
         );
         assert!(out.join("sky-8-check.png").exists() && out.join("sky-8-check-reference.exr").exists());
-        assert!(run(&[]).contains("(cached)"));
+        let cache = dir.path().join("cache").display().to_string();
+        assert!(quick.contains(&format!("(now cached in {cache})")), "{quick}");
+        assert!(run(&[]).contains(&format!("(from the cache in {cache})")));
         assert!(!run(&["--no-check"]).contains("check ("));
         let full = run(&["--check-scene", "sphere", "--check-spp", "4"]);
         assert!(full.contains("check (sphere"), "{full}");

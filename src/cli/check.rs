@@ -2,12 +2,13 @@
 
 use anyhow::Context;
 use probecut::lights::Light;
+use probecut::output::{self, Staged};
 use probecut::partition::Domain;
 use probecut::probe::Probe;
 use probecut::render::check::{self, CheckReport};
 use probecut::render::image::percent_label;
 use probecut::render::{Progress, Scene};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The quick check: small enough to run on every conversion.
 const QUICK_SCENE: &str = "sphere-on-plane";
@@ -29,6 +30,10 @@ pub struct CheckArgs {
     /// Scene of the check: a preset (sphere, sphere-on-plane, three-spheres) or a JSON file. Implies --check.
     #[arg(long, conflicts_with = "no_check")]
     pub check_scene: Option<String>,
+    /// Directory for the check's pictures. Default: beside the --pbrt or --json file
+    /// named, else the output directory.
+    #[arg(long, value_name = "DIR", conflicts_with = "no_check")]
+    pub check_dir: Option<std::path::PathBuf>,
     /// Samples per pixel of the reference render. Implies --check.
     #[arg(long, conflicts_with = "no_check", value_parser = clap::value_parser!(u32).range(2..=1_000_000))]
     pub check_spp: Option<u32>,
@@ -62,47 +67,63 @@ pub fn plan(args: &CheckArgs) -> anyhow::Result<Option<Plan>> {
     }))
 }
 
-/// Run the check that `args` asks for on `lights` made from `probe`, print it on
-/// stderr and write the picture and the EXR renders to `out_dir` as `<name>-check*`.
-pub fn run(
-    plan: Option<Plan>,
-    probe: &Probe,
-    lights: &[Light],
-    domain: Domain,
-    out_dir: &Path,
-    name: &str,
-) -> anyhow::Result<()> {
-    let Some(Plan { label, scene, spp }) = plan else { return Ok(()) };
+/// A check that was run, ready to be staged and printed.
+pub struct Checked {
+    label: String,
+    scene: Scene,
+    pub report: CheckReport,
+}
+
+/// Run the check `plan` describes on `lights` made from `probe` (nothing with `--no-check`).
+pub fn run(plan: Option<Plan>, probe: &Probe, lights: &[Light], domain: Domain) -> Option<Checked> {
+    let Plan { label, scene, spp } = plan?;
     let progress = Progress::new("check", scene.camera.height as u64, true);
     let mut notes = Vec::new();
     let reference =
         check::reference(probe, &scene, spp, SEED, check::default_cache_dir().as_deref(), &progress, &mut notes);
     let report = check::compare(probe, lights, &scene, reference, domain, &progress, notes);
     progress.finish();
-    let written = write_pictures(&report, out_dir, &format!("{name}-check"))?;
-    print_report(&label, &scene, &report, &written);
-    Ok(())
+    Some(Checked { label, scene, report })
 }
 
-/// Write `<stem>.png` (reference | lights | error) and the two EXR renders.
-pub fn write_pictures(report: &CheckReport, out_dir: &Path, stem: &str) -> anyhow::Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(out_dir)
-        .with_context(|| format!("cannot create output directory {}", out_dir.display()))?;
-    let png = out_dir.join(format!("{stem}.png"));
-    check::composite(report, None).write_png(&png).with_context(|| format!("cannot write {}", png.display()))?;
-    let reference = out_dir.join(format!("{stem}-reference.exr"));
-    report
-        .reference
-        .render
-        .image
-        .write_exr(&reference)
-        .with_context(|| format!("cannot write {}", reference.display()))?;
-    let lights = out_dir.join(format!("{stem}-lights.exr"));
-    report.lights.image.write_exr(&lights).with_context(|| format!("cannot write {}", lights.display()))?;
-    Ok(vec![png, reference, lights])
+impl Checked {
+    pub fn print(&self, written: &[String]) {
+        print_report(&self.label, &self.scene, &self.report, written);
+    }
 }
 
-pub fn print_report(label: &str, scene: &Scene, r: &CheckReport, written: &[PathBuf]) {
+/// Stage `<stem>.png` (reference | lights | error) and the two EXR renders in `dir`.
+pub fn stage_pictures(report: &CheckReport, dir: &Path, stem: &str) -> anyhow::Result<Vec<(Staged, String)>> {
+    let png = dir.join(format!("{stem}.png"));
+    let reference = dir.join(format!("{stem}-reference.exr"));
+    let lights = dir.join(format!("{stem}-lights.exr"));
+    let shown = |p: &Path| p.display().to_string();
+    let cannot = |p: &Path| format!("cannot write {}", p.display());
+    Ok(vec![
+        (check::composite(report, None).stage_png(&png).with_context(|| cannot(&png))?, shown(&png)),
+        (report.reference.render.image.stage_exr(&reference).with_context(|| cannot(&reference))?, shown(&reference)),
+        (report.lights.image.stage_exr(&lights).with_context(|| cannot(&lights))?, shown(&lights)),
+    ])
+}
+
+/// [`stage_pictures`], put in place at once (for `render --compare`).
+pub fn write_pictures(report: &CheckReport, dir: &Path, stem: &str) -> anyhow::Result<Vec<String>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    let staged = stage_pictures(report, dir, stem)?;
+    let names = staged.iter().map(|(_, n)| n.clone()).collect();
+    commit(staged.into_iter().map(|(s, _)| s).collect())?;
+    Ok(names)
+}
+
+/// Put a set of staged outputs in place, all or none (see `output::commit_all`).
+pub fn commit(staged: Vec<Staged>) -> anyhow::Result<()> {
+    output::commit_all(staged).map_err(|(path, e)| {
+        let name = if path.as_os_str() == "-" { "stdout".into() } else { path.display().to_string() };
+        anyhow::Error::new(e).context(format!("cannot write {name}"))
+    })
+}
+
+pub fn print_report(label: &str, scene: &Scene, r: &CheckReport, written: &[String]) {
     let pct = |v: f64| format!("{:.2}%", v * 100.0);
     let (e, irr, reference) = (&r.image, &r.irradiance, &r.reference);
     eprintln!(
@@ -122,16 +143,19 @@ pub fn print_report(label: &str, scene: &Scene, r: &CheckReport, written: &[Path
         r.lights.shadow_rays,
         reference.spp,
         reference.render.seconds,
-        if reference.cached { " (cached)" } else { "" },
+        match check::default_cache_dir() {
+            Some(dir) if reference.cached => format!(" (from the cache in {})", dir.display()),
+            Some(dir) => format!(" (now cached in {})", dir.display()),
+            None => String::new(),
+        },
         irr.normals,
         pct(irr.rel_rms),
         pct(irr.max_rel),
         irr.seconds * 1e3,
     );
-    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
     let scale =
         check::error_scale(&check::relative_errors(&r.lights.image, &reference.render.image, &reference.render.hit).0);
-    eprintln!("  picture (reference | lights | error, scale 0-{}): {}", percent_label(scale), names.join(", "));
+    eprintln!("  picture (reference | lights | error, scale 0-{}): {}", percent_label(scale), written.join(", "));
     for note in &r.notes {
         eprintln!("note: {note}");
     }

@@ -19,7 +19,8 @@ pub struct ConvertArgs {
     /// The probe: OpenEXR, Radiance .hdr or PFM.
     pub probe: PathBuf,
     /// Number of lights (any count >= 1; powers of two give Debevec's full tree).
-    #[arg(short = 'n', long = "lights", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    #[arg(short = 'n', long = "lights", default_value_t = 64, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub n: u32,
     #[arg(long, value_enum, default_value_t)]
     pub layout: LayoutChoice,
@@ -88,27 +89,72 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     let t_cut = t1.elapsed();
     let notes = notes.into_iter().chain(outcome.notes.iter().cloned()).collect();
     let doc = Document::new(source_info(&args, &probe, &decoded), &outcome, &options, style(&args), notes);
-    let overlay = || super::overlay::stage_if_asked(&args.overlay, &probe, &outcome.grid, &outcome.conversion);
-    let written = write_outputs(&args, &outputs, &doc, overlay)?;
-
     let conversion = &outcome.conversion;
+    // The check renders before anything is written, so that its pictures join the
+    // same all-or-none set as the lights.
+    let checked = super::check::run(check, &probe, &conversion.lights, options.lit_domain());
+    let name = output_stem(&args, &options);
+    let extras = || -> anyhow::Result<Vec<(output::Staged, String)>> {
+        let mut staged: Vec<_> =
+            super::overlay::stage_if_asked(&args.overlay, &probe, &outcome.grid, conversion)?.into_iter().collect();
+        if let Some(c) = &checked {
+            staged.extend(super::check::stage_pictures(&c.report, &check_dir(&args), &format!("{name}-check"))?);
+        }
+        Ok(staged)
+    };
+    let mut lights_written = write_outputs(&args, &outputs, &doc, checked.is_some(), extras)?;
+    // The check's pictures are staged last; their names go with the check's report.
+    let pictures = lights_written.split_off(lights_written.len() - if checked.is_some() { CHECK_PICTURES } else { 0 });
+
     eprintln!(
-        "{}: {} light{} (asked {}), energy lights/probe {:.9}, {:.1} ms (decode {:.1} ms, cut {:.1} ms) -> {}",
+        "{}: {} light{} (asked {}), energy lights/probe {:.9}{}, {:.1} ms (decode {:.1} ms, cut {:.1} ms) -> {}",
         args.probe.display(),
         conversion.lights.len(),
         plural(conversion.lights.len()),
         args.n,
         conversion.energy_ratio(),
+        intensity_ratio(conversion, args.intensity),
         t0.elapsed().as_secs_f64() * 1e3,
         t_decode.as_secs_f64() * 1e3,
         t_cut.as_secs_f64() * 1e3,
-        written.join(", ")
+        lights_written.join(", ")
     );
     for note in &doc.notes {
         eprintln!("note: {note}");
     }
-    let name = output_stem(&args, &options);
-    super::check::run(check, &probe, &conversion.lights, options.lit_domain(), &args.out_dir, &name)
+    if let Some(c) = checked {
+        c.print(&pictures);
+    }
+    Ok(())
+}
+
+/// `, intensities/probe R` when the intensities written are not the regions' energy (`--intensity moment`).
+fn intensity_ratio(c: &probecut::lights::Conversion, rule: Intensity) -> String {
+    use probecut::color::luminance;
+    if rule == Intensity::Sum {
+        return String::new();
+    }
+    format!(", intensities/probe {:.9}", luminance(c.intensities()) / luminance(c.probe_power))
+}
+
+/// How many files [`super::check::stage_pictures`] stages.
+const CHECK_PICTURES: usize = 3;
+
+/// Where the check's pictures go: `--check-dir`, else beside the first output named
+/// as a file, else the output directory.
+fn check_dir(args: &ConvertArgs) -> PathBuf {
+    let beside = |p: &Option<PathBuf>| {
+        p.as_ref().filter(|p| p.as_os_str() != "-").map(|p| match p.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        })
+    };
+    args.check
+        .check_dir
+        .clone()
+        .or_else(|| beside(&args.pbrt))
+        .or_else(|| beside(&args.json))
+        .unwrap_or_else(|| args.out_dir.clone())
 }
 
 /// A library error with the probe's path in front, as every message names its file.
@@ -223,15 +269,22 @@ fn output_paths(args: &ConvertArgs) -> anyhow::Result<Vec<(&'static dyn Emitter,
     Ok(outputs)
 }
 
-/// Write every output, all or nothing: each is staged in full first and only then
-/// put in place. Returns the paths.
+/// Write every output, all or nothing: each is staged in full first (the lights'
+/// formats, then `extras`: overlay, check pictures), and only then are all put in
+/// place. Returns the names written, in that order.
 fn write_outputs(
     args: &ConvertArgs,
     outputs: &[(&'static dyn Emitter, PathBuf)],
     doc: &Document,
-    overlay: impl FnOnce() -> anyhow::Result<Option<(output::Staged, String)>>,
+    checked: bool,
+    extras: impl FnOnce() -> anyhow::Result<Vec<(output::Staged, String)>>,
 ) -> anyhow::Result<Vec<String>> {
-    let created_out_dir = outputs.iter().any(|(_, p)| p.starts_with(&args.out_dir)) && !args.out_dir.exists();
+    let wants_out_dir =
+        outputs.iter().any(|(_, p)| p.starts_with(&args.out_dir)) || (checked && check_dir(args) == args.out_dir);
+    if std::fs::metadata(&args.out_dir).is_ok_and(|m| !m.is_dir()) && wants_out_dir {
+        bail!("--out-dir {} is a file, not a directory", args.out_dir.display());
+    }
+    let created_out_dir = wants_out_dir && !args.out_dir.exists();
     if created_out_dir {
         std::fs::create_dir_all(&args.out_dir)
             .with_context(|| format!("cannot create output directory {}", args.out_dir.display()))?;
@@ -243,24 +296,18 @@ fn write_outputs(
                 emit::stage_document(*emitter, doc, path).with_context(|| format!("cannot write {}", shown(path)))?;
             staged.push((s, shown(path)));
         }
-        staged.extend(overlay()?);
+        staged.extend(extras()?);
         Ok(staged)
     };
-    let staged = match stage_all() {
-        Ok(s) => s,
-        Err(e) => {
-            if created_out_dir {
-                let _ = std::fs::remove_dir(&args.out_dir); // only if still empty
-            }
-            return Err(e);
-        }
-    };
-    let mut written = Vec::new();
-    for (s, name) in staged {
-        s.commit().with_context(|| format!("cannot write {name}"))?;
-        written.push(name);
+    let result = stage_all().and_then(|staged| {
+        let names: Vec<String> = staged.iter().map(|(_, n)| n.clone()).collect();
+        super::check::commit(staged.into_iter().map(|(s, _)| s).collect())?;
+        Ok(names)
+    });
+    if result.is_err() && created_out_dir {
+        let _ = std::fs::remove_dir(&args.out_dir); // only if still empty
     }
-    Ok(written)
+    result
 }
 
 /// `<probe stem>-<n>[-options]`: the name of every output not named explicitly;

@@ -102,11 +102,14 @@ pub fn run() -> anyhow::Result<()> {
     }
 }
 
-/// Ctrl-C for every subcommand: remove the temporary files being written (an
-/// interrupt skips destructors) and exit with 130. A command that can stop cleanly
-/// by itself (`report`) asks to [`interrupts::cooperate`] instead: the first Ctrl-C
-/// only raises its flag, a second one exits.
+/// SIGINT (Ctrl-C), SIGTERM and SIGHUP for every subcommand: remove the temporary
+/// files being written (a signal skips destructors; a set being put in place is
+/// finished first) and exit with 128 + the signal's number, as a shell reports a
+/// process killed by it. A command that can stop cleanly by itself (`report`) asks
+/// to [`interrupts::cooperate`] instead: the first signal only raises its flag, a
+/// second one exits.
 pub mod interrupts {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     use std::sync::atomic::{AtomicBool, Ordering};
 
     static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -114,17 +117,20 @@ pub mod interrupts {
 
     pub fn install() {
         // Failing to install (no signal support) leaves the default behaviour.
-        let _ = ctrlc::set_handler(|| {
-            let again = INTERRUPTED.swap(true, Ordering::SeqCst);
-            if COOPERATIVE.load(Ordering::SeqCst) && !again {
-                eprintln!(
-                    "interrupted: stopping after the current render (Ctrl-C again to stop now); nothing is written"
-                );
-                return;
+        let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else { return };
+        std::thread::spawn(move || {
+            for signal in signals.forever() {
+                let again = INTERRUPTED.swap(true, Ordering::SeqCst);
+                if COOPERATIVE.load(Ordering::SeqCst) && !again {
+                    eprintln!(
+                        "interrupted: stopping after the current render (once more to stop now); nothing is written"
+                    );
+                    continue;
+                }
+                probecut::output::remove_temporary_files();
+                eprintln!("probecut: interrupted");
+                std::process::exit(128 + signal);
             }
-            probecut::output::remove_temporary_files();
-            eprintln!("probecut: interrupted");
-            std::process::exit(130);
         });
     }
 

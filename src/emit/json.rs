@@ -21,6 +21,8 @@ struct JsonDocument<'a> {
     intensity: Intensity,
     settings: &'a super::Settings,
     lights_energy_rgb: [f64; 3],
+    /// The sum of the lights' `rgb`: `lights_energy_rgb` for `--intensity sum`, less for `moment`.
+    lights_intensity_rgb: [f64; 3],
     left_out: &'a [crate::lights::LeftOut],
     notes: &'a [String],
     lights: Vec<JsonLight>,
@@ -111,6 +113,7 @@ impl Format<Document<'_>> for Json {
             intensity: doc.intensity,
             settings: &doc.settings,
             lights_energy_rgb: c.lights_power,
+            lights_intensity_rgb: c.intensities(),
             left_out: &c.left_out,
             notes: &doc.notes,
             lights,

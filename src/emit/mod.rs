@@ -115,6 +115,9 @@ impl Settings {
         if self.fold {
             flags.push("--fold".into());
         }
+        if let Some(t) = &self.pbrt_transform {
+            flags.push(format!("--pbrt-transform {:?}", t.split_whitespace().collect::<Vec<_>>().join(" ")));
+        }
         flags.join(" ")
     }
 }

@@ -74,17 +74,25 @@ impl Format<Document<'_>> for Pbrt {
         writeln!(out, "# settings: {}", doc.settings.as_flags())?;
         // pbrt reads pbrt's axes whatever --frame says (that option is for the JSON).
         writeln!(out, "# frame: {}", self.frame(doc).description())?;
+        let rgb = |v: [f64; 3]| v.map(format_number).join(" ");
+        let moment = doc.intensity != crate::lights::Intensity::Sum;
+        let regions = if moment { "lights' regions" } else { "lights" };
         writeln!(
             out,
-            "# energy (sum L dw, RGB): probe [{} {} {}], lights [{} {} {}]; luminance ratio {:.9}",
-            format_number(c.probe_power[0]),
-            format_number(c.probe_power[1]),
-            format_number(c.probe_power[2]),
-            format_number(c.lights_power[0]),
-            format_number(c.lights_power[1]),
-            format_number(c.lights_power[2]),
+            "# energy (sum L dw, RGB): probe [{}], {regions} [{}]; luminance ratio {:.9}",
+            rgb(c.probe_power),
+            rgb(c.lights_power),
             ratio(luminance(c.lights_power), luminance(c.probe_power)),
         )?;
+        if moment {
+            writeln!(
+                out,
+                "# intensities written (--intensity {}): sum of L [{}]; luminance ratio to the probe {:.9}",
+                doc.intensity.name(),
+                rgb(c.intensities()),
+                ratio(luminance(c.intensities()), luminance(c.probe_power)),
+            )?;
+        }
         for note in &doc.notes {
             writeln!(out, "# note: {}", note.replace('\n', " "))?;
         }
@@ -93,15 +101,32 @@ impl Format<Document<'_>> for Pbrt {
                 out,
                 "# Include this file inside the world block (after WorldBegin): pbrt-v4 rejects lights before it."
             )?,
-            PbrtVersion::V3 => writeln!(out, "# Include this file between WorldBegin and WorldEnd.")?,
+            PbrtVersion::V3 => {
+                writeln!(out, "# Include this file between WorldBegin and WorldEnd.")?;
+                if c.lights.len() > 1 {
+                    // pbrt-v3's DirectLightingIntegrator with strategy "all" asks the sampler
+                    // for 2D sample arrays per light; some samplers cannot supply that many.
+                    writeln!(
+                        out,
+                        "# Many lights: use Integrator \"path\", or \"directlighting\" \"string strategy\" \"one\"; \"directlighting\" with its default strategy \"all\" requests sample arrays for every light, which some samplers cannot supply beyond about 50 lights."
+                    )?;
+                }
+            }
         }
         writeln!(out, "AttributeBegin")?;
         if let Some(t) = &doc.settings.pbrt_transform {
-            for line in t.lines() {
-                writeln!(out, "  {}", line.trim())?;
+            // One statement per line: a pbrt-v3 reader has been seen to take only the
+            // first statement of a line.
+            for statement in statements(t) {
+                writeln!(out, "  {statement}")?;
             }
         }
-        for l in &c.lights {
+        for (i, l) in c.lights.iter().enumerate() {
+            if let Some(v) = l.rgb.iter().find(|v| !(**v as f32).is_finite()) {
+                return Err(io::Error::other(format!(
+                    "light {i}'s intensity {v:e} does not fit pbrt's 32-bit floats (largest 3.4e38): scale the probe down"
+                )));
+            }
             let d = self.frame(doc).from_probe(l.direction);
             writeln!(
                 out,
@@ -118,6 +143,47 @@ impl Format<Document<'_>> for Pbrt {
     }
 }
 
+/// pbrt statements in `text`, one string each: a statement starts at every bare
+/// word (`Rotate`, `Translate`, ...; parameter names are quoted), and runs to the next.
+pub fn statements(text: &str) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    let mut quoted = false;
+    let mut token_start = true;
+    for ch in text.chars() {
+        let starts_word = !quoted && token_start && ch.is_ascii_alphabetic();
+        if starts_word || out.is_empty() && !ch.is_whitespace() {
+            out.push(String::new());
+        }
+        if let Some(current) = out.last_mut() {
+            current.push(if ch.is_whitespace() { ' ' } else { ch });
+        }
+        if ch == '"' {
+            quoted = !quoted;
+        }
+        token_start = ch.is_whitespace() || ch == ']' || ch == '[';
+    }
+    out.into_iter().map(|s| s.split_whitespace().collect::<Vec<_>>().join(" ")).filter(|s| !s.is_empty()).collect()
+}
+
 fn ratio(a: f64, b: f64) -> f64 {
     if b > 0.0 { a / b } else { 0.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::statements;
+
+    #[test]
+    fn transforms_are_split_one_statement_per_line() {
+        assert_eq!(statements("Rotate -90 1 0 0 Scale -1 1 1"), ["Rotate -90 1 0 0", "Scale -1 1 1"]);
+        assert_eq!(statements("Rotate -90 1 0 0\n  Translate 0 1e-3 2"), ["Rotate -90 1 0 0", "Translate 0 1e-3 2"]);
+        assert_eq!(
+            statements(
+                "Transform [1 0 0 0  0 1 0 0  0 0 1 0  0 0 0 1] ConcatTransform [2 0 0 0 0 2 0 0 0 0 2 0 0 0 0 1]"
+            ),
+            ["Transform [1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1]", "ConcatTransform [2 0 0 0 0 2 0 0 0 0 2 0 0 0 0 1]"]
+        );
+        assert_eq!(statements("CoordSysTransform \"camera\""), ["CoordSysTransform \"camera\""]);
+        assert!(statements("   ").is_empty());
+    }
 }

@@ -335,6 +335,39 @@ fn cache_path(dir: &Path, key: u64) -> PathBuf {
     dir.join(format!("reference-{key:016x}.bin"))
 }
 
+/// Whether `name` is what [`cache_path`] names.
+fn is_cache_file(name: &str) -> bool {
+    name.strip_prefix("reference-")
+        .and_then(|r| r.strip_suffix(".bin"))
+        .is_some_and(|hex| hex.len() == 16 && hex.bytes().all(|b| b.is_ascii_hexdigit()))
+}
+
+/// The reference cache's size limit: the oldest references go beyond it.
+pub const CACHE_MAX_BYTES: u64 = 256 << 20;
+
+/// Remove the least recently written references of `dir` until the rest fit in
+/// `max_bytes` (the newest is always kept). Only files of the cache's own naming
+/// are touched; failures leave files in place (a full cache costs disk, not results).
+pub fn prune_cache(dir: &Path, max_bytes: u64) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    let mut files: Vec<(std::time::SystemTime, u64, PathBuf)> = entries
+        .flatten()
+        .filter(|e| is_cache_file(&e.file_name().to_string_lossy()))
+        .filter_map(|e| {
+            let m = e.metadata().ok()?;
+            Some((m.modified().ok()?, m.len(), e.path()))
+        })
+        .collect();
+    files.sort_by_key(|f| std::cmp::Reverse(f.0)); // newest first
+    let mut total = 0u64;
+    for (i, (_, len, path)) in files.iter().enumerate() {
+        total = total.saturating_add(*len);
+        if i > 0 && total > max_bytes {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+}
+
 /// Read a cached reference; anything unexpected is a miss.
 fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> Option<Render> {
     let bytes = std::fs::read(path).ok()?;
@@ -402,6 +435,9 @@ pub fn reference(
         && let Err(e) = store_reference(&cache_path(dir, key), key, &r, spp)
     {
         notes.push(format!("could not cache the reference in {}: {e:#}", dir.display()));
+    }
+    if let Some(dir) = cache_dir {
+        prune_cache(dir, CACHE_MAX_BYTES);
     }
     Reference { render: r, spp, cached: false }
 }
@@ -487,6 +523,28 @@ pub fn composite(report: &CheckReport, exposure: Option<f64>) -> Picture {
     pic.blit(&report.lights.image.to_picture(exposure).upscale(zoom), w + gap, 0);
     pic.blit(&map, 2 * (w + gap), 0);
     pic
+}
+
+#[cfg(test)]
+mod cache_tests {
+    use super::*;
+
+    #[test]
+    fn the_cache_keeps_the_newest_references_within_its_limit() {
+        let dir = tempfile::tempdir().unwrap();
+        let now = std::time::SystemTime::now();
+        for k in 0..5u64 {
+            let p = cache_path(dir.path(), k);
+            std::fs::write(&p, vec![0u8; 1000]).unwrap();
+            let f = std::fs::File::options().write(true).open(&p).unwrap();
+            f.set_modified(now - std::time::Duration::from_secs(100 - k)).unwrap();
+        }
+        std::fs::write(dir.path().join("notes.txt"), vec![0u8; 5000]).unwrap();
+        prune_cache(dir.path(), 2500);
+        let kept: Vec<bool> = (0..5).map(|k| cache_path(dir.path(), k).exists()).collect();
+        assert_eq!(kept, [false, false, false, true, true], "the two newest fit in 2500 bytes");
+        assert!(dir.path().join("notes.txt").exists(), "other files are not the cache's");
+    }
 }
 
 #[cfg(test)]

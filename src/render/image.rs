@@ -2,7 +2,6 @@
 //! for people), and the pictures of a check: false-colour error maps with a scale.
 
 use crate::glyphs::srgb_encode;
-use crate::output::write_atomic;
 use std::io;
 use std::path::Path;
 
@@ -29,6 +28,11 @@ impl Image {
 
     /// Write as OpenEXR (32-bit float RGB, ZIP), atomically.
     pub fn write_exr(&self, path: &Path) -> io::Result<()> {
+        self.stage_exr(path)?.commit()
+    }
+
+    /// Stage as OpenEXR (see [`crate::output::stage`]).
+    pub fn stage_exr(&self, path: &Path) -> io::Result<crate::output::Staged> {
         use exr::prelude::*;
         let (w, h) = (self.width, self.height);
         let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
@@ -38,7 +42,7 @@ impl Image {
         let image = exr::image::Image::from_channels((w, h), channels);
         let mut buf = io::Cursor::new(Vec::new());
         image.write().to_buffered(&mut buf).map_err(|e| io::Error::other(format!("encoding EXR: {e}")))?;
-        write_atomic(path, |out| out.write_all(buf.get_ref()))
+        crate::output::stage(path, |out| out.write_all(buf.get_ref()))
     }
 
     /// Tone map: scale by `2^exposure`, clamp, sRGB transfer function.
@@ -85,8 +89,12 @@ impl Picture {
     }
 
     pub fn write_png(&self, path: &Path) -> io::Result<()> {
+        self.stage_png(path)?.commit()
+    }
+
+    /// Stage as PNG (see [`crate::output::stage`]).
+    pub fn stage_png(&self, path: &Path) -> io::Result<crate::output::Staged> {
         crate::output::stage_png(path, self.width as u32, self.height as u32, self.data.as_flattened())
-            .and_then(crate::output::Staged::commit)
     }
 
     /// Draw `text` (digits, `.`, `%`, `-`, `x`, space) with its top-left at `(x0, y0)`,
