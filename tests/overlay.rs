@@ -4,10 +4,10 @@
 mod common;
 
 use assert_cmd::Command;
-use image::{Rgb, RgbImage};
 use probecut::lights::{self, Conversion, Intensity};
 use probecut::overlay::{self, CENTRE, LINE, OverlayOptions, Style, View, marker_colour};
 use probecut::partition::{Domain, EnergyGrid};
+use probecut::picture::Picture;
 use probecut::probe::read::{LayoutChoice, read_probe};
 use probecut::probe::{Layout, Probe};
 use std::path::{Path, PathBuf};
@@ -56,9 +56,16 @@ fn write_pfm(path: &Path, probe: &Probe) {
     std::fs::write(path, bytes).unwrap();
 }
 
+/// A PNG the command line wrote, decoded.
+fn read_png(path: &Path) -> Picture {
+    let png = image::open(path).unwrap().to_rgb8();
+    let (width, height) = (png.width() as usize, png.height() as usize);
+    Picture { width, height, data: png.pixels().map(|p| p.0).collect() }
+}
+
 /// Light centre pixels in the overlay and the style it was drawn with.
-fn centres(conversion: &Conversion, layout: Layout, image: &RgbImage) -> Vec<(i64, i64)> {
-    let (w, h) = (image.width() as usize, image.height() as usize);
+fn centres(conversion: &Conversion, layout: Layout, image: &Picture) -> Vec<(i64, i64)> {
+    let (w, h) = (image.width, image.height);
     conversion
         .lights
         .iter()
@@ -92,18 +99,18 @@ fn edge_samples(conversion: &Conversion) -> Vec<(f64, f64)> {
 
 /// Every light's direction falls in a pixel of the centre colour, inside a disc of its
 /// marker colour (checked where no other marker is close enough to cover it).
-fn assert_markers(conversion: &Conversion, layout: Layout, image: &RgbImage) -> usize {
-    let style = Style::new(image.width() as usize, image.height() as usize, conversion.lights.len());
+fn assert_markers(conversion: &Conversion, layout: Layout, image: &Picture) -> usize {
+    let style = Style::new(image.width, image.height, conversion.lights.len());
     let cs = centres(conversion, layout, image);
     let mut rings = 0;
     for (i, (light, &c)) in conversion.lights.iter().zip(&cs).enumerate() {
-        assert_eq!(*image.get_pixel(c.0 as u32, c.1 as u32), CENTRE, "light {i} centre at {c:?}");
+        assert_eq!(image.pixel(c.0 as usize, c.1 as usize), CENTRE, "light {i} centre at {c:?}");
         let alone = cs.iter().enumerate().all(|(j, &o)| {
             j == i || (((o.0 - c.0).pow(2) + (o.1 - c.1).pow(2)) as f64).sqrt() > 2.0 * style.marker_extent() + 1.0
         });
-        if alone && c.0 + 1 < image.width() as i64 {
+        if alone && c.0 + 1 < image.width as i64 {
             let want = marker_colour(light.energy_fraction, conversion.lights.len());
-            assert_eq!(*image.get_pixel(c.0 as u32 + 1, c.1 as u32), want, "light {i} ring");
+            assert_eq!(image.pixel(c.0 as usize + 1, c.1 as usize), want, "light {i} ring");
             rings += 1;
         }
     }
@@ -111,8 +118,8 @@ fn assert_markers(conversion: &Conversion, layout: Layout, image: &RgbImage) -> 
 }
 
 /// Lat-long overlay: the pixel under every region edge (away from markers) is the line colour.
-fn assert_latlong_edges(conversion: &Conversion, grid: &EnergyGrid, image: &RgbImage) -> usize {
-    let (w, h) = (image.width() as usize, image.height() as usize);
+fn assert_latlong_edges(conversion: &Conversion, grid: &EnergyGrid, image: &Picture) -> usize {
+    let (w, h) = (image.width, image.height);
     let style = Style::new(w, h, conversion.lights.len());
     let cs = centres(conversion, Layout::LatLong, image);
     let mut checked = 0;
@@ -122,7 +129,7 @@ fn assert_latlong_edges(conversion: &Conversion, grid: &EnergyGrid, image: &RgbI
         if near_a_marker((px, py), &cs, &style) {
             continue;
         }
-        assert_eq!(*image.get_pixel(px as u32, py as u32), LINE, "edge sample ({gx}, {gy}) at pixel ({px}, {py})");
+        assert_eq!(image.pixel(px as usize, py as usize), LINE, "edge sample ({gx}, {gy}) at pixel ({px}, {py})");
         checked += 1;
     }
     checked
@@ -133,7 +140,7 @@ fn latlong_overlay_has_lines_on_every_edge_and_markers_on_every_light() {
     let probe = spots(Layout::LatLong, 128, 64);
     let (grid, conversion) = convert(&probe, 16);
     let o = overlay::render_overlay(&probe, &grid, &conversion, &OverlayOptions::default());
-    assert_eq!(o.image.dimensions(), (128, 64));
+    assert_eq!((o.image.width, o.image.height), (128, 64));
     assert!(assert_latlong_edges(&conversion, &grid, &o.image) > 200);
     assert!(assert_markers(&conversion, Layout::LatLong, &o.image) > 0);
 }
@@ -144,7 +151,7 @@ fn downscaled_overlay_keeps_lines_and_markers_in_place() {
     let (grid, conversion) = convert(&probe, 32);
     let options = OverlayOptions { width: Some(100), ..Default::default() };
     let o = overlay::render_overlay(&probe, &grid, &conversion, &options);
-    assert_eq!(o.image.dimensions(), (100, 50));
+    assert_eq!((o.image.width, o.image.height), (100, 50));
     assert!(assert_latlong_edges(&conversion, &grid, &o.image) > 100);
     assert_markers(&conversion, Layout::LatLong, &o.image);
 }
@@ -157,7 +164,7 @@ fn labels_do_not_move_the_markers() {
     let labelled =
         overlay::render_overlay(&probe, &grid, &conversion, &OverlayOptions { labels: true, ..Default::default() });
     assert_ne!(plain.image, labelled.image, "labels were drawn");
-    assert!(labelled.image.pixels().any(|p| *p == overlay::LABEL));
+    assert!(labelled.image.data.contains(&overlay::LABEL));
     assert_markers(&conversion, Layout::LatLong, &labelled.image);
 }
 
@@ -167,11 +174,11 @@ fn angular_overlay_draws_curves_inside_the_circle_and_nothing_outside() {
     let (grid, conversion) = convert(&probe, 16);
     let o = overlay::render_overlay(&probe, &grid, &conversion, &OverlayOptions::default());
     let (w, h) = (96usize, 96usize);
-    assert_eq!(o.image.dimensions(), (96, 96));
+    assert_eq!((o.image.width, o.image.height), (96, 96));
 
     // Outside the circle: exactly the tone-mapped probe.
     assert!(assert_outside_plain(&probe, &o) > 1000);
-    assert_eq!(*o.image.get_pixel(95, 95), Rgb(o.exposure.apply([5.0; 3])), "the 'text' corner is left as it is");
+    assert_eq!(o.image.pixel(95, 95), o.exposure.apply([5.0; 3]), "the 'text' corner is left as it is");
 
     // Every region edge: its direction's pixel (or one next to it: curves run
     // between samples) carries the line colour, away from markers and the rim.
@@ -188,7 +195,7 @@ fn angular_overlay_draws_curves_inside_the_circle_and_nothing_outside() {
         let hit = (-1i64..=1).any(|dy| {
             (-1i64..=1).any(|dx| {
                 let (px, py) = (x as i64 + dx, y as i64 + dy);
-                px >= 0 && py >= 0 && px < w as i64 && py < h as i64 && *o.image.get_pixel(px as u32, py as u32) == LINE
+                px >= 0 && py >= 0 && px < w as i64 && py < h as i64 && o.image.pixel(px as usize, py as usize) == LINE
             })
         });
         assert!(hit, "edge sample ({gx}, {gy}) -> pixel ({x}, {y}) has no line near it");
@@ -204,7 +211,7 @@ fn latlong_view_of_an_angular_probe_is_the_grid() {
     let (grid, conversion) = convert(&probe, 16);
     let options = OverlayOptions { view: View::LatLong, ..Default::default() };
     let o = overlay::render_overlay(&probe, &grid, &conversion, &options);
-    assert_eq!(o.image.dimensions(), (grid.width as u32, grid.height as u32));
+    assert_eq!((o.image.width, o.image.height), (grid.width, grid.height));
     assert!(assert_latlong_edges(&conversion, &grid, &o.image) > 100);
     assert_markers(&conversion, Layout::LatLong, &o.image);
 }
@@ -214,15 +221,15 @@ fn the_sun_of_quarry_gets_a_marker_at_its_pixel_and_the_sky_is_not_black() {
     let (probe, _) = read_probe(&shipped("quarry_01_latlong.hdr"), LayoutChoice::Auto).unwrap();
     let (grid, conversion) = convert(&probe, 64);
     let o = overlay::render_overlay(&probe, &grid, &conversion, &OverlayOptions::default());
-    assert_eq!(o.image.dimensions(), (1024, 512));
+    assert_eq!((o.image.width, o.image.height), (1024, 512));
     assert!(assert_latlong_edges(&conversion, &grid, &o.image) > 3000);
     assert_markers(&conversion, Layout::LatLong, &o.image);
     // The brightest light is the sun at pixel (614, 227) (MANIFEST.md).
     let (x, y) = Layout::LatLong.pixel_of(conversion.lights[0].direction, 1024, 512);
     assert!((x as i64 - 614).abs() <= 2 && (y as i64 - 227).abs() <= 2, "sun light at ({x}, {y})");
     // Automatic exposure: the sky (top-left, away from the sun) is a mid tone, not black.
-    let sky = o.image.get_pixel(60, 40);
-    assert!(sky.0.iter().any(|&c| c > 60), "sky {sky:?}");
+    let sky = o.image.pixel(60, 40);
+    assert!(sky.iter().any(|&c| c > 60), "sky {sky:?}");
 }
 
 #[test]
@@ -248,9 +255,9 @@ fn convert_writes_the_overlay_png_and_the_overlay_command_draws_the_same() {
         .arg(&input)
         .assert()
         .success();
-    let a = image::open(&from_convert).unwrap().to_rgb8();
-    let b = image::open(&from_command).unwrap().to_rgb8();
-    assert_eq!(a.dimensions(), (128, 64));
+    let a = read_png(&from_convert);
+    let b = read_png(&from_command);
+    assert_eq!((a.width, a.height), (128, 64));
     assert!(a == b, "convert --overlay and overlay differ");
     // The PNG read back carries the lines and markers of the library's conversion.
     let (grid, conversion) = convert(&probe, 16);
@@ -273,12 +280,13 @@ fn overlay_flags_set_width_and_exposure() {
             .args(extra)
             .assert()
             .success();
-        image::open(&out).unwrap().to_rgb8()
+        read_png(&out)
     };
-    assert_eq!(run(&["--overlay-width", "64"]).dimensions(), (64, 32));
+    let small = run(&["--overlay-width", "64"]);
+    assert_eq!((small.width, small.height), (64, 32));
     let dark = run(&["--exposure", "-6"]);
     let bright = run(&["--exposure", "4"]);
-    let mean = |i: &RgbImage| i.pixels().map(|p| p.0[1] as f64).sum::<f64>() / i.pixels().len() as f64;
+    let mean = |i: &Picture| i.data.iter().map(|p| p[1] as f64).sum::<f64>() / i.data.len() as f64;
     assert!(mean(&dark) + 20.0 < mean(&bright));
 }
 
@@ -294,9 +302,9 @@ fn real_beach_probe_keeps_its_copyright_text_outside_the_circle() {
     for y in 0..h {
         for x in 0..w {
             if Layout::Angular.direction_at(x as f64 + 0.5, y as f64 + 0.5, w, h).is_none() {
-                let want = Rgb(o.exposure.apply(probe.pixel(x, y)));
-                assert_eq!(*o.image.get_pixel(x as u32, y as u32), want, "outside pixel ({x}, {y})");
-                text += (want != Rgb([0, 0, 0])) as usize;
+                let want = o.exposure.apply(probe.pixel(x, y));
+                assert_eq!(o.image.pixel(x, y), want, "outside pixel ({x}, {y})");
+                text += (want != [0, 0, 0]) as usize;
             }
         }
     }
@@ -306,14 +314,14 @@ fn real_beach_probe_keeps_its_copyright_text_outside_the_circle() {
 
 /// Outside an angular overlay's circle, every pixel is the tone-mapped probe.
 fn assert_outside_plain(probe: &Probe, o: &overlay::Overlay) -> usize {
-    let (w, h) = (o.image.width() as usize, o.image.height() as usize);
+    let (w, h) = (o.image.width, o.image.height);
     let base = overlay::resample::resample(probe, Layout::Angular, w, h);
     let mut outside = 0;
     for y in 0..h {
         for x in 0..w {
             if Layout::Angular.direction_at(x as f64 + 0.5, y as f64 + 0.5, w, h).is_none() {
-                let want = Rgb(o.exposure.apply(base.pixels[y * w + x]));
-                assert_eq!(*o.image.get_pixel(x as u32, y as u32), want, "outside pixel ({x}, {y})");
+                let want = o.exposure.apply(base.data[y * w + x]);
+                assert_eq!(o.image.pixel(x, y), want, "outside pixel ({x}, {y})");
                 outside += 1;
             }
         }
@@ -329,7 +337,7 @@ fn lines_that_graze_the_rim_stop_at_the_circle() {
     let (grid, conversion) = convert(&probe, 1024);
     let o =
         overlay::render_overlay(&probe, &grid, &conversion, &OverlayOptions { width: Some(512), ..Default::default() });
-    assert_eq!(o.image.dimensions(), (512, 512));
+    assert_eq!((o.image.width, o.image.height), (512, 512));
     assert!(assert_outside_plain(&probe, &o) > 10_000);
     assert_markers(&conversion, Layout::Angular, &o.image);
 }

@@ -8,13 +8,13 @@ mod common;
 use glam::DVec3;
 use probecut::lights::{self, Intensity, Light};
 use probecut::partition::{Domain, EnergyGrid};
+use probecut::picture::HdrImage;
 use probecut::probe::read::{LayoutChoice, read_probe};
 use probecut::probe::{Layout, Probe};
 use probecut::render::bsdf::{FresnelKind, Material};
 use probecut::render::check::{self, image_error, irradiance_error};
 use probecut::render::environment::EnvironmentLight;
 use probecut::render::geometry::{ShadingFrame, Shape};
-use probecut::render::image::Image;
 use probecut::render::scene::{Object, Scene};
 use probecut::render::{LightsEstimator, ProbeEstimator, Progress, Render, render};
 use std::path::Path;
@@ -129,7 +129,7 @@ fn one_pixel_probe_is_one_light_for_both_estimators() {
         material: Material::Glossy { alpha: 0.4, f0: [0.9; 3], fresnel: FresnelKind::Schlick },
     });
     let rays = scene.camera.rays();
-    let mut analytic = Image::new(40, 30);
+    let mut analytic = HdrImage::new(40, 30);
     // Pixels in a penumbra (the light pixel's corners not all visible or all hidden)
     // are left out of the probe comparison: there the map's pixel is not a point light.
     let corners: Vec<DVec3> = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
@@ -267,7 +267,7 @@ mod cli {
     use assert_cmd::Command;
 
     fn probe_file(dir: &Path) -> std::path::PathBuf {
-        let mut img = Image::new(64, 32);
+        let mut img = HdrImage::new(64, 32);
         for p in &mut img.data {
             *p = [0.3, 0.4, 0.5];
         }

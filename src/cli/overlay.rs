@@ -94,7 +94,7 @@ pub fn stage_if_asked(
         bail!("the overlay is a PNG file: give it a path, not `-`");
     }
     let drawn = overlay::render_overlay(probe, grid, conversion, &args.style.options());
-    let staged = overlay::stage_png(path, &drawn.image).with_context(|| format!("cannot write {}", path.display()))?;
+    let staged = drawn.image.stage_png(path).with_context(|| format!("cannot write {}", path.display()))?;
     Ok(Some((staged, path.display().to_string())))
 }
 
@@ -129,8 +129,8 @@ pub fn run(args: OverlayCommand) -> anyhow::Result<()> {
         "{}: {} lights, {}x{} overlay at {:+.2} stops, {:.1} ms (overlay {:.1} ms) -> {}",
         args.probe.display(),
         conversion.lights.len(),
-        drawn.image.width(),
-        drawn.image.height(),
+        drawn.image.width,
+        drawn.image.height,
         drawn.exposure.stops,
         t0.elapsed().as_secs_f64() * 1e3,
         t1.elapsed().as_secs_f64() * 1e3,

@@ -5,37 +5,33 @@
 //! continuous image coordinates (pixel `(x, y)` spans `[x, x+1) x [y, y+1)`); a
 //! pixel is painted when its centre lies within the shape.
 
-use crate::glyphs;
+use crate::picture::{self, Picture};
 use crate::probe::Layout;
-use image::{Rgb, RgbImage};
 
 /// An image being drawn on, optionally clipped to an angular map's circle.
 pub struct Canvas {
-    pub image: RgbImage,
+    pub image: Picture,
     /// Paint only pixels that carry light in an angular map (their centre in the circle).
     circle: bool,
 }
 
 impl Canvas {
-    pub fn new(image: RgbImage, clip_to_circle: bool) -> Self {
+    pub fn new(image: Picture, clip_to_circle: bool) -> Self {
         Canvas { image, circle: clip_to_circle }
     }
 
-    fn paint(&mut self, x: i64, y: i64, c: Rgb<u8>) {
-        let (w, h) = self.image.dimensions();
-        if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
-            return;
-        }
-        let (x, y) = (x as u32, y as u32);
-        if self.circle && Layout::Angular.direction_at(x as f64 + 0.5, y as f64 + 0.5, w as usize, h as usize).is_none()
+    fn paint(&mut self, x: i64, y: i64, c: [u8; 3]) {
+        let (w, h) = (self.image.width, self.image.height);
+        if !self.image.contains(x, y)
+            || self.circle && Layout::Angular.direction_at(x as f64 + 0.5, y as f64 + 0.5, w, h).is_none()
         {
             return;
         }
-        self.image.put_pixel(x, y, c);
+        self.image.put(x, y, c);
     }
 
     /// Every pixel whose centre lies within `radius` of the segment `a`-`b`.
-    pub fn segment(&mut self, a: (f64, f64), b: (f64, f64), radius: f64, c: Rgb<u8>) {
+    pub fn segment(&mut self, a: (f64, f64), b: (f64, f64), radius: f64, c: [u8; 3]) {
         let (dx, dy) = (b.0 - a.0, b.1 - a.1);
         let len2 = dx * dx + dy * dy;
         let x0 = (a.0.min(b.0) - radius).floor() as i64;
@@ -55,50 +51,32 @@ impl Canvas {
     }
 
     /// A filled disc.
-    pub fn disc(&mut self, centre: (f64, f64), radius: f64, c: Rgb<u8>) {
+    pub fn disc(&mut self, centre: (f64, f64), radius: f64, c: [u8; 3]) {
         self.segment(centre, centre, radius, c);
     }
 
     /// Decimal digits with their top-left corner at `(x, y)`, each font pixel a
     /// `scale x scale` square, on a dark outline `scale` wide so they read on any
     /// background.
-    pub fn digits(&mut self, x: i64, y: i64, text: &str, scale: i64, fg: Rgb<u8>, outline: Rgb<u8>) {
+    pub fn digits(&mut self, x: i64, y: i64, text: &str, scale: i64, fg: [u8; 3], outline: [u8; 3]) {
         let digits: String = text.chars().filter(char::is_ascii_digit).collect();
-        let lit: Vec<(i64, i64)> = glyphs::lit_pixels(&digits).map(|(c, r)| (c as i64, r as i64)).collect();
-        for (colour, grow) in [(outline, scale), (fg, 0)] {
-            for &(c, r) in &lit {
-                let (px, py) = (x + c * scale, y + r * scale);
-                for yy in py - grow..py + scale + grow {
-                    for xx in px - grow..px + scale + grow {
-                        self.paint(xx, yy, colour);
-                    }
-                }
-            }
-        }
+        picture::draw_text(&digits, (x, y), scale, fg, Some(outline), |px, py, c| self.paint(px, py, c));
     }
-}
-
-/// Font size in font pixels.
-pub const GLYPH_W: i64 = glyphs::GLYPH_W as i64;
-pub const GLYPH_H: i64 = glyphs::GLYPH_H as i64;
-
-/// Width in image pixels of `n` digits drawn at `scale` (without the outline).
-pub fn text_width(n: usize, scale: i64) -> i64 {
-    (n as i64 * (GLYPH_W + 1) - 1) * scale
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const RED: Rgb<u8> = Rgb([255, 0, 0]);
+    const RED: [u8; 3] = [255, 0, 0];
 
-    fn blank(w: u32, h: u32, circle: bool) -> Canvas {
-        Canvas::new(RgbImage::new(w, h), circle)
+    fn blank(w: usize, h: usize, circle: bool) -> Canvas {
+        Canvas::new(Picture::new(w, h, [0; 3]), circle)
     }
 
-    fn painted(c: &Canvas) -> Vec<(u32, u32)> {
-        c.image.enumerate_pixels().filter(|(_, _, p)| **p == RED).map(|(x, y, _)| (x, y)).collect()
+    fn painted(c: &Canvas) -> Vec<(usize, usize)> {
+        let w = c.image.width;
+        c.image.data.iter().enumerate().filter(|(_, p)| **p == RED).map(|(i, _)| (i % w, i / w)).collect()
     }
 
     #[test]
@@ -130,13 +108,16 @@ mod tests {
     }
 
     #[test]
-    fn digits_render_with_an_outline() {
-        let mut c = blank(20, 10, false);
-        c.digits(2, 2, "10", 1, RED, Rgb([1, 1, 1]));
-        // "1" has its stem at font column 1; "0" starts at image column 2 + 4.
-        assert_eq!(*c.image.get_pixel(3, 2), RED);
-        assert_eq!(*c.image.get_pixel(6, 4), RED);
-        assert_eq!(*c.image.get_pixel(7, 4), Rgb([1, 1, 1]), "inside the 0 is outline");
-        assert_eq!(text_width(2, 1), 7);
+    fn labels_keep_only_digits_and_stay_in_the_circle() {
+        let label = |text: &str, circle: bool| {
+            let mut c = blank(16, 16, circle);
+            c.digits(0, 0, text, 2, RED, [1, 1, 1]);
+            c.image
+        };
+        assert_eq!(label("1x2", true), label("12", true));
+        assert_eq!(label("12", false).pixel(0, 0), [1, 1, 1], "unclipped, the outline reaches the corner");
+        let clipped = label("12", true);
+        assert_eq!(clipped.pixel(0, 0), [0; 3]);
+        assert!(clipped.data.contains(&RED));
     }
 }

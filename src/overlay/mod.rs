@@ -19,22 +19,22 @@ pub mod tonemap;
 
 use crate::lights::{Conversion, Light};
 use crate::partition::{CellBox, EnergyGrid};
+use crate::picture::{self, Picture};
 use crate::probe::{Layout, Probe};
 use draw::Canvas;
-use image::{Rgb, RgbImage};
 use std::collections::HashMap;
 use std::io;
 use std::path::Path;
 use tonemap::Exposure;
 
 /// Core colour of region boundaries.
-pub const LINE: Rgb<u8> = Rgb([255, 96, 255]);
+pub const LINE: [u8; 3] = [255, 96, 255];
 /// Halo around lines and outline of markers and labels.
-pub const DARK: Rgb<u8> = Rgb([0, 0, 0]);
+pub const DARK: [u8; 3] = [0, 0, 0];
 /// The pixel a light's direction falls in.
-pub const CENTRE: Rgb<u8> = Rgb([0, 0, 0]);
+pub const CENTRE: [u8; 3] = [0, 0, 0];
 /// Label digits.
-pub const LABEL: Rgb<u8> = Rgb([255, 255, 255]);
+pub const LABEL: [u8; 3] = [255, 255, 255];
 
 /// Which picture the overlay is drawn on.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -60,7 +60,7 @@ pub struct OverlayOptions {
 
 /// A rendered overlay and how it was exposed.
 pub struct Overlay {
-    pub image: RgbImage,
+    pub image: Picture,
     pub layout: Layout,
     pub exposure: Exposure,
 }
@@ -152,7 +152,7 @@ impl Style {
 /// Marker colour of a light holding `fraction` of the probe's energy among `count`
 /// lights: by `log2(fraction x count)`, blue at 1/8 of an equal share or less,
 /// cyan at 1/2.8, green at an equal share, yellow at 2.8x, red at 8x or more.
-pub fn marker_colour(fraction: f64, count: usize) -> Rgb<u8> {
+pub fn marker_colour(fraction: f64, count: usize) -> [u8; 3] {
     const RAMP: [[f64; 3]; 5] =
         [[40.0, 110.0, 255.0], [0.0, 215.0, 235.0], [60.0, 225.0, 60.0], [255.0, 220.0, 0.0], [255.0, 45.0, 30.0]];
     let share = fraction * count as f64;
@@ -161,7 +161,7 @@ pub fn marker_colour(fraction: f64, count: usize) -> Rgb<u8> {
     let i = (s.floor() as usize).min(RAMP.len() - 2);
     let f = s - i as f64;
     let c = |k: usize| (RAMP[i][k] * (1.0 - f) + RAMP[i + 1][k] * f).round() as u8;
-    Rgb([c(0), c(1), c(2)])
+    [c(0), c(1), c(2)]
 }
 
 /// Size `(width, height)` of the overlay image for `probe` and `grid` under `options`.
@@ -191,11 +191,8 @@ pub fn render_overlay(probe: &Probe, grid: &EnergyGrid, conversion: &Conversion,
     let (w, h) = overlay_size(probe, grid, options);
     let hdr = resample::resample(probe, layout, w, h);
     let carries_light = |i: usize| layout.pixel_solid_angle(i % w, i / w, w, h) > 0.0;
-    let exposure = Exposure::measure(&hdr.pixels, carries_light, options.exposure);
-    let mut image = RgbImage::new(w as u32, h as u32);
-    for (out, p) in image.pixels_mut().zip(&hdr.pixels) {
-        *out = Rgb(exposure.apply(*p));
-    }
+    let exposure = Exposure::measure(&hdr.data, carries_light, options.exposure);
+    let image = Picture { width: w, height: h, data: hdr.data.iter().map(|&p| exposure.apply(p)).collect() };
 
     let mut canvas = Canvas::new(image, layout == Layout::Angular);
     let style = Style::new(w, h, conversion.lights.len());
@@ -230,10 +227,10 @@ pub fn render_overlay(probe: &Probe, grid: &EnergyGrid, conversion: &Conversion,
         for (i, (&(cx, cy), &r)) in centres.iter().zip(&radii).enumerate().rev() {
             let text = i.to_string();
             let gap = r + style.halo + style.label_scale as f64;
-            let tw = draw::text_width(text.len(), style.label_scale) as f64;
+            let tw = picture::text_width(text.len(), style.label_scale) as f64;
             // Right of the marker, or left of it at the image's right edge.
             let x = if cx + gap + tw < w as f64 { cx + gap } else { cx - gap - tw };
-            let y = cy - (draw::GLYPH_H * style.label_scale) as f64 * 0.5;
+            let y = cy - (picture::GLYPH_H as i64 * style.label_scale) as f64 * 0.5;
             canvas.digits(x.round() as i64, y.round() as i64, &text, style.label_scale, LABEL, DARK);
         }
     }
@@ -252,18 +249,8 @@ pub fn write_overlay(
     options: &OverlayOptions,
 ) -> io::Result<Overlay> {
     let overlay = render_overlay(probe, grid, conversion, options);
-    write_png(path, &overlay.image)?;
+    overlay.image.write_png(path)?;
     Ok(overlay)
-}
-
-/// Write an 8-bit RGB image as PNG, atomically.
-pub fn write_png(path: &Path, image: &RgbImage) -> io::Result<()> {
-    stage_png(path, image)?.commit()
-}
-
-/// Stage an 8-bit RGB image as PNG for `path` (see [`crate::output::stage`]).
-pub fn stage_png(path: &Path, image: &RgbImage) -> io::Result<crate::output::Staged> {
-    crate::output::stage_png(path, image.width(), image.height(), image.as_raw())
 }
 
 /// From lat-long grid positions to output image positions.
@@ -368,9 +355,9 @@ mod tests {
 
     #[test]
     fn marker_colours_run_from_blue_to_red() {
-        assert_eq!(marker_colour(1.0 / 64.0, 64), Rgb([60, 225, 60]));
-        assert_eq!(marker_colour(0.0, 64), Rgb([40, 110, 255]));
-        assert_eq!(marker_colour(0.9, 64), Rgb([255, 45, 30]));
+        assert_eq!(marker_colour(1.0 / 64.0, 64), [60, 225, 60]);
+        assert_eq!(marker_colour(0.0, 64), [40, 110, 255]);
+        assert_eq!(marker_colour(0.9, 64), [255, 45, 30]);
     }
 
     #[test]

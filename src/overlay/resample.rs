@@ -3,18 +3,12 @@
 //! Averaging happens on linear radiance: tone mapping first and averaging 8-bit
 //! values after would darken a small sun into the sky (and shift the exposure).
 
+use crate::picture::HdrImage;
 use crate::probe::{Layout, Probe};
 use glam::DVec3;
 
 /// Supersamples per axis when the view's layout differs from the probe's.
 const SUPERSAMPLES: usize = 3;
-
-/// An HDR image: linear radiance, row-major, `y = 0` the top row.
-pub struct HdrImage {
-    pub width: usize,
-    pub height: usize,
-    pub pixels: Vec<[f32; 3]>,
-}
 
 /// `probe` resampled to `width x height` in `layout`.
 ///
@@ -24,7 +18,7 @@ pub struct HdrImage {
 /// they are (text and all); they carry no light and only the overlay leaves them plain.
 /// In another layout each output pixel averages `SUPERSAMPLES^2` directional lookups.
 pub fn resample(probe: &Probe, layout: Layout, width: usize, height: usize) -> HdrImage {
-    let pixels = if layout == probe.layout {
+    let data = if layout == probe.layout {
         box_filter(probe, width, height)
     } else {
         let n = SUPERSAMPLES;
@@ -47,7 +41,7 @@ pub fn resample(probe: &Probe, layout: Layout, width: usize, height: usize) -> H
         }
         out
     };
-    HdrImage { width, height, pixels }
+    HdrImage { width, height, data }
 }
 
 /// Radiance of the probe pixel seen along `d`. On an angular map a direction near
@@ -119,20 +113,20 @@ mod tests {
     fn box_filter_averages_and_keeps_the_mean() {
         let p = probe(8, 4, Layout::LatLong);
         let img = resample(&p, Layout::LatLong, 4, 2);
-        assert_eq!(img.pixels.len(), 8);
+        assert_eq!(img.data.len(), 8);
         // Output (0, 0) covers source x 0..2, y 0..2: indices 0, 1, 8, 9.
-        assert_eq!(img.pixels[0], [4.5, 1.0, 0.0]);
+        assert_eq!(img.data[0], [4.5, 1.0, 0.0]);
         let mean = |v: &[[f32; 3]]| v.iter().map(|p| p[0] as f64).sum::<f64>() / v.len() as f64;
-        assert!((mean(&img.pixels) - mean(&p.pixels)).abs() < 1e-9);
+        assert!((mean(&img.data) - mean(&p.pixels)).abs() < 1e-9);
     }
 
     #[test]
     fn enlarging_repeats_pixels() {
         let p = probe(4, 2, Layout::LatLong);
         let img = resample(&p, Layout::LatLong, 8, 4);
-        assert_eq!(img.pixels[0], p.pixels[0]);
-        assert_eq!(img.pixels[1], p.pixels[0]);
-        assert_eq!(img.pixels[2], p.pixels[1]);
+        assert_eq!(img.data[0], p.pixels[0]);
+        assert_eq!(img.data[1], p.pixels[0]);
+        assert_eq!(img.data[2], p.pixels[1]);
     }
 
     #[test]
@@ -140,6 +134,6 @@ mod tests {
         // A uniform angular probe looks uniform from every direction.
         let p = Probe { width: 16, height: 16, layout: Layout::Angular, pixels: vec![[2.0, 1.0, 0.5]; 256] };
         let img = resample(&p, Layout::LatLong, 16, 8);
-        assert!(img.pixels.iter().all(|&q| q == [2.0, 1.0, 0.5]));
+        assert!(img.data.iter().all(|&q| q == [2.0, 1.0, 0.5]));
     }
 }

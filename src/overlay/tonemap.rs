@@ -7,7 +7,7 @@
 //! curve with a white point then rolls the highlights off instead of clipping
 //! the bright sky, and the sRGB transfer function encodes the result.
 
-use crate::glyphs::srgb_encode;
+use crate::picture::srgb_encode;
 use crate::probe::pixel_luminance;
 
 /// Scaled luminance the log-average is mapped to (Reinhard's middle grey).

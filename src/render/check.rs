@@ -5,10 +5,11 @@
 use super::Progress;
 use super::environment::EnvironmentLight;
 use super::estimate::{LightsEstimator, ProbeEstimator, Render, render};
-use super::image::{Image, Picture, heat_map};
+use super::image::heat_map;
 use super::scene::Scene;
 use crate::lights::Light;
 use crate::partition::Domain;
+use crate::picture::{HdrImage, Picture};
 use crate::probe::{PixelGeometry, Probe, luminance};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -36,7 +37,7 @@ pub struct ImageError {
 
 /// Per-pixel relative error `|test - ref| / max(|ref|, floor)` of the hit pixels
 /// (`None` elsewhere), and its floor. One definition for the summary and the map.
-pub fn relative_errors(test: &Image, reference: &Image, hit: &[bool]) -> (Vec<Option<f64>>, f64) {
+pub fn relative_errors(test: &HdrImage, reference: &HdrImage, hit: &[bool]) -> (Vec<Option<f64>>, f64) {
     let norm = |p: [f32; 3]| (p.iter().map(|&c| (c as f64) * (c as f64)).sum::<f64>()).sqrt();
     let diff = |a: [f32; 3], b: [f32; 3]| norm([a[0] - b[0], a[1] - b[1], a[2] - b[2]]);
     let (mut sum2, mut n) = (0.0, 0usize);
@@ -55,7 +56,7 @@ pub fn relative_errors(test: &Image, reference: &Image, hit: &[bool]) -> (Vec<Op
 }
 
 /// Compare `test` with `reference` (whose per-pixel standard error is `noise`).
-pub fn image_error(test: &Image, reference: &Image, noise: &Image, hit: &[bool]) -> ImageError {
+pub fn image_error(test: &HdrImage, reference: &HdrImage, noise: &HdrImage, hit: &[bool]) -> ImageError {
     let norm2 = |p: [f32; 3]| p.iter().map(|&c| (c as f64) * (c as f64)).sum::<f64>();
     let (mut err2, mut noise2, mut ref2, mut pixels) = (0.0, 0.0, 0.0, 0);
     for (i, _) in hit.iter().enumerate().filter(|(_, h)| **h) {
@@ -352,7 +353,7 @@ fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> Option<Rend
     let floats: Vec<f32> =
         bytes[header..header + w * h * 24].chunks_exact(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
     let to_image =
-        |f: &[f32]| Image { width: w, height: h, data: f.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect() };
+        |f: &[f32]| HdrImage { width: w, height: h, data: f.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect() };
     let image = to_image(&floats[..w * h * 3]);
     let noise = to_image(&floats[w * h * 3..]);
     let hit = bytes[header + w * h * 24..].iter().map(|&b| b != 0).collect();

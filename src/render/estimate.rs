@@ -11,11 +11,11 @@
 use super::Progress;
 use super::environment::EnvironmentLight;
 use super::geometry::ShadingFrame;
-use super::image::Image;
 use super::sampling::{Pcg32, R4, power_heuristic};
 use super::scene::{Hit, Scene};
 use crate::color::Rgb;
 use crate::lights::Light;
+use crate::picture::HdrImage;
 use crate::probe::Probe;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -38,10 +38,10 @@ pub trait Estimator: Sync {
 /// A rendered image with what it cost.
 #[derive(Clone, Debug)]
 pub struct Render {
-    pub image: Image,
+    pub image: HdrImage,
     /// `|first half - second half| / 2` per pixel for sampled estimators (the
     /// standard error of the mean, from one pair of halves), zero otherwise.
-    pub noise: Image,
+    pub noise: HdrImage,
     /// Pixels whose camera ray hit geometry.
     pub hit: Vec<bool>,
     pub shadow_rays: u64,
@@ -73,8 +73,8 @@ pub fn render(scene: &Scene, probe: &Probe, estimator: &dyn Estimator, progress:
             row
         })
         .collect();
-    let mut image = Image::new(w, h);
-    let mut noise = Image::new(w, h);
+    let mut image = HdrImage::new(w, h);
+    let mut noise = HdrImage::new(w, h);
     let mut hit = Vec::with_capacity(w * h);
     let mut shadow_rays = 0;
     for (i, (v, is_hit)) in rows.into_iter().flatten().enumerate() {

@@ -5,14 +5,13 @@
 //! through font-kit, which a fresh CI machine may not have; here text is drawn by
 //! ab_glyph from DejaVu Sans embedded in the binary (the `dejavu` crate), so the PNG
 //! needs no font on the machine. The SVG names the family `sans-serif` and leaves the
-//! glyphs to the viewer. The PNG is encoded by the `image` crate the renderer already
-//! uses, through `write_atomic`, like every other output.
+//! glyphs to the viewer. The PNG is a [`Picture`], staged like every other picture.
 
 use super::{CrossoverKind, EstimatorKind, Report};
 use crate::lights::Intensity;
 use crate::output::{self, Staged};
 use crate::partition::Method;
-use crate::render::image::Picture;
+use crate::picture::Picture;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::io;
@@ -268,7 +267,6 @@ pub fn stage(report: &Report, dir: &Path, stem: &str) -> io::Result<Vec<(Staged,
     let text = svg(report)?;
     let svg = output::stage(&svg_path, |out| out.write_all(text.as_bytes()))?;
     let png_path = dir.join(format!("{stem}.png"));
-    let p = picture(report)?;
-    let png = output::stage_png(&png_path, p.width as u32, p.height as u32, p.data.as_flattened())?;
+    let png = picture(report)?.stage_png(&png_path)?;
     Ok(vec![(svg, svg_path), (png, png_path)])
 }
