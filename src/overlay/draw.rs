@@ -57,7 +57,7 @@ impl Canvas {
 
     /// Decimal digits with their top-left corner at `(x, y)`, each font pixel a
     /// `scale x scale` square, on a dark outline `scale` wide so they read on any
-    /// background.
+    /// background ([`picture::draw_text`]), clipped like every other mark.
     pub fn digits(&mut self, x: i64, y: i64, text: &str, scale: i64, fg: [u8; 3], outline: [u8; 3]) {
         let digits: String = text.chars().filter(char::is_ascii_digit).collect();
         picture::draw_text(&digits, (x, y), scale, fg, Some(outline), |px, py, c| self.paint(px, py, c));
