@@ -19,5 +19,6 @@ pub mod partition;
 pub mod picture;
 pub mod probe;
 pub mod render;
+#[cfg(feature = "report")]
 pub mod report;
 pub mod synthetic;
