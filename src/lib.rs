@@ -12,11 +12,11 @@ pub mod convert;
 pub mod cull;
 pub mod emit;
 pub mod frame;
-pub mod glyphs;
 pub mod lights;
 pub mod output;
 pub mod overlay;
 pub mod partition;
+pub mod picture;
 pub mod probe;
 pub mod render;
 #[cfg(feature = "report")]
