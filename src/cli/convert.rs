@@ -50,6 +50,8 @@ pub struct ConvertArgs {
     /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
     #[arg(long)]
     pub sanitize: bool,
+    #[command(flatten)]
+    pub read: super::load::ReadArgs,
     /// Partition only the hemisphere above this normal (probe frame: +y is up), so that
     /// all N lights land where a scene on a ground plane can see them. `+y`, `-x`, `0,1,0.2`,
     /// or `scene:FILE|PRESET` for that scene's ground plane.
@@ -78,7 +80,7 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     // A bad --check-scene must fail before anything is written.
     let check = super::check::plan(&args.check)?;
     let t0 = Instant::now();
-    let Loaded { probe, decoded, mut notes } = load(&args.probe, args.layout, args.sanitize)?;
+    let Loaded { probe, decoded, mut notes } = load(&args.probe, args.layout, args.sanitize, args.read)?;
     if probe.layout == probecut::probe::Layout::LatLong && probe.width != 2 * probe.height {
         notes.push(format!(
             "a {}x{} image read as lat-long: not 2:1, so its pixels are not square on the sphere",

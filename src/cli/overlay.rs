@@ -65,6 +65,8 @@ pub struct OverlayCommand {
     #[arg(short = 'o', long = "output", value_name = "PNG")]
     pub output: PathBuf,
     #[command(flatten)]
+    pub read: super::load::ReadArgs,
+    #[command(flatten)]
     pub style: StyleArgs,
 }
 
@@ -116,7 +118,7 @@ pub fn run(args: OverlayCommand) -> anyhow::Result<()> {
     let t0 = Instant::now();
     // `convert` refuses bad pixel values unless given --sanitize; a picture is
     // still useful, so sanitize and say so.
-    let Loaded { probe, notes, .. } = load(&args.probe, args.layout, true)?;
+    let Loaded { probe, notes, .. } = load(&args.probe, args.layout, true, args.read)?;
     for note in &notes {
         eprintln!("note: {note}");
     }

@@ -59,13 +59,15 @@ pub struct RenderArgs {
     /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
     #[arg(long)]
     pub sanitize: bool,
+    #[command(flatten)]
+    pub read: super::load::ReadArgs,
 }
 
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     if args.compare && args.estimator != EstimatorArg::Lights {
         bail!("--compare needs --estimator lights");
     }
-    let Loaded { probe, notes, .. } = load(&args.probe, args.layout, args.sanitize)?;
+    let Loaded { probe, notes, .. } = load(&args.probe, args.layout, args.sanitize, args.read)?;
     for note in &notes {
         eprintln!("note: {note}");
     }

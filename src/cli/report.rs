@@ -55,6 +55,8 @@ pub struct ReportArgs {
     /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
     #[arg(long)]
     pub sanitize: bool,
+    #[command(flatten)]
+    pub read: super::load::ReadArgs,
 }
 
 fn stem_of(path: &std::path::Path) -> String {
@@ -66,7 +68,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
     // stops at once (temporary files are removed then too: see cli::interrupts).
     let cancel = super::interrupts::cooperate();
 
-    let Loaded { probe, notes, .. } = load(&args.probe, args.layout, args.sanitize)?;
+    let Loaded { probe, notes, .. } = load(&args.probe, args.layout, args.sanitize, args.read)?;
     for note in &notes {
         eprintln!("note: {note}");
     }

@@ -33,6 +33,21 @@ pub struct Probe {
     pub pixels: Vec<[f32; 3]>,
 }
 
+/// Negative channel values are taken for a lossy codec's ringing, and clamped to 0
+/// without being asked, while their energy is at most this share of the positive
+/// energy in every channel (see [`Probe::negative_energy_share`]).
+///
+/// Why 1e-4: DWA and other lossy EXR codecs leave small undershoots beside edges
+/// (Blender's bundled DWAB worlds hold a few hundred near -0.002, about 1e-6 of
+/// their energy), and clamping them changes the lights' total energy by at most
+/// this share, under the 2^-11 = 4.9e-4 relative precision of the half floats
+/// those files store. Negatives with more energy than that are not rounding
+/// noise: a file made by subtraction, a wrong offset, a decoder bug. They are
+/// refused unless `--sanitize`, as are NaN and Inf. A rule on single values (say,
+/// below -k times the mean) would refuse ringing beside a bright sun, where the
+/// undershoot scales with the sun, while its energy share stays tiny.
+pub const NEGLIGIBLE_NEGATIVE_SHARE: f64 = 1e-4;
+
 /// Counts of pixel values that are not finite non-negative radiance.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct BadValues {
@@ -55,6 +70,11 @@ pub struct ValueScan {
 impl BadValues {
     pub fn total(&self) -> usize {
         self.nan + self.inf + self.negative
+    }
+
+    /// Every bad value is a (finite) negative one.
+    pub fn only_negative(&self) -> bool {
+        self.nan == 0 && self.inf == 0 && self.negative > 0
     }
 }
 
@@ -136,6 +156,29 @@ impl Probe {
             }
         }
         scan
+    }
+
+    /// Per channel, `sum |L| dw` over the negative values divided by `sum L dw`
+    /// over the positive ones, among the pixels that carry light; the largest of
+    /// the three (infinite if a channel has negatives and no positive energy, 0
+    /// with no negatives). Assumes finite values. One pass, rows in parallel.
+    pub fn negative_energy_share(&self) -> f64 {
+        use rayon::prelude::*;
+        let sums = (0..self.height)
+            .into_par_iter()
+            .map(|y| {
+                let mut s = [[0f64; 3]; 2]; // [negative, positive] per channel
+                for x in 0..self.width {
+                    let dw = self.solid_angle(x, y);
+                    for (c, &v) in self.pixel(x, y).iter().enumerate() {
+                        s[(v > 0.0) as usize][c] += (v as f64).abs() * dw;
+                    }
+                }
+                s
+            })
+            .reduce(|| [[0.0; 3]; 2], |a, b| std::array::from_fn(|i| std::array::from_fn(|c| a[i][c] + b[i][c])));
+        let share = |c: usize| if sums[0][c] == 0.0 { 0.0 } else { sums[0][c] / sums[1][c] };
+        share(0).max(share(1)).max(share(2))
     }
 
     /// Replace every NaN, Inf or negative channel value with 0; returns what was replaced.
@@ -308,6 +351,22 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The share weighs values by solid angle, channel by channel, and ignores
+    /// pixels outside an angular map's circle.
+    #[test]
+    fn negative_energy_share_per_channel_and_weighted() {
+        let mut p = Probe { width: 4, height: 2, layout: Layout::LatLong, pixels: vec![[1.0, 1.0, 0.0]; 8] };
+        assert_eq!(p.negative_energy_share(), 0.0);
+        p.pixels[0] = [-0.5, 1.0, 0.0];
+        // Equal rows' solid angles: red has 7 positive pixels, one at -0.5; blue has no light.
+        assert!((p.negative_energy_share() - 0.5 / 7.0).abs() < 1e-12);
+        p.pixels[1][2] = -1e-9;
+        assert_eq!(p.negative_energy_share(), f64::INFINITY);
+        let mut a = Probe { width: 4, height: 4, layout: Layout::Angular, pixels: vec![[1.0; 3]; 16] };
+        a.pixels[0] = [-100.0; 3]; // a corner, outside the circle
+        assert_eq!(a.negative_energy_share(), 0.0);
     }
 
     /// The tabulated geometry is the layout's own formulas, pixel for pixel.
