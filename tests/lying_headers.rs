@@ -50,24 +50,37 @@ fn with_data_window(bytes: &[u8], window: [i32; 4]) -> Vec<u8> {
     b
 }
 
-/// A small float RGB EXR as the exr crate writes it.
-fn small_exr(w: usize, h: usize) -> Vec<u8> {
+/// A small float RGB EXR: ZIP scan lines (16 to a chunk) as most probes are, or
+/// the exr crate's default 64 x 64 RLE tiles.
+fn small_exr(w: usize, h: usize, tiled: bool) -> Vec<u8> {
     use exr::prelude::*;
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("small.exr");
-    Image::from_channels((w, h), SpecificChannels::rgb(|_: Vec2<usize>| (0.5f32, 0.5f32, 0.5f32)))
-        .write()
-        .to_file(&p)
-        .unwrap();
+    let encoding = if tiled { Encoding::FAST_LOSSLESS } else { Encoding::SMALL_LOSSLESS };
+    let channels = SpecificChannels::rgb(|_: Vec2<usize>| (0.5f32, 0.5f32, 0.5f32));
+    Image::from_encoded_channels((w, h), encoding, channels).write().to_file(&p).unwrap();
     std::fs::read(p).unwrap()
 }
 
+/// 100000000 x 100000000 from a 64 x 32 file: its millions of chunks cannot be in the file.
 #[test]
-fn exr_data_window_of_1e8_squared_is_refused_by_the_pixel_limit() {
+fn exr_data_window_of_1e8_squared_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("huge.exr");
-    std::fs::write(&p, with_data_window(&small_exr(64, 32), [0, 0, 99_999_999, 99_999_999])).unwrap();
-    refused(&p, &["100000000x100000000 pixels", "more than the limit of 268435456", "would need", "--max-pixels"]);
+    for (tiled, chunks) in [(false, "6250000"), (true, "2441406250000")] {
+        std::fs::write(&p, with_data_window(&small_exr(64, 32, tiled), [0, 0, 99_999_999, 99_999_999])).unwrap();
+        refused(&p, &[&format!("the header declares {chunks} chunks"), "truncated, or a corrupt dataWindow"]);
+    }
+}
+
+/// 2^24 x 32 keeps the file's chunk count but is 2^29 pixels: over the default limit,
+/// refused with the memory it would need.
+#[test]
+fn exr_wider_than_the_pixel_limit_is_refused_with_its_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("wide.exr");
+    std::fs::write(&p, with_data_window(&small_exr(64, 32, false), [0, 0, (1 << 24) - 1, 31])).unwrap();
+    refused(&p, &["16777216x32 pixels, more than the limit of 268435456", "would need 12.9 GB", "--max-pixels"]);
 }
 
 /// 64 x 2^22 is within the pixel limit (2^28), but 2^18 chunks cannot fit in a 1 kB file:
@@ -76,7 +89,7 @@ fn exr_data_window_of_1e8_squared_is_refused_by_the_pixel_limit() {
 fn exr_chunk_table_must_fit_in_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("tall.exr");
-    std::fs::write(&p, with_data_window(&small_exr(64, 32), [0, 0, 63, (1 << 22) - 1])).unwrap();
+    std::fs::write(&p, with_data_window(&small_exr(64, 32, false), [0, 0, 63, (1 << 22) - 1])).unwrap();
     refused(&p, &["chunks, which need at least", "truncated, or a corrupt dataWindow"]);
 }
 
@@ -84,7 +97,7 @@ fn exr_chunk_table_must_fit_in_the_file() {
 fn exr_inverted_data_window_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("inverted.exr");
-    std::fs::write(&p, with_data_window(&small_exr(64, 32), [0, 31, 63, 0])).unwrap();
+    std::fs::write(&p, with_data_window(&small_exr(64, 32, false), [0, 31, 63, 0])).unwrap();
     refused(&p, &["inverted dataWindow: min (0, 31), max (63, 0)"]);
 }
 
@@ -98,9 +111,9 @@ fn real_exr_with_one_data_window_byte_changed() {
         let bytes = std::fs::read(shared.join(name)).unwrap();
         let at = data_window_at(&bytes);
         for (byte, value, needle) in [
-            (7, 1, "inverted dataWindow"),               // ymin's high byte: 2^24
-            (5, 0x10, "inverted dataWindow"),            // ymin = 4096, past ymax
-            (15, 1, "more than the limit of 268435456"), // ymax's high byte
+            (7, 1, "inverted dataWindow"),          // ymin's high byte: 2^24
+            (5, 0x10, "inverted dataWindow"),       // ymin = 4096, past ymax
+            (15, 1, "chunks, which need at least"), // ymax's high byte: 2^24 more rows
         ] {
             let mut b = bytes.clone();
             b[at + byte] = value;

@@ -137,3 +137,53 @@ fn every_shared_format_and_compression_decodes() {
         assert_eq!(probe.bad_values().total(), 0, "{name}");
     }
 }
+
+/// Through a file (its length known): a CR LF header is not shifted, a trailing
+/// newline is a note, a `Pf` header on RGB-sized data names both sizes.
+#[test]
+fn pfm_files_whose_bytes_disagree_with_their_header() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("t.pfm");
+    let top_first: Vec<[f32; 3]> = (0..6).map(|i| [i as f32 + 1.0, 0.5, 0.25]).collect();
+    write_pfm(&p, 3, 2, &top_first);
+    let lf = std::fs::read(&p).unwrap();
+    let data = &lf[lf.len() - 72..];
+
+    let mut crlf = b"PF\r\n3 2\r\n-1.0\r\n".to_vec();
+    crlf.extend_from_slice(data);
+    std::fs::write(&p, &crlf).unwrap();
+    let d = read_image(&p).unwrap();
+    assert_eq!((d.pixels, d.notes), (top_first.clone(), vec![]));
+
+    let mut trailing = lf.clone();
+    trailing.push(b'\n');
+    std::fs::write(&p, &trailing).unwrap();
+    assert_eq!(read_image(&p).unwrap().notes, ["1 trailing byte after the PFM pixel data ignored"]);
+
+    let mut grey = b"Pf\n3 2\n-1.0\n".to_vec();
+    grey.extend_from_slice(data);
+    std::fs::write(&p, &grey).unwrap();
+    let e = read_image(&p).unwrap_err().to_string();
+    assert!(
+        e.contains("the Pf header declares 3x2 grey (24 bytes), but the data is the size of a 3x2 RGB image"),
+        "{e}"
+    );
+}
+
+/// Text from a file reaches a message escaped: no terminal control sequence gets through.
+#[test]
+fn control_bytes_from_files_are_escaped() {
+    use exr::prelude::*;
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("esc.exr");
+    let name = "\u{1b}]0;owned\u{7}";
+    let ch = AnyChannels::sort(smallvec::smallvec![AnyChannel::new(name, FlatSamples::F32(vec![0.0; 8]))]);
+    Image::from_channels((4, 2), ch).write().to_file(&p).unwrap();
+    let e = read_image(&p).unwrap_err().to_string();
+    assert!(e.contains(r"[\x1b]0;owned\x07]") && !e.contains('\u{1b}') && !e.contains('\u{7}'), "{e:?}");
+
+    let p = dir.path().join("esc.pfm");
+    std::fs::write(&p, b"PF\n3 \x1b[2J\n-1\n").unwrap();
+    let e = read_image(&p).unwrap_err().to_string();
+    assert!(e.ends_with(r#"missing height in header: "\x1b[2J" follows the width"#), "{e:?}");
+}

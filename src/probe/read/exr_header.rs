@@ -44,12 +44,8 @@ pub(super) fn inspect(bytes: &[u8]) -> Result<Plan, DecodeError> {
             raw.windows.len()
         )));
     }
-    for (header, window) in meta.headers.iter().zip(&raw.windows) {
-        let (width, height) = window.size()?;
-        // The crate holds each channel as f32 or f16 samples beside our [f32; 3].
-        let own: u64 = header.channels.list.iter().map(|c| sample_bytes(c.sample_type)).sum();
-        check_budget(width, height, DECODED_PIXEL_BYTES + own)?;
-    }
+    let sizes = raw.windows.iter().map(Window::size).collect::<Result<Vec<_>, _>>()?;
+    // A file that cannot hold its chunk table is corrupt whatever the limit.
     let chunks: u64 = meta.headers.iter().map(|h| h.chunk_count as u64).sum();
     let needed = raw.headers_end as u64 + chunks * MIN_CHUNK_BYTES;
     if needed > bytes.len() as u64 {
@@ -58,8 +54,13 @@ pub(super) fn inspect(bytes: &[u8]) -> Result<Plan, DecodeError> {
             bytes.len()
         )));
     }
+    for (header, &(width, height)) in meta.headers.iter().zip(&sizes) {
+        // The crate holds each channel as f32 or f16 samples beside our [f32; 3].
+        let own: u64 = header.channels.list.iter().map(|c| sample_bytes(c.sample_type)).sum();
+        check_budget(width, height, DECODED_PIXEL_BYTES + own)?;
+    }
     check_channels(first)?;
-    let (width, height) = raw.windows[0].size()?;
+    let (width, height) = sizes[0];
     Ok(Plan { width: width as usize, height: height as usize, chromaticities: first.shared_attributes.chromaticities })
 }
 

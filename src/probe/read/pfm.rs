@@ -34,8 +34,7 @@ pub(super) fn decode(mut input: impl BufRead, length: Option<u64>) -> Result<Dec
     if scale == 0.0 || !scale.is_finite() {
         return Err(corrupt("scale in header must be a non-zero number".into()));
     }
-    check_dimensions(width, height)?;
-    let shape = Shape { width: width as u64, height: height as u64, channels };
+    let shape = Shape { width: width as u128, height: height as u128, channels };
     let needed = shape.data_bytes();
 
     // Exactly one whitespace byte ends the header. A CR LF pair (a file written
@@ -43,27 +42,29 @@ pub(super) fn decode(mut input: impl BufRead, length: Option<u64>) -> Result<Dec
     // which it is, and without a length a CR LF is far likelier than a bare CR.
     if header.terminator == b'\r' {
         let lf_next = input.fill_buf().map_err(|e| corrupt(e.to_string()))?.first() == Some(&b'\n');
-        if lf_next && length.is_none_or(|len| len != header.length + needed) {
+        if lf_next && length.is_none_or(|len| len.saturating_sub(header.length) as u128 != needed) {
             input.consume(1);
             header.length += 1;
         }
     }
+    // A file too short for its header is truncated whatever the limit: say so first.
     let mut notes = Vec::new();
     if let Some(length) = length {
-        notes.extend(shape.check_data_length(length.saturating_sub(header.length))?);
+        notes.extend(shape.check_data_length(length.saturating_sub(header.length) as u128)?);
     }
+    check_dimensions(width, height)?;
 
     let little_endian = scale < 0.0;
     let mut pixels = super::zeroed([0f32; 3], width * height);
     let mut mono = vec![0f32; if channels == 1 { width } else { 0 }];
-    let mut found = 0u64;
+    let mut found = 0u128;
     // File rows run bottom to top.
     for y in (0..height).rev() {
         let row = &mut pixels[y * width..(y + 1) * width];
         let bytes: &mut [u8] =
             if channels == 3 { bytemuck::cast_slice_mut(row) } else { bytemuck::cast_slice_mut(&mut mono) };
         let got = read_full(&mut input, bytes).map_err(|e| corrupt(e.to_string()))?;
-        found += got as u64;
+        found += got as u128;
         if got < bytes.len() {
             // Short of `needed` is always an error there; it may be the other channel count's size.
             return Err(shape.check_data_length(found).err().unwrap_or_else(|| corrupt(shape.short_message(found))));
@@ -79,33 +80,34 @@ pub(super) fn decode(mut input: impl BufRead, length: Option<u64>) -> Result<Dec
     }
     if length.is_none() {
         // Count what follows, as far as it takes to tell a note from an error.
-        let extra = std::io::copy(&mut input.take(shape.telling_extra()), &mut std::io::sink())
-            .map_err(|e| corrupt(e.to_string()))?;
-        notes.extend(shape.check_data_length(needed + extra)?);
+        let limit = u64::try_from(shape.telling_extra()).unwrap_or(u64::MAX);
+        let extra = std::io::copy(&mut input.take(limit), &mut std::io::sink()).map_err(|e| corrupt(e.to_string()))?;
+        notes.extend(shape.check_data_length(needed + extra as u128)?);
     }
     // The |scale| is a unit hint, not a multiplier, in most writers; we leave values as stored.
     Ok(Decoded { width, height, pixels, format: Format::Pfm, notes })
 }
 
 /// What the header declares.
+/// (In u128: a header may claim any usize, and the byte count must not wrap.)
 struct Shape {
-    width: u64,
-    height: u64,
-    channels: u64,
+    width: u128,
+    height: u128,
+    channels: u128,
 }
 
 impl Shape {
-    fn row_bytes(&self) -> u64 {
+    fn row_bytes(&self) -> u128 {
         self.width * self.channels * 4
     }
 
-    fn data_bytes(&self) -> u64 {
+    fn data_bytes(&self) -> u128 {
         self.row_bytes() * self.height
     }
 
     /// Bytes after the data that tell every case of [`Shape::check_data_length`]
     /// apart: one more than the other channel count's size, or than a row.
-    fn telling_extra(&self) -> u64 {
+    fn telling_extra(&self) -> u128 {
         let other = Shape { channels: 4 - self.channels, ..*self };
         other.data_bytes().saturating_sub(self.data_bytes()).max(self.row_bytes()) + 1
     }
@@ -114,7 +116,7 @@ impl Shape {
         format!("{}x{} {}", self.width, self.height, if self.channels == 3 { "RGB" } else { "grey" })
     }
 
-    fn short_message(&self, found: u64) -> String {
+    fn short_message(&self, found: u128) -> String {
         format!("expected {} bytes of pixel data ({}), found {found}", self.data_bytes(), self.describe())
     }
 
@@ -125,7 +127,7 @@ impl Shape {
     /// note while they are less than one row: writers append a newline or pad,
     /// and no different size claim can be made of them. A whole row or more
     /// could be pixels the header does not declare, so it is an error.
-    fn check_data_length(&self, data: u64) -> Result<Option<String>, DecodeError> {
+    fn check_data_length(&self, data: u128) -> Result<Option<String>, DecodeError> {
         let needed = self.data_bytes();
         let other = Shape { channels: 4 - self.channels, ..*self };
         if data == needed {
