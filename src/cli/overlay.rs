@@ -3,10 +3,10 @@
 //! without writing the light files, so its numbers match a JSON made by
 //! `convert` with the same `-n`.
 
-use super::LayoutArg;
-use super::load::{Loaded, lit_grid, load};
+use super::{lit_grid, load};
 use anyhow::{Context, bail};
 use clap::ValueEnum;
+use probecut::convert::Loaded;
 use probecut::lights::{self, Conversion, Intensity};
 use probecut::overlay::{self, OverlayOptions, View};
 use probecut::partition::{Domain, EnergyGrid};
@@ -60,12 +60,12 @@ pub struct OverlayCommand {
     #[arg(short = 'n', long = "lights", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub n: u32,
     #[arg(long, value_enum, default_value_t)]
-    pub layout: LayoutArg,
+    pub layout: probecut::probe::read::LayoutChoice,
     /// The PNG to write.
     #[arg(short = 'o', long = "output", value_name = "PNG")]
     pub output: PathBuf,
     #[command(flatten)]
-    pub read: super::load::ReadArgs,
+    pub read: super::ReadArgs,
     #[command(flatten)]
     pub style: StyleArgs,
 }
@@ -90,7 +90,7 @@ pub fn stage_if_asked(
     probe: &Probe,
     grid: &EnergyGrid,
     conversion: &Conversion,
-) -> anyhow::Result<Option<(probecut::emit::Staged, String)>> {
+) -> anyhow::Result<Option<(probecut::output::Staged, String)>> {
     let Some(path) = &args.overlay else { return Ok(None) };
     if path.as_os_str() == "-" {
         bail!("the overlay is a PNG file: give it a path, not `-`");

@@ -1,13 +1,13 @@
 //! `probecut report`: error against run time for the lights and the probe estimator.
 
 use super::check::SEED;
-use super::load::{Loaded, lit_grid, load};
-use super::{IntensityArg, LayoutArg, MethodArg};
+use super::{lit_grid, load};
 use anyhow::{Context, bail};
-use probecut::emit::write_atomic;
+use probecut::convert::Loaded;
+use probecut::output;
 use probecut::render::check::default_cache_dir;
 use probecut::render::{Progress, Scene};
-use probecut::report::export::{self, Csv, Exporter, Json, Markdown, Table};
+use probecut::report::export::{self, Table};
 use probecut::report::{self, SweepConfig, plot};
 use std::path::PathBuf;
 
@@ -35,12 +35,12 @@ pub struct ReportArgs {
     /// Default: 16x the largest --spp, between 1024 and 4096.
     #[arg(long, value_parser = clap::value_parser!(u32).range(2..=10_000_000))]
     pub reference_spp: Option<u32>,
-    /// Intensity rules of the lights to sweep.
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "sum,moment")]
-    pub intensity: Vec<IntensityArg>,
-    /// Partitioning methods to sweep.
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "median-cut,variance")]
-    pub method: Vec<MethodArg>,
+    /// Intensity rules of the lights to sweep. Default: every rule.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub intensity: Vec<probecut::lights::Intensity>,
+    /// Partitioning methods to sweep. Default: every method.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub method: Vec<probecut::partition::Method>,
     /// Timed runs per point (median) for renders quicker than half a second.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
     pub repeats: u32,
@@ -51,12 +51,12 @@ pub struct ReportArgs {
     #[arg(long, default_value = "probecut-out")]
     pub out_dir: PathBuf,
     #[arg(long, value_enum, default_value_t)]
-    pub layout: LayoutArg,
+    pub layout: probecut::probe::read::LayoutChoice,
     /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
     #[arg(long)]
     pub sanitize: bool,
     #[command(flatten)]
-    pub read: super::load::ReadArgs,
+    pub read: super::ReadArgs,
 }
 
 fn stem_of(path: &std::path::Path) -> String {
@@ -87,8 +87,8 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
     let config = SweepConfig {
         counts: sorted(&args.counts).into_iter().map(|n| n as usize).collect(),
         spp: sorted(&args.spp),
-        methods: dedup(args.method.iter().map(|&m| m.into())),
-        intensities: dedup(args.intensity.iter().map(|&i| i.into())),
+        methods: dedup(or_all(&args.method).iter().copied()),
+        intensities: dedup(or_all(&args.intensity).iter().copied()),
         reference_spp: args
             .reference_spp
             .unwrap_or_else(|| args.spp.iter().max().map_or(1024, |&m| m.saturating_mul(16).clamp(1024, 4096))),
@@ -116,17 +116,27 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
 
     print!("{}", export::to_string(&Table, &report));
     let stem = format!("{probe_name}-{scene_name}");
-    let mut written = Vec::new();
-    for exporter in [&Csv as &dyn Exporter, &Json, &Markdown] {
-        let path = args.out_dir.join(format!("{stem}.{}", exporter.extension()));
-        write_atomic(&path, |out| exporter.write(&report, out))
-            .with_context(|| format!("cannot write {}", path.display()))?;
-        written.push(path);
+    // Every file staged first, then all put in place: a failure writes none of them.
+    let mut staged = Vec::new();
+    for format in export::FILE_FORMATS {
+        let path = args.out_dir.join(format!("{stem}.{}", format.extension()));
+        let s =
+            output::stage_as(*format, &report, &path).with_context(|| format!("cannot write {}", path.display()))?;
+        staged.push((s, path));
     }
-    written.extend(plot::write(&report, &args.out_dir, &stem)?);
-    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    staged.extend(plot::stage(&report, &args.out_dir, &stem).context("cannot write the plot")?);
+    let mut names = Vec::new();
+    for (s, path) in staged {
+        s.commit().with_context(|| format!("cannot write {}", path.display()))?;
+        names.push(path.display().to_string());
+    }
     eprintln!("wrote {}", names.join(", "));
     Ok(())
+}
+
+/// The values given, or every value of the enum when none was.
+fn or_all<T: clap::ValueEnum + Clone>(given: &[T]) -> Vec<T> {
+    if given.is_empty() { T::value_variants().to_vec() } else { given.to_vec() }
 }
 
 fn dedup<T: PartialEq>(items: impl Iterator<Item = T>) -> Vec<T> {

@@ -2,14 +2,13 @@
 //! their first bytes, not their names. Every decoder returns linear RGB radiance,
 //! top row first.
 
-mod bulk;
 mod exr;
 mod exr_header;
 mod pfm;
 mod primaries;
 mod radiance;
 
-pub(crate) use bulk::zeroed;
+use crate::alloc::zeroed;
 
 use super::{Layout, Probe};
 use std::cell::Cell;
@@ -164,6 +163,21 @@ pub fn read_probe_with(
     let pixels = std::mem::take(&mut decoded.pixels);
     let probe = Probe { width: decoded.width, height: decoded.height, layout, pixels };
     Ok((probe, decoded))
+}
+
+/// `--layout auto|latlong|angular`.
+impl clap::ValueEnum for LayoutChoice {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[LayoutChoice::Auto, LayoutChoice::Fixed(Layout::LatLong), LayoutChoice::Fixed(Layout::Angular)]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        let (name, help) = match self {
+            LayoutChoice::Auto => ("auto", "2:1 is lat-long, 1:1 is angular, anything else is an error"),
+            LayoutChoice::Fixed(layout) => (layout.name(), ""),
+        };
+        Some(clap::builder::PossibleValue::new(name).help(help))
+    }
 }
 
 /// Decide the layout: 2:1 is lat-long, 1:1 is angular, anything else must be named.
