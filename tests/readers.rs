@@ -187,3 +187,31 @@ fn control_bytes_from_files_are_escaped() {
     let e = read_image(&p).unwrap_err().to_string();
     assert!(e.ends_with(r#"missing height in header: "\x1b[2J" follows the width"#), "{e:?}");
 }
+
+/// A multi-part file (two layers): the header walk finds both parts' windows, the
+/// first layer is read, and the chunk tables of both are accounted for.
+#[test]
+fn exr_multi_part_files_read_their_first_layer() {
+    use exr::prelude::*;
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("two.exr");
+    let layer = |name: &str, v: f32| {
+        Layer::new(
+            (8, 4),
+            LayerAttributes::named(name),
+            Encoding::SMALL_LOSSLESS,
+            SpecificChannels::rgb(move |_: Vec2<usize>| (v, v, v)),
+        )
+    };
+    Image::empty(ImageAttributes::new(IntegerBounds::from_dimensions((8, 4))))
+        .with_layer(layer("a", 1.5))
+        .with_layer(layer("b", 2.5))
+        .write()
+        .to_file(&p)
+        .unwrap();
+    let bytes = std::fs::read(&p).unwrap();
+    assert_ne!(bytes[5] & 0x10, 0, "the multi-part flag (0x1000) of the version word");
+    let d = read_image(&p).unwrap();
+    assert_eq!((d.width, d.height), (8, 4));
+    assert!(d.pixels.iter().all(|px| *px == [1.5; 3]), "{:?}", d.pixels[0]);
+}

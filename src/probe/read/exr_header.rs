@@ -181,10 +181,18 @@ impl<'a> At<'a> {
         Ok(slice)
     }
 
-    /// Bytes up to a 0 byte, which is consumed.
+    /// An attribute's name or type: bytes up to a 0 byte, which is consumed; at
+    /// most 255 of them (the long-names limit of the file layout).
     fn until_nul(&mut self) -> Result<&'a [u8], DecodeError> {
+        const MAX_NAME: usize = 255;
         let rest = &self.bytes[self.pos.min(self.bytes.len())..];
-        let n = rest.iter().position(|&b| b == 0).ok_or_else(Self::ended)?;
+        let n = rest.iter().take(MAX_NAME + 1).position(|&b| b == 0).ok_or_else(|| {
+            if rest.len() > MAX_NAME {
+                DecodeError::Corrupt("an attribute name or type is longer than 255 bytes".into())
+            } else {
+                Self::ended()
+            }
+        })?;
         self.pos += n + 1;
         Ok(&rest[..n])
     }
