@@ -17,8 +17,8 @@ use crate::color::luminance;
 use crate::cull;
 use crate::lights::{self, Conversion, Intensity};
 use crate::partition::{Domain, EnergyGrid, Method};
-use crate::probe::read::{Decoded, LayoutChoice, ReadError, read_probe};
-use crate::probe::{Layout, Probe};
+use crate::probe::read::{Decoded, LayoutChoice, ReadError, ReadOptions, read_probe_with};
+use crate::probe::{Layout, NEGLIGIBLE_NEGATIVE_SHARE, Probe};
 use glam::DVec3;
 use std::path::Path;
 
@@ -59,8 +59,9 @@ impl Default for Options {
 pub enum ConvertError {
     #[error(transparent)]
     Read(#[from] ReadError),
-    #[error("the probe has {counts} (first at pixel x={x}, y={y}); pass --sanitize to replace them with 0")]
-    BadValues { counts: String, x: usize, y: usize },
+    /// `energy` says, for negatives only, what share of the energy they carry.
+    #[error("the probe has {counts} (first at pixel x={x}, y={y}){energy}; pass --sanitize to replace them with 0")]
+    BadValues { counts: String, x: usize, y: usize, energy: String },
     #[error("the probe holds no light (every pixel that carries light is zero)")]
     NoLight,
     #[error("no light above the --hemisphere horizon")]
@@ -77,19 +78,45 @@ pub struct Loaded {
     pub notes: Vec<String>,
 }
 
-/// Decode `path` as every subcommand does: bad pixel values (NaN, Inf, negative) are
-/// refused, or with `sanitize` replaced by 0 with a note saying how many; clipped
-/// half floats and a lat-long read of a non-2:1 image are noted.
+/// Decode `path` as every subcommand does: negatives whose energy is negligible (a
+/// lossy codec's ringing, see [`NEGLIGIBLE_NEGATIVE_SHARE`]) become 0 with a note;
+/// other bad pixel values (NaN, Inf, negatives with energy) are refused, or with
+/// `sanitize` replaced by 0 with a note saying how many; clipped half floats and a
+/// lat-long read of a non-2:1 image are noted.
 pub fn load(path: &Path, layout: LayoutChoice, sanitize: bool) -> Result<Loaded, ConvertError> {
-    let (mut probe, decoded) = read_probe(path, layout)?;
+    load_with(path, layout, sanitize, &ReadOptions::default())
+}
+
+/// [`load`] within the limits of `read` (the pixel budget).
+pub fn load_with(
+    path: &Path,
+    layout: LayoutChoice,
+    sanitize: bool,
+    read: &ReadOptions,
+) -> Result<Loaded, ConvertError> {
+    let (mut probe, decoded) = read_probe_with(path, layout, read)?;
     let mut notes = decoded.notes.clone();
     let scan = probe.scan_values();
     let bad = scan.bad;
-    if bad.total() > 0 {
+    let share = if bad.only_negative() { probe.negative_energy_share() } else { f64::INFINITY };
+    if share <= NEGLIGIBLE_NEGATIVE_SHARE {
+        probe.sanitize();
+        notes.push(format!(
+            "clamped {} small negative channel values to 0 (lossy compression ringing): {share:.1e} of the energy",
+            bad.negative
+        ));
+    } else if bad.total() > 0 {
         let (x, y) = bad.first.unwrap_or((0, 0));
         let counts = format!("{} NaN, {} Inf and {} negative channel values", bad.nan, bad.inf, bad.negative);
         if !sanitize {
-            return Err(ConvertError::BadValues { counts, x, y });
+            let energy = match bad.only_negative() {
+                true if share.is_finite() => format!(
+                    ", whose energy is {share:.1e} of the positive energy (lossy-codec ringing stays under {NEGLIGIBLE_NEGATIVE_SHARE:.0e})"
+                ),
+                true => ", in a channel with no positive energy".to_string(),
+                false => String::new(),
+            };
+            return Err(ConvertError::BadValues { counts, x, y, energy });
         }
         probe.sanitize();
         notes.push(format!("--sanitize replaced {counts} with 0 (first at pixel x={x}, y={y})"));

@@ -3,7 +3,7 @@
 
 use anyhow::{Context, bail};
 use glam::DVec3;
-use probecut::convert::{ConvertError, Loaded, Options, load};
+use probecut::convert::{ConvertError, Loaded, Options, load_with};
 use probecut::emit::{self, Document, Emitter, PbrtVersion, SourceInfo, Style};
 use probecut::frame::Frame;
 use probecut::lights::Intensity;
@@ -54,6 +54,8 @@ pub struct ConvertArgs {
     /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
     #[arg(long)]
     pub sanitize: bool,
+    #[command(flatten)]
+    pub read: super::ReadArgs,
     /// Partition only the hemisphere above this normal (probe frame: +y is up), so that
     /// all N lights land where a scene on a ground plane can see them. `+y`, `-x`, `0,1,0.2`,
     /// or `scene:FILE|PRESET` for that scene's ground plane.
@@ -82,7 +84,7 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     let options = options(&args);
     let t0 = Instant::now();
     let Loaded { probe, decoded, notes } =
-        load(&args.probe, args.layout, args.sanitize).map_err(|e| at(&args.probe, e))?;
+        load_with(&args.probe, args.layout, args.sanitize, &args.read.options()).map_err(|e| at(&args.probe, e))?;
     let t_decode = t0.elapsed();
     let t1 = Instant::now();
     let outcome = options.run(&probe).map_err(|e| at(&args.probe, e))?;

@@ -29,13 +29,29 @@ enum Command {
     Report(report::ReportArgs),
 }
 
-/// The library's [`probecut::convert::load`], its errors naming the file.
+/// The library's [`probecut::convert::load_with`], its errors naming the file.
 pub fn load(
     path: &std::path::Path,
     layout: probecut::probe::read::LayoutChoice,
     sanitize: bool,
+    read: ReadArgs,
 ) -> anyhow::Result<probecut::convert::Loaded> {
-    probecut::convert::load(path, layout, sanitize).map_err(|e| convert::at(path, e))
+    probecut::convert::load_with(path, layout, sanitize, &read.options()).map_err(|e| convert::at(path, e))
+}
+
+/// What a subcommand agrees to read.
+#[derive(clap::Args, Clone, Copy, Debug)]
+pub struct ReadArgs {
+    /// Refuse probes with more pixels than this (a decoded pixel takes 12 bytes), before decoding.
+    #[arg(long, value_name = "PIXELS", default_value_t = probecut::probe::read::MAX_PIXELS,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+    pub max_pixels: usize,
+}
+
+impl ReadArgs {
+    pub fn options(&self) -> probecut::probe::read::ReadOptions {
+        probecut::probe::read::ReadOptions { max_pixels: self.max_pixels }
+    }
 }
 
 /// The library's [`probecut::convert::lit_grid`], its errors naming the file.
