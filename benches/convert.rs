@@ -12,10 +12,10 @@ use std::path::PathBuf;
 fn probes() -> Vec<(&'static str, PathBuf)> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let mut v = vec![("quarry_1024x512", root.join("probes/quarry_01_latlong.hdr"))];
+    // The README's studio figures come from this probe: its absence is an error, not a shorter run.
     let studio = root.join("../shared/probes/nv_default_studio_latlong.hdr");
-    if studio.exists() {
-        v.push(("studio_3000x1500", studio));
-    }
+    assert!(studio.exists(), "{} is absent: lay ../shared beside the checkout", studio.display());
+    v.push(("studio_3000x1500", studio));
     v.push(("quarry_angular_1024", root.join("probes/quarry_01_angular_derived.hdr")));
     v
 }

@@ -1,24 +1,20 @@
 //! Renderer throughput: shadow rays per second of the lights estimator and samples
 //! per second of the probe estimator, on the sphere-on-plane preset (160x120).
-//! Uses the quarry probe from ../shared/probes when present, else a synthetic sky.
+//! Uses the quarry probe shipped in probes/ (the README's figures come from it).
 //! Run: `cargo bench --bench render`.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use probecut::lights::{self, Intensity};
 use probecut::partition::{Domain, EnergyGrid};
+use probecut::probe::Probe;
 use probecut::probe::read::{LayoutChoice, read_probe};
-use probecut::probe::{Layout, Probe};
 use probecut::render::environment::EnvironmentLight;
 use probecut::render::{LightsEstimator, ProbeEstimator, Progress, Scene, render};
 use std::path::Path;
 
 fn probe() -> Probe {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/probes/quarry_01_latlong.hdr");
-    if let Ok((p, _)) = read_probe(&path, LayoutChoice::Auto) {
-        return p;
-    }
-    eprintln!("{} absent: using a synthetic 1024x512 sky with a sun", path.display());
-    probecut::synthetic::sky_with_suns(Layout::LatLong, 1024, 512, 0.5, &[(614, 227, 60000.0)])
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("probes/quarry_01_latlong.hdr");
+    read_probe(&path, LayoutChoice::Auto).unwrap_or_else(|e| panic!("the benchmark's probe: {e}")).0
 }
 
 fn bench(c: &mut Criterion) {
