@@ -14,12 +14,7 @@ fn main() -> ExitCode {
         // it ends other Unix tools: with the status of a process killed by SIGPIPE.
         Err(e) if e.chain().any(is_broken_pipe) => ExitCode::from(141),
         Err(e) => {
-            // One line: the error and its causes, joined.
-            let mut line = format!("probecut: error: {e}");
-            for cause in e.chain().skip(1) {
-                line.push_str(&format!(": {cause}"));
-            }
-            eprintln!("{}", line.replace('\n', " "));
+            eprintln!("{}", cli::one_line(&e));
             ExitCode::FAILURE
         }
     }

@@ -41,6 +41,7 @@ pub struct CheckArgs {
 
 /// What a check will render: resolved before the conversion, so that a bad
 /// `--check-scene` fails before any file is written.
+#[derive(Clone)]
 pub struct Plan {
     label: String,
     scene: Scene,
@@ -75,9 +76,16 @@ pub struct Checked {
 }
 
 /// Run the check `plan` describes on `lights` made from `probe` (nothing with `--no-check`).
-pub fn run(plan: Option<Plan>, probe: &Probe, lights: &[Light], domain: Domain) -> Option<Checked> {
+/// `show_progress`: a bar on stderr if the check takes long (not in batch runs).
+pub fn run(
+    plan: Option<Plan>,
+    probe: &Probe,
+    lights: &[Light],
+    domain: Domain,
+    show_progress: bool,
+) -> Option<Checked> {
     let Plan { label, scene, spp } = plan?;
-    let progress = Progress::new("check", scene.camera.height as u64, true);
+    let progress = Progress::new("check", scene.camera.height as u64, show_progress);
     let mut notes = Vec::new();
     let reference =
         check::reference(probe, &scene, spp, SEED, check::default_cache_dir().as_deref(), &progress, &mut notes);
@@ -87,8 +95,8 @@ pub fn run(plan: Option<Plan>, probe: &Probe, lights: &[Light], domain: Domain) 
 }
 
 impl Checked {
-    pub fn print(&self, written: &[String]) {
-        print_report(&self.label, &self.scene, &self.report, written);
+    pub fn lines(&self, written: &[String]) -> Vec<String> {
+        report_lines(&self.label, &self.scene, &self.report, written)
     }
 }
 
@@ -124,39 +132,55 @@ pub fn commit(staged: Vec<Staged>) -> anyhow::Result<()> {
 }
 
 pub fn print_report(label: &str, scene: &Scene, r: &CheckReport, written: &[String]) {
+    for line in report_lines(label, scene, r, written) {
+        eprintln!("{line}");
+    }
+}
+
+/// The check's report as lines for stderr.
+pub fn report_lines(label: &str, scene: &Scene, r: &CheckReport, written: &[String]) -> Vec<String> {
     let pct = |v: f64| format!("{:.2}%", v * 100.0);
     let (e, irr, reference) = (&r.image, &r.irradiance, &r.reference);
-    eprintln!(
-        "check ({label}, {}x{}): lights vs reference: rel RMSE {} (reference noise {}), largest pixel error {} at ({}, {}) (noise there {})",
-        scene.camera.width,
-        scene.camera.height,
-        pct(e.rel_rmse),
-        pct(e.noise_rel_rmse),
-        pct(e.max_rel),
-        e.max_at.0,
-        e.max_at.1,
-        pct(e.noise_at_max),
-    );
-    eprintln!(
-        "  lights render {:.3} s ({} shadow rays); reference {} spp, {:.3} s{}; irradiance on {} normals: rel RMS {}, largest {} ({:.1} ms)",
-        r.lights.seconds,
-        r.lights.shadow_rays,
-        reference.spp,
-        reference.render.seconds,
-        match check::default_cache_dir() {
-            Some(dir) if reference.cached => format!(" (from the cache in {})", dir.display()),
-            Some(dir) => format!(" (now cached in {})", dir.display()),
-            None => String::new(),
-        },
-        irr.normals,
-        pct(irr.rel_rms),
-        pct(irr.max_rel),
-        irr.seconds * 1e3,
-    );
+    // The reference's own noise adds to the error measured against it (in quadrature,
+    // for independent noise): take it out to estimate the error against a converged one.
+    let denoised = (e.rel_rmse.powi(2) - e.noise_rel_rmse.powi(2)).max(0.0).sqrt();
+    let mut lines = vec![
+        format!(
+            "check ({label}, {}x{}): lights vs reference: rel RMSE {} (reference noise {}; {} with that noise taken out), largest pixel error {} at ({}, {}) (noise there {})",
+            scene.camera.width,
+            scene.camera.height,
+            pct(e.rel_rmse),
+            pct(e.noise_rel_rmse),
+            pct(denoised),
+            pct(e.max_rel),
+            e.max_at.0,
+            e.max_at.1,
+            pct(e.noise_at_max),
+        ),
+        format!(
+            "  lights render {:.3} s ({} shadow rays); reference {} spp, {:.3} s{}; irradiance on {} normals: rel RMS {}, largest {} ({:.1} ms)",
+            r.lights.seconds,
+            r.lights.shadow_rays,
+            reference.spp,
+            reference.render.seconds,
+            match check::default_cache_dir() {
+                Some(dir) if reference.cached => format!(" (from the cache in {})", dir.display()),
+                Some(dir) => format!(" (now cached in {})", dir.display()),
+                None => String::new(),
+            },
+            irr.normals,
+            pct(irr.rel_rms),
+            pct(irr.max_rel),
+            irr.seconds * 1e3,
+        ),
+    ];
     let scale =
         check::error_scale(&check::relative_errors(&r.lights.image, &reference.render.image, &reference.render.hit).0);
-    eprintln!("  picture (reference | lights | error, scale 0-{}): {}", percent_label(scale), written.join(", "));
-    for note in &r.notes {
-        eprintln!("note: {note}");
-    }
+    lines.push(format!(
+        "  picture (reference | lights | error, scale 0-{}): {}",
+        percent_label(scale),
+        written.join(", ")
+    ));
+    lines.extend(r.notes.iter().map(|note| format!("note: {note}")));
+    lines
 }

@@ -16,8 +16,10 @@ use std::time::Instant;
 
 #[derive(clap::Args, Debug)]
 pub struct ConvertArgs {
-    /// The probe: OpenEXR, Radiance .hdr or PFM.
-    pub probe: PathBuf,
+    /// The probe: OpenEXR, Radiance .hdr or PFM. Several files or directories convert
+    /// each probe with the same options, in parallel, into --out-dir.
+    #[arg(required = true, num_args = 1..)]
+    pub probes: Vec<PathBuf>,
     /// Number of lights (any count >= 1; powers of two give Debevec's full tree).
     #[arg(short = 'n', long = "lights", default_value_t = 64, allow_negative_numbers = true,
           value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
@@ -78,39 +80,114 @@ pub struct ConvertArgs {
 }
 
 pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
-    let outputs = output_paths(&args)?;
+    let probes = probe_files(&args.probes)?;
+    if probes.len() > 1 {
+        return run_batch(&args, &probes);
+    }
+    let lines = convert_one(&args, &probes[0], true)?;
+    for line in lines {
+        eprintln!("{line}");
+    }
+    Ok(())
+}
+
+/// The probe files: each file given, and the probe files (.exr, .hdr, .pfm) of each
+/// directory given, in name order.
+fn probe_files(given: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for p in given {
+        if !p.is_dir() {
+            files.push(p.clone());
+            continue;
+        }
+        let mut found: Vec<PathBuf> = std::fs::read_dir(p)
+            .with_context(|| format!("cannot read directory {}", p.display()))?
+            .flatten()
+            .map(|e| e.path())
+            .filter(|f| {
+                f.is_file()
+                    && f.extension()
+                        .is_some_and(|e| ["exr", "hdr", "pfm"].contains(&e.to_string_lossy().to_lowercase().as_str()))
+            })
+            .collect();
+        if found.is_empty() {
+            bail!("{} holds no .exr, .hdr or .pfm file", p.display());
+        }
+        found.sort();
+        files.extend(found);
+    }
+    Ok(files)
+}
+
+/// Many probes with the same options, in parallel across files: each file's lines
+/// as it ends (in the order given), one failing file does not stop the others, and
+/// the exit status says whether any failed.
+fn run_batch(args: &ConvertArgs, probes: &[PathBuf]) -> anyhow::Result<()> {
+    use rayon::prelude::*;
+    let named = args.pbrt.is_some() || args.json.is_some() || args.overlay.overlay.is_some();
+    if named || args.formats.iter().any(|f| f.path.is_some()) {
+        bail!("with several probes, outputs are named after each probe: use --out-dir, not a file name");
+    }
+    let t0 = Instant::now();
+    let results: Vec<anyhow::Result<Vec<String>>> = probes.par_iter().map(|p| convert_one(args, p, false)).collect();
+    let mut failed = 0;
+    for r in &results {
+        match r {
+            Ok(lines) => lines.iter().for_each(|l| eprintln!("{l}")),
+            Err(e) => {
+                failed += 1;
+                eprintln!("{}", super::one_line(e));
+            }
+        }
+    }
+    eprintln!(
+        "{} probes: {} converted, {failed} failed, {:.1} ms",
+        probes.len(),
+        probes.len() - failed,
+        t0.elapsed().as_secs_f64() * 1e3
+    );
+    if failed > 0 {
+        bail!("{failed} of {} probes failed (see above)", probes.len());
+    }
+    Ok(())
+}
+
+/// Convert one probe: decode, convert, check, write every output all or none;
+/// returns the lines to print (the summary, notes, the check's report).
+fn convert_one(args: &ConvertArgs, path: &Path, show_progress: bool) -> anyhow::Result<Vec<String>> {
+    let outputs = output_paths(args, path)?;
     // A bad --check-scene must fail before anything is written.
     let check = super::check::plan(&args.check)?;
-    let options = options(&args);
+    let options = options(args);
     let t0 = Instant::now();
     let Loaded { probe, decoded, notes } =
-        load_with(&args.probe, args.layout, args.sanitize, &args.read.options()).map_err(|e| at(&args.probe, e))?;
+        load_with(path, args.layout, args.sanitize, &args.read.options()).map_err(|e| at(path, e))?;
     let t_decode = t0.elapsed();
     let t1 = Instant::now();
-    let outcome = options.run(&probe).map_err(|e| at(&args.probe, e))?;
+    let outcome = options.run(&probe).map_err(|e| at(path, e))?;
     let t_cut = t1.elapsed();
     let notes = notes.into_iter().chain(outcome.notes.iter().cloned()).collect();
-    let doc = Document::new(source_info(&args, &probe, &decoded), &outcome, &options, style(&args), notes);
+    let doc = Document::new(source_info(path, &probe, &decoded), &outcome, &options, style(args), notes);
     let conversion = &outcome.conversion;
     // The check renders before anything is written, so that its pictures join the
     // same all-or-none set as the lights.
-    let checked = super::check::run(check, &probe, &conversion.lights, options.lit_domain());
-    let name = output_stem(&args, &options);
+    let checked = super::check::run(check, &probe, &conversion.lights, options.lit_domain(), show_progress);
+    let name = output_stem(args, path, &options);
     let extras = || -> anyhow::Result<Vec<(output::Staged, String)>> {
         let mut staged: Vec<_> =
             super::overlay::stage_if_asked(&args.overlay, &probe, &outcome.grid, conversion)?.into_iter().collect();
         if let Some(c) = &checked {
-            staged.extend(super::check::stage_pictures(&c.report, &check_dir(&args), &format!("{name}-check"))?);
+            staged.extend(super::check::stage_pictures(&c.report, &check_dir(args), &format!("{name}-check"))?);
         }
         Ok(staged)
     };
-    let mut lights_written = write_outputs(&args, &outputs, &doc, checked.is_some(), extras)?;
+    let mut lights_written = write_outputs(args, &outputs, &doc, checked.is_some(), extras)?;
     // The check's pictures are staged last; their names go with the check's report.
     let pictures = lights_written.split_off(lights_written.len() - if checked.is_some() { CHECK_PICTURES } else { 0 });
 
-    eprintln!(
+    let mut lines = vec![format!(
         "{}: {} light{} (asked {}), energy lights/probe {:.9}{}, {:.1} ms (decode {:.1} ms, cut {:.1} ms) -> {}",
-        args.probe.display(),
+        path.display(),
         conversion.lights.len(),
         plural(conversion.lights.len()),
         args.n,
@@ -120,14 +197,12 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
         t_decode.as_secs_f64() * 1e3,
         t_cut.as_secs_f64() * 1e3,
         lights_written.join(", ")
-    );
-    for note in &doc.notes {
-        eprintln!("note: {note}");
-    }
+    )];
+    lines.extend(doc.notes.iter().map(|note| format!("note: {note}")));
     if let Some(c) = checked {
-        c.print(&pictures);
+        lines.extend(c.lines(&pictures));
     }
-    Ok(())
+    Ok(lines)
 }
 
 /// `, intensities/probe R` when the intensities written are not the regions' energy (`--intensity moment`).
@@ -189,9 +264,9 @@ fn style(args: &ConvertArgs) -> Style {
     }
 }
 
-fn source_info(args: &ConvertArgs, probe: &Probe, decoded: &Decoded) -> SourceInfo {
+fn source_info(path: &Path, probe: &Probe, decoded: &Decoded) -> SourceInfo {
     SourceInfo {
-        path: args.probe.display().to_string(),
+        path: path.display().to_string(),
         format: decoded.format.to_string(),
         layout: probe.layout,
         width: probe.width,
@@ -234,8 +309,8 @@ fn parse_format(s: &str) -> Result<FormatRequest, String> {
 
 /// Every format to write and where: the default formats (`--pbrt`, `--json` name
 /// their files), then each `--format`; refused when two would write one file.
-fn output_paths(args: &ConvertArgs) -> anyhow::Result<Vec<(&'static dyn Emitter, PathBuf)>> {
-    let stem = output_stem(args, &options(args));
+fn output_paths(args: &ConvertArgs, probe: &Path) -> anyhow::Result<Vec<(&'static dyn Emitter, PathBuf)>> {
+    let stem = output_stem(args, probe, &options(args));
     let default_path = |f: &dyn Emitter| args.out_dir.join(format!("{stem}.{}", f.extension()));
     let named = |f: &dyn Emitter| match f.name() {
         "pbrt" => args.pbrt.clone(),
@@ -314,8 +389,8 @@ fn write_outputs(
 
 /// `<probe stem>-<n>[-options]`: the name of every output not named explicitly;
 /// options that change the lights add a suffix, so runs do not overwrite each other.
-fn output_stem(args: &ConvertArgs, options: &Options) -> String {
-    let probe = args.probe.file_stem().map_or_else(|| "probe".into(), |s| s.to_string_lossy().into_owned());
+fn output_stem(args: &ConvertArgs, probe: &Path, options: &Options) -> String {
+    let probe = probe.file_stem().map_or_else(|| "probe".into(), |s| s.to_string_lossy().into_owned());
     format!("{probe}-{}{}", args.n, options.name_suffix())
 }
 

@@ -29,6 +29,15 @@ enum Command {
     Report(report::ReportArgs),
 }
 
+/// An error and its causes in one line, as every failure is reported.
+pub fn one_line(e: &anyhow::Error) -> String {
+    let mut line = format!("probecut: error: {e}");
+    for cause in e.chain().skip(1) {
+        line.push_str(&format!(": {cause}"));
+    }
+    line.replace('\n', " ")
+}
+
 /// The library's [`probecut::convert::load_with`], its errors naming the file.
 pub fn load(
     path: &std::path::Path,
