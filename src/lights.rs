@@ -8,16 +8,17 @@
 //! - `|m|` measures concentration: with `--intensity moment` a channel's intensity is
 //!   `|R_c|`, `R_c = sum L_pc dw_p w_p`, exact for a normal that sees the whole region.
 
+use crate::color;
 use crate::partition::{CellBox, EnergyGrid, Partition};
 use crate::probe::{LUMINANCE_WEIGHTS, PixelGeometry, Probe, luminance};
 use glam::DVec3;
 use rayon::prelude::*;
 
 /// How a light's intensity is derived from its region.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Intensity {
-    /// `sum L dw`: the region's whole energy (Debevec).
+    /// `sum L dw` over the region: the region's whole energy (Debevec).
     #[default]
     Sum,
     /// `|sum L dw w|` per channel: preserves the first moment.
@@ -79,7 +80,7 @@ impl RegionSums {
 
     /// Add another part of the same region.
     pub fn merge(&mut self, other: &RegionSums) {
-        self.power = add_rgb(self.power, other.power);
+        self.power = color::add(self.power, other.power);
         for (m, o) in self.moment.iter_mut().zip(&other.moment) {
             *m += *o;
         }
@@ -179,7 +180,7 @@ const MAX_REGIONS_BY_ROWS: usize = 1 << 16;
 /// [`fold_row`]. The same operations in the same order as summing region by
 /// region ([`latlong_region_sums`]), so the same bits, but the pixels stream through
 /// the cache in memory order instead of one short segment per region per row
-/// (16 -> 11.5 ms on one thread for the 3000x1500 studio probe at 256 lights).
+/// (docs/performance.md has the gain).
 fn latlong_sums_by_rows(probe: &Probe, geometry: &PixelGeometry, regions: &[CellBox]) -> Vec<RegionSums> {
     let (w, h) = (probe.width, probe.height);
     let columns = geometry.latlong_columns();
@@ -338,9 +339,15 @@ impl Conversion {
         if p > 0.0 { luminance(self.lights_power) / p } else { 0.0 }
     }
 
+    /// The intensities written (`sum of rgb`): the regions' power for `Intensity::Sum`,
+    /// less for `Intensity::Moment`.
+    pub fn intensities(&self) -> [f64; 3] {
+        color::sum(self.lights.iter().map(|l| l.rgb))
+    }
+
     /// Recompute `lights_power` and `energy_fraction` after lights were removed or merged.
     pub fn refresh_totals(&mut self) {
-        self.lights_power = self.lights.iter().fold([0.0; 3], |a, l| add_rgb(a, l.power));
+        self.lights_power = self.lights.iter().fold([0.0; 3], |a, l| color::add(a, l.power));
         let total = luminance(self.probe_power);
         for l in &mut self.lights {
             l.energy_fraction = if total > 0.0 { l.energy / total } else { 0.0 };
@@ -358,24 +365,24 @@ pub fn convert(grid: &EnergyGrid, n: usize, intensity: Intensity) -> Conversion 
 pub fn convert_with(grid: &EnergyGrid, n: usize, intensity: Intensity, method: crate::partition::Method) -> Conversion {
     let partition = crate::partition::partition(grid, n, method);
     let sums = region_sums(grid, &partition.regions);
-    let lights_power = sums.iter().fold([0.0; 3], |acc, s| add_rgb(acc, s.power));
-    let probe_power = add_rgb(grid.domain_power(), grid.outside_power());
+    let lights_power = sums.iter().fold([0.0; 3], |acc, s| color::add(acc, s.power));
+    let probe_power = color::add(grid.domain_power(), grid.outside_power());
     let lights = lights_from_sums(grid, &partition.regions, &sums, intensity, luminance(probe_power));
     let mut left_out = Vec::new();
-    if let crate::partition::Domain::Hemisphere(n) = grid.domain {
+    // Nothing to book when no light lies below the horizon.
+    if let crate::partition::Domain::Hemisphere(n) = grid.domain
+        && grid.outside_power() != [0.0; 3]
+    {
         left_out.push(LeftOut {
-            reason: format!("below the horizon of ({:.4}, {:.4}, {:.4}): not partitioned", n.x, n.y, n.z),
+            reason: format!(
+                "below the horizon of ({:.4}, {:.4}, {:.4}) in the probe frame: not partitioned",
+                n.x, n.y, n.z
+            ),
             lights: 0,
             power: grid.outside_power(),
         });
     }
     Conversion { partition, lights, probe_power, lights_power, left_out }
-}
-
-/// Channel-wise sum of two RGB triples.
-#[inline]
-pub fn add_rgb(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
 #[cfg(test)]

@@ -3,10 +3,10 @@
 //! without writing the light files, so its numbers match a JSON made by
 //! `convert` with the same `-n`.
 
-use super::LayoutArg;
-use super::load::{Loaded, lit_grid, load};
+use super::{lit_grid, load};
 use anyhow::{Context, bail};
 use clap::ValueEnum;
+use probecut::convert::Loaded;
 use probecut::lights::{self, Conversion, Intensity};
 use probecut::overlay::{self, OverlayOptions, View};
 use probecut::partition::{Domain, EnergyGrid};
@@ -60,10 +60,12 @@ pub struct OverlayCommand {
     #[arg(short = 'n', long = "lights", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub n: u32,
     #[arg(long, value_enum, default_value_t)]
-    pub layout: LayoutArg,
+    pub layout: probecut::probe::read::LayoutChoice,
     /// The PNG to write.
     #[arg(short = 'o', long = "output", value_name = "PNG")]
     pub output: PathBuf,
+    #[command(flatten)]
+    pub read: super::ReadArgs,
     #[command(flatten)]
     pub style: StyleArgs,
 }
@@ -88,13 +90,13 @@ pub fn stage_if_asked(
     probe: &Probe,
     grid: &EnergyGrid,
     conversion: &Conversion,
-) -> anyhow::Result<Option<(probecut::emit::Staged, String)>> {
+) -> anyhow::Result<Option<(probecut::output::Staged, String)>> {
     let Some(path) = &args.overlay else { return Ok(None) };
     if path.as_os_str() == "-" {
         bail!("the overlay is a PNG file: give it a path, not `-`");
     }
     let drawn = overlay::render_overlay(probe, grid, conversion, &args.style.options());
-    let staged = overlay::stage_png(path, &drawn.image).with_context(|| format!("cannot write {}", path.display()))?;
+    let staged = drawn.image.stage_png(path).with_context(|| format!("cannot write {}", path.display()))?;
     Ok(Some((staged, path.display().to_string())))
 }
 
@@ -116,7 +118,7 @@ pub fn run(args: OverlayCommand) -> anyhow::Result<()> {
     let t0 = Instant::now();
     // `convert` refuses bad pixel values unless given --sanitize; a picture is
     // still useful, so sanitize and say so.
-    let Loaded { probe, notes, .. } = load(&args.probe, args.layout, true)?;
+    let Loaded { probe, notes, .. } = load(&args.probe, args.layout, true, args.read)?;
     for note in &notes {
         eprintln!("note: {note}");
     }
@@ -129,8 +131,8 @@ pub fn run(args: OverlayCommand) -> anyhow::Result<()> {
         "{}: {} lights, {}x{} overlay at {:+.2} stops, {:.1} ms (overlay {:.1} ms) -> {}",
         args.probe.display(),
         conversion.lights.len(),
-        drawn.image.width(),
-        drawn.image.height(),
+        drawn.image.width,
+        drawn.image.height,
         drawn.exposure.stops,
         t0.elapsed().as_secs_f64() * 1e3,
         t1.elapsed().as_secs_f64() * 1e3,

@@ -7,6 +7,7 @@
 
 use super::{Document, Emitter, format_number};
 use crate::frame::Frame;
+use crate::output::Format;
 use crate::probe::luminance;
 use std::io::{self, Write};
 
@@ -18,19 +19,37 @@ pub enum PbrtVersion {
     V4,
 }
 
-/// The pbrt emitter: a version and an optional transform copied into the block.
-#[derive(Clone, Debug, Default)]
-pub struct Pbrt {
-    pub version: PbrtVersion,
-    /// pbrt transform statements (e.g. `Rotate -90 1 0 0`), as the user has them on
-    /// their `LightSource "infinite"`.
-    pub transform: Option<String>,
-}
+/// The pbrt emitter: `doc.pbrt_version`'s syntax, with the document's transform
+/// (if any) copied into the block.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Pbrt;
 
 impl Emitter for Pbrt {
+    fn frame(&self, _: &Document) -> Frame {
+        Frame::Pbrt
+    }
+
+    fn units(&self) -> &'static str {
+        "\"rgb L\" = irradiance at normal incidence (the region's sum L dw), in the probe's units"
+    }
+
+    fn by_default(&self) -> bool {
+        true
+    }
+}
+
+impl Format<Document<'_>> for Pbrt {
+    fn name(&self) -> &'static str {
+        "pbrt"
+    }
+
+    fn extension(&self) -> &'static str {
+        "pbrt"
+    }
+
     fn write(&self, doc: &Document, out: &mut dyn Write) -> io::Result<()> {
         let c = doc.conversion;
-        let (v, point) = match self.version {
+        let (v, point) = match doc.pbrt_version {
             PbrtVersion::V3 => ("pbrt-v3", "point"),
             PbrtVersion::V4 => ("pbrt-v4", "point3"),
         };
@@ -54,36 +73,61 @@ impl Emitter for Pbrt {
         )?;
         writeln!(out, "# settings: {}", doc.settings.as_flags())?;
         // pbrt reads pbrt's axes whatever --frame says (that option is for the JSON).
-        writeln!(out, "# frame: {}", Frame::Pbrt.description())?;
+        writeln!(out, "# frame: {}", self.frame(doc).description())?;
+        let rgb = |v: [f64; 3]| v.map(format_number).join(" ");
+        let moment = doc.intensity != crate::lights::Intensity::Sum;
+        let regions = if moment { "lights' regions" } else { "lights" };
         writeln!(
             out,
-            "# energy (sum L dw, RGB): probe [{} {} {}], lights [{} {} {}]; luminance ratio {:.9}",
-            format_number(c.probe_power[0]),
-            format_number(c.probe_power[1]),
-            format_number(c.probe_power[2]),
-            format_number(c.lights_power[0]),
-            format_number(c.lights_power[1]),
-            format_number(c.lights_power[2]),
+            "# energy (sum L dw, RGB): probe [{}], {regions} [{}]; luminance ratio {:.9}",
+            rgb(c.probe_power),
+            rgb(c.lights_power),
             ratio(luminance(c.lights_power), luminance(c.probe_power)),
         )?;
+        if moment {
+            writeln!(
+                out,
+                "# intensities written (--intensity {}): sum of L [{}]; luminance ratio to the probe {:.9}",
+                doc.intensity.name(),
+                rgb(c.intensities()),
+                ratio(luminance(c.intensities()), luminance(c.probe_power)),
+            )?;
+        }
         for note in &doc.notes {
             writeln!(out, "# note: {}", note.replace('\n', " "))?;
         }
-        match self.version {
+        match doc.pbrt_version {
             PbrtVersion::V4 => writeln!(
                 out,
                 "# Include this file inside the world block (after WorldBegin): pbrt-v4 rejects lights before it."
             )?,
-            PbrtVersion::V3 => writeln!(out, "# Include this file between WorldBegin and WorldEnd.")?,
-        }
-        writeln!(out, "AttributeBegin")?;
-        if let Some(t) = &self.transform {
-            for line in t.lines() {
-                writeln!(out, "  {}", line.trim())?;
+            PbrtVersion::V3 => {
+                writeln!(out, "# Include this file between WorldBegin and WorldEnd.")?;
+                if c.lights.len() > 1 {
+                    // pbrt-v3's DirectLightingIntegrator with strategy "all" asks the sampler
+                    // for 2D sample arrays per light; some samplers cannot supply that many.
+                    writeln!(
+                        out,
+                        "# Many lights: use Integrator \"path\", or \"directlighting\" \"string strategy\" \"one\"; \"directlighting\" with its default strategy \"all\" requests sample arrays for every light, which some samplers cannot supply beyond about 50 lights."
+                    )?;
+                }
             }
         }
-        for l in &c.lights {
-            let d = Frame::Pbrt.from_probe(l.direction);
+        writeln!(out, "AttributeBegin")?;
+        if let Some(t) = &doc.settings.pbrt_transform {
+            // One statement per line: a pbrt-v3 reader has been seen to take only the
+            // first statement of a line.
+            for statement in statements(t) {
+                writeln!(out, "  {statement}")?;
+            }
+        }
+        for (i, l) in c.lights.iter().enumerate() {
+            if let Some(v) = l.rgb.iter().find(|v| !(**v as f32).is_finite()) {
+                return Err(io::Error::other(format!(
+                    "light {i}'s intensity {v:e} does not fit pbrt's 32-bit floats (largest 3.4e38): scale the probe down"
+                )));
+            }
+            let d = self.frame(doc).from_probe(l.direction);
             writeln!(
                 out,
                 "  LightSource \"distant\" \"{point} from\" [{} {} {}] \"{point} to\" [0 0 0] \"rgb L\" [{} {} {}]",
@@ -99,6 +143,47 @@ impl Emitter for Pbrt {
     }
 }
 
+/// pbrt statements in `text`, one string each: a statement starts at every bare
+/// word (`Rotate`, `Translate`, ...; parameter names are quoted), and runs to the next.
+pub fn statements(text: &str) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    let mut quoted = false;
+    let mut token_start = true;
+    for ch in text.chars() {
+        let starts_word = !quoted && token_start && ch.is_ascii_alphabetic();
+        if starts_word || out.is_empty() && !ch.is_whitespace() {
+            out.push(String::new());
+        }
+        if let Some(current) = out.last_mut() {
+            current.push(if ch.is_whitespace() { ' ' } else { ch });
+        }
+        if ch == '"' {
+            quoted = !quoted;
+        }
+        token_start = ch.is_whitespace() || ch == ']' || ch == '[';
+    }
+    out.into_iter().map(|s| s.split_whitespace().collect::<Vec<_>>().join(" ")).filter(|s| !s.is_empty()).collect()
+}
+
 fn ratio(a: f64, b: f64) -> f64 {
     if b > 0.0 { a / b } else { 0.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::statements;
+
+    #[test]
+    fn transforms_are_split_one_statement_per_line() {
+        assert_eq!(statements("Rotate -90 1 0 0 Scale -1 1 1"), ["Rotate -90 1 0 0", "Scale -1 1 1"]);
+        assert_eq!(statements("Rotate -90 1 0 0\n  Translate 0 1e-3 2"), ["Rotate -90 1 0 0", "Translate 0 1e-3 2"]);
+        assert_eq!(
+            statements(
+                "Transform [1 0 0 0  0 1 0 0  0 0 1 0  0 0 0 1] ConcatTransform [2 0 0 0 0 2 0 0 0 0 2 0 0 0 0 1]"
+            ),
+            ["Transform [1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1]", "ConcatTransform [2 0 0 0 0 2 0 0 0 0 2 0 0 0 0 1]"]
+        );
+        assert_eq!(statements("CoordSysTransform \"camera\""), ["CoordSysTransform \"camera\""]);
+        assert!(statements("   ").is_empty());
+    }
 }

@@ -5,10 +5,11 @@
 use super::Progress;
 use super::environment::EnvironmentLight;
 use super::estimate::{LightsEstimator, ProbeEstimator, Render, render};
-use super::image::{Image, Picture, heat_map};
+use super::image::heat_map;
 use super::scene::Scene;
 use crate::lights::Light;
 use crate::partition::Domain;
+use crate::picture::{HdrImage, Picture};
 use crate::probe::{PixelGeometry, Probe, luminance};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -36,7 +37,7 @@ pub struct ImageError {
 
 /// Per-pixel relative error `|test - ref| / max(|ref|, floor)` of the hit pixels
 /// (`None` elsewhere), and its floor. One definition for the summary and the map.
-pub fn relative_errors(test: &Image, reference: &Image, hit: &[bool]) -> (Vec<Option<f64>>, f64) {
+pub fn relative_errors(test: &HdrImage, reference: &HdrImage, hit: &[bool]) -> (Vec<Option<f64>>, f64) {
     let norm = |p: [f32; 3]| (p.iter().map(|&c| (c as f64) * (c as f64)).sum::<f64>()).sqrt();
     let diff = |a: [f32; 3], b: [f32; 3]| norm([a[0] - b[0], a[1] - b[1], a[2] - b[2]]);
     let (mut sum2, mut n) = (0.0, 0usize);
@@ -55,7 +56,7 @@ pub fn relative_errors(test: &Image, reference: &Image, hit: &[bool]) -> (Vec<Op
 }
 
 /// Compare `test` with `reference` (whose per-pixel standard error is `noise`).
-pub fn image_error(test: &Image, reference: &Image, noise: &Image, hit: &[bool]) -> ImageError {
+pub fn image_error(test: &HdrImage, reference: &HdrImage, noise: &HdrImage, hit: &[bool]) -> ImageError {
     let norm2 = |p: [f32; 3]| p.iter().map(|&c| (c as f64) * (c as f64)).sum::<f64>();
     let (mut err2, mut noise2, mut ref2, mut pixels) = (0.0, 0.0, 0.0, 0);
     for (i, _) in hit.iter().enumerate().filter(|(_, h)| **h) {
@@ -335,6 +336,39 @@ fn cache_path(dir: &Path, key: u64) -> PathBuf {
     dir.join(format!("reference-{key:016x}.bin"))
 }
 
+/// Whether `name` is what [`cache_path`] names.
+fn is_cache_file(name: &str) -> bool {
+    name.strip_prefix("reference-")
+        .and_then(|r| r.strip_suffix(".bin"))
+        .is_some_and(|hex| hex.len() == 16 && hex.bytes().all(|b| b.is_ascii_hexdigit()))
+}
+
+/// The reference cache's size limit: the oldest references go beyond it.
+pub const CACHE_MAX_BYTES: u64 = 256 << 20;
+
+/// Remove the least recently written references of `dir` until the rest fit in
+/// `max_bytes` (the newest is always kept). Only files of the cache's own naming
+/// are touched; failures leave files in place (a full cache costs disk, not results).
+pub fn prune_cache(dir: &Path, max_bytes: u64) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    let mut files: Vec<(std::time::SystemTime, u64, PathBuf)> = entries
+        .flatten()
+        .filter(|e| is_cache_file(&e.file_name().to_string_lossy()))
+        .filter_map(|e| {
+            let m = e.metadata().ok()?;
+            Some((m.modified().ok()?, m.len(), e.path()))
+        })
+        .collect();
+    files.sort_by_key(|f| std::cmp::Reverse(f.0)); // newest first
+    let mut total = 0u64;
+    for (i, (_, len, path)) in files.iter().enumerate() {
+        total = total.saturating_add(*len);
+        if i > 0 && total > max_bytes {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+}
+
 /// Read a cached reference; anything unexpected is a miss.
 fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> Option<Render> {
     let bytes = std::fs::read(path).ok()?;
@@ -352,18 +386,18 @@ fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> Option<Rend
     let floats: Vec<f32> =
         bytes[header..header + w * h * 24].chunks_exact(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
     let to_image =
-        |f: &[f32]| Image { width: w, height: h, data: f.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect() };
+        |f: &[f32]| HdrImage { width: w, height: h, data: f.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect() };
     let image = to_image(&floats[..w * h * 3]);
     let noise = to_image(&floats[w * h * 3..]);
     let hit = bytes[header + w * h * 24..].iter().map(|&b| b != 0).collect();
     Some(Render { image, noise, hit, shadow_rays, seconds })
 }
 
-fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> anyhow::Result<()> {
+fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> std::io::Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    crate::emit::write_atomic(path, |out| {
+    crate::output::write_atomic(path, |out| {
         out.write_all(CACHE_MAGIC)?;
         out.write_all(&key.to_le_bytes())?;
         out.write_all(&(r.image.width as u32).to_le_bytes())?;
@@ -375,8 +409,7 @@ fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> anyhow::Resul
             out.write_all(bytemuck::cast_slice(p))?;
         }
         out.write_all(&r.hit.iter().map(|&h| h as u8).collect::<Vec<_>>())
-    })?;
-    Ok(())
+    })
 }
 
 /// The reference for `scene` under `probe`: from `cache_dir` if there, else rendered
@@ -403,6 +436,9 @@ pub fn reference(
         && let Err(e) = store_reference(&cache_path(dir, key), key, &r, spp)
     {
         notes.push(format!("could not cache the reference in {}: {e:#}", dir.display()));
+    }
+    if let Some(dir) = cache_dir {
+        prune_cache(dir, CACHE_MAX_BYTES);
     }
     Reference { render: r, spp, cached: false }
 }
@@ -488,6 +524,28 @@ pub fn composite(report: &CheckReport, exposure: Option<f64>) -> Picture {
     pic.blit(&report.lights.image.to_picture(exposure).upscale(zoom), w + gap, 0);
     pic.blit(&map, 2 * (w + gap), 0);
     pic
+}
+
+#[cfg(test)]
+mod cache_tests {
+    use super::*;
+
+    #[test]
+    fn the_cache_keeps_the_newest_references_within_its_limit() {
+        let dir = tempfile::tempdir().unwrap();
+        let now = std::time::SystemTime::now();
+        for k in 0..5u64 {
+            let p = cache_path(dir.path(), k);
+            std::fs::write(&p, vec![0u8; 1000]).unwrap();
+            let f = std::fs::File::options().write(true).open(&p).unwrap();
+            f.set_modified(now - std::time::Duration::from_secs(100 - k)).unwrap();
+        }
+        std::fs::write(dir.path().join("notes.txt"), vec![0u8; 5000]).unwrap();
+        prune_cache(dir.path(), 2500);
+        let kept: Vec<bool> = (0..5).map(|k| cache_path(dir.path(), k).exists()).collect();
+        assert_eq!(kept, [false, false, false, true, true], "the two newest fit in 2500 bytes");
+        assert!(dir.path().join("notes.txt").exists(), "other files are not the cache's");
+    }
 }
 
 #[cfg(test)]
