@@ -104,18 +104,7 @@ pub struct IrradianceError {
     pub seconds: f64,
 }
 
-/// `n` directions spread evenly over the sphere (the Fibonacci lattice, Gonzalez 2010).
-pub fn fibonacci_sphere(n: usize) -> Vec<DVec3> {
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    (0..n)
-        .map(|i| {
-            let y = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-            let r = (1.0 - y * y).sqrt();
-            let (s, c) = (golden * i as f64).sin_cos();
-            DVec3::new(r * c, y, r * s)
-        })
-        .collect()
-}
+pub use crate::frame::fibonacci_sphere;
 
 pub fn irradiance_error(probe: &Probe, lights: &[Light], normals: usize) -> IrradianceError {
     irradiance_error_in(probe, lights, normals, Domain::Sphere)

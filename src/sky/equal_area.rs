@@ -276,7 +276,7 @@ mod tests {
         let n = 8;
         let count = 2_000_000;
         let mut hits = vec![0usize; n * n];
-        for d in crate::render::check::fibonacci_sphere(count) {
+        for d in crate::frame::fibonacci_sphere(count) {
             let (i, j) = cell_of(d, n);
             hits[j * n + i] += 1;
         }

@@ -119,7 +119,7 @@ impl Irradiance {
     pub fn minimum(&self) -> f64 {
         let lowest = |n: DVec3| self.evaluate(n).into_iter().fold(f64::INFINITY, f64::min);
         let mut samples: Vec<(f64, DVec3)> =
-            crate::render::check::fibonacci_sphere(4096).into_iter().map(|n| (lowest(n), n)).collect();
+            crate::frame::fibonacci_sphere(4096).into_iter().map(|n| (lowest(n), n)).collect();
         samples.sort_by(|a, b| a.0.total_cmp(&b.0));
         samples.iter().take(16).map(|&(e, n)| refine_minimum(&lowest, n, e)).fold(f64::INFINITY, f64::min)
     }
@@ -224,7 +224,7 @@ mod tests {
     fn constant_sky_gives_pi() {
         let sh = Irradiance::of(&latlong(128, 64, |_| 1.0));
         assert_eq!(sh.lambda, 0.0);
-        for n in crate::render::check::fibonacci_sphere(50) {
+        for n in crate::frame::fibonacci_sphere(50) {
             let e = sh.evaluate(n)[0];
             assert!((e - PI).abs() < 1e-3, "{e}");
         }
@@ -235,7 +235,7 @@ mod tests {
     #[test]
     fn linear_sky_is_exact() {
         let sh = Irradiance::of(&latlong(256, 128, |d| 1.0 + d.y as f32));
-        for n in crate::render::check::fibonacci_sphere(50) {
+        for n in crate::frame::fibonacci_sphere(50) {
             let e = sh.evaluate(n)[0];
             let want = PI + 2.0 * PI / 3.0 * n.y;
             assert!((e - want).abs() < 1e-4 * want, "{n:?}: {e} against {want}");
@@ -254,7 +254,7 @@ mod tests {
         assert!(sh.lambda > 0.0);
         assert!(sh.minimum() >= 0.0);
         assert_eq!(sh.coefficients[0], plain.coefficients[0]);
-        for n in crate::render::check::fibonacci_sphere(100_000) {
+        for n in crate::frame::fibonacci_sphere(100_000) {
             assert!(sh.evaluate(n).iter().all(|&e| e >= 0.0), "{n:?}");
         }
     }

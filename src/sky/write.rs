@@ -4,10 +4,10 @@
 //!
 //! 32-bit float channels (a sun of 1e6 overflows half floats), ZIP compression in
 //! scan lines (what every reader here decodes, tinyexr included), written through
-//! [`crate::emit::stage`]: a temporary file beside the target, renamed into place on
+//! [`crate::output::stage`]: a temporary file beside the target, renamed into place on
 //! [`Staged::commit`], so a failure leaves nothing half written.
 
-use crate::emit::{Staged, stage};
+use crate::output::{Staged, stage};
 use exr::prelude::*;
 use std::io::{self, Cursor};
 use std::path::Path;
