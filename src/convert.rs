@@ -13,12 +13,13 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use crate::color::luminance;
+use crate::color::{self, luminance};
 use crate::cull;
-use crate::lights::{self, Conversion, Intensity};
-use crate::partition::{Domain, EnergyGrid, Method};
+use crate::lights::{self, Conversion, Intensity, LeftOut, Light};
+use crate::partition::{CellBox, Domain, EnergyGrid, Method};
 use crate::probe::read::{Decoded, LayoutChoice, ReadError, ReadOptions, read_probe_with};
 use crate::probe::{Layout, NEGLIGIBLE_NEGATIVE_SHARE, Probe};
+use crate::sky::sources::{self, Extraction, Restore, Source};
 use glam::DVec3;
 use std::path::Path;
 
@@ -37,6 +38,57 @@ pub struct Options {
     pub min_energy: Option<f64>,
     /// ...folding their energy into the nearest kept light instead of leaving it out.
     pub fold: bool,
+    /// Cut the compact sources (the sun, lamps) out first, each as one light, and
+    /// give the rest of the sky as [`SourcesOptions::residual`] says.
+    pub sources: Option<SourcesOptions>,
+}
+
+/// How compact sources are found and what becomes of the sky they leave.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SourcesOptions {
+    pub find: sources::Options,
+    pub residual: Residual,
+    /// Give a clipped sun (detected by [`sources::extract`]) this power.
+    pub restore: Option<Restore>,
+}
+
+/// What the residual sky (the probe less its sources) becomes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Residual {
+    /// An environment map (pbrt `infinite`, Mitsuba `envmap`): the lights are the sources only.
+    #[default]
+    Map,
+    /// Median-cut lights: `lights` in all, the sources first and the residual's cut for the rest.
+    Lights,
+}
+
+impl Residual {
+    pub fn name(self) -> &'static str {
+        match self {
+            Residual::Map => "map",
+            Residual::Lights => "lights",
+        }
+    }
+}
+
+/// A probe split into sources and residual sky: the first step of a conversion
+/// with sources; [`Options::run_split`] is the second and borrows the residual.
+pub struct Split {
+    pub extraction: Extraction,
+    /// What the extraction found and did (sources, clipped sun, restoration), one line each.
+    pub notes: Vec<String>,
+}
+
+impl SourcesOptions {
+    /// Find `probe`'s compact sources, restore a clipped sun if asked.
+    pub fn split(&self, probe: &Probe) -> Result<Split, ConvertError> {
+        let mut extraction = sources::extract(probe, &self.find);
+        let mut notes = extraction.summary();
+        if let Some(how) = self.restore {
+            notes.push(sources::restore_clipped_sun(&mut extraction, how).map_err(ConvertError::Restore)?);
+        }
+        Ok(Split { extraction, notes })
+    }
 }
 
 impl Default for Options {
@@ -49,6 +101,7 @@ impl Default for Options {
             cull_below: None,
             min_energy: None,
             fold: false,
+            sources: None,
         }
     }
 }
@@ -69,6 +122,9 @@ pub enum ConvertError {
     /// Culling left no light at all: writing an empty light set would lose the probe silently.
     #[error("no light is left: {0}")]
     NothingLeft(String),
+    /// A clipped sun's power could not be restored (none was found, or the power is not positive).
+    #[error("cannot restore the sun: {0}")]
+    Restore(String),
 }
 
 /// A decoded probe and the remarks that belong in the outputs.
@@ -160,10 +216,76 @@ pub struct Outcome<'a> {
 
 impl Options {
     /// Partition `probe`, make its lights, leave out what the options say, and keep the books.
+    /// With [`Options::sources`], call [`SourcesOptions::split`] and [`Options::run_split`] instead.
     pub fn run<'a>(&self, probe: &'a Probe) -> Result<Outcome<'a>, ConvertError> {
         let grid = lit_grid(probe, self.domain())?;
-        let mut conversion = lights::convert_with(&grid, self.lights, self.intensity, self.method);
-        let mut notes = Vec::new();
+        let conversion = lights::convert_with(&grid, self.lights, self.intensity, self.method);
+        self.finish(grid, conversion, Vec::new())
+    }
+
+    /// The conversion of a split probe: its sources first (one light each), then the
+    /// residual as [`SourcesOptions::residual`] says. With [`Residual::Lights`], the
+    /// residual is cut into `lights - sources` lights (at least one); with
+    /// [`Residual::Map`] the lights are the sources only and the residual is booked
+    /// as left out (written as a map beside them). The books are exact against the
+    /// probe (plus what a restored sun added): `lights + left out = probe`.
+    pub fn run_split<'a>(&self, split: &'a Split) -> Result<Outcome<'a>, ConvertError> {
+        let x = &split.extraction;
+        let residual = self.sources.as_ref().map_or(Residual::Map, |s| s.residual);
+        let (grid, mut conversion) = match residual {
+            Residual::Lights => {
+                let grid = lit_grid(&x.residual, self.domain())?;
+                let n = self.lights.saturating_sub(x.sources.len()).max(1);
+                let c = lights::convert_with(&grid, n, self.intensity, self.method);
+                (grid, c)
+            }
+            Residual::Map => {
+                // One region of the whole residual: its power, booked as left out below.
+                let grid = EnergyGrid::new(&x.residual, Domain::Sphere);
+                let mut c = lights::convert_with(&grid, 1, self.intensity, self.method);
+                let power = color::sum(c.lights.drain(..).map(|l| l.power));
+                c.left_out.push(LeftOut {
+                    reason: "the residual sky, written as an environment map".into(),
+                    lights: 0,
+                    power,
+                });
+                (grid, c)
+            }
+        };
+        let probe_power = color::add(x.probe_power, x.added);
+        let total = luminance(probe_power);
+        let mut sources: Vec<Light> = x.sources.iter().map(|s| source_light(s, self.intensity, total)).collect();
+        // A hemisphere's partition sees only what is above it: so do the sources.
+        if let Domain::Hemisphere(n) = self.domain() {
+            let (above, below): (Vec<Light>, Vec<Light>) = sources.drain(..).partition(|l| n.dot(l.direction) > 0.0);
+            sources = above;
+            if !below.is_empty() {
+                conversion.left_out.push(LeftOut {
+                    reason: format!("compact sources below the horizon of ({:.4}, {:.4}, {:.4})", n.x, n.y, n.z),
+                    lights: below.len(),
+                    power: color::sum(below.iter().map(|l| l.power)),
+                });
+            }
+        }
+        sources.append(&mut conversion.lights);
+        conversion.lights = sources;
+        conversion.probe_power = probe_power;
+        conversion.refresh_totals();
+        if conversion.lights.is_empty() {
+            return Err(ConvertError::NothingLeft(
+                "the probe has no compact source and its sky is written as a map: ask for --residual lights".into(),
+            ));
+        }
+        self.finish(grid, conversion, split.notes.clone())
+    }
+
+    /// Leave out what the options say, keep the books, and note what happened.
+    fn finish<'a>(
+        &self,
+        grid: EnergyGrid<'a>,
+        mut conversion: Conversion,
+        mut notes: Vec<String>,
+    ) -> Result<Outcome<'a>, ConvertError> {
         if let Some(normal) = self.cull_below {
             cull::cull_below(&mut conversion, normal);
             if conversion.lights.is_empty() {
@@ -191,7 +313,11 @@ impl Options {
             }
         }
         if let Some(s) = conversion.partition.shortfall {
-            notes.push(format!("made {} lights, not {}: {s}", conversion.partition.regions.len(), self.lights));
+            notes.push(format!(
+                "made {} lights, not {}: {s}",
+                conversion.partition.regions.len(),
+                conversion.partition.requested
+            ));
         }
         notes.extend(left_out_notes(&conversion));
         Ok(Outcome { grid, conversion, notes })
@@ -228,7 +354,34 @@ impl Options {
         if self.min_energy.is_some() {
             s.push_str(if self.fold { "-folded" } else { "-min-energy" });
         }
+        if let Some(src) = &self.sources {
+            s.push_str(match src.residual {
+                Residual::Map => "-sun",
+                Residual::Lights => "-sun-lights",
+            });
+        }
         s
+    }
+}
+
+/// A compact source as a distant light: its exact power, its direction, its size.
+/// For a uniform disc of half-angle `a`, `|sum L dw w| / sum L dw = (1 + cos a) / 2`:
+/// the concentration, and the factor `--intensity moment` applies.
+pub fn source_light(s: &Source, intensity: Intensity, total_energy: f64) -> Light {
+    let concentration = (1.0 + (s.angular_diameter / 2.0).cos()) / 2.0;
+    Light {
+        direction: s.direction,
+        rgb: match intensity {
+            Intensity::Sum => s.power,
+            Intensity::Moment => s.power.map(|p| p * concentration),
+        },
+        power: s.power,
+        solid_angle: s.solid_angle,
+        energy: s.energy,
+        energy_fraction: if total_energy > 0.0 { s.energy / total_energy } else { 0.0 },
+        concentration,
+        region: CellBox { x0: 0, y0: 0, x1: 0, y1: 0 },
+        angular_diameter: s.angular_diameter,
     }
 }
 

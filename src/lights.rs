@@ -52,8 +52,18 @@ pub struct Light {
     pub energy_fraction: f64,
     /// `|m|` in [0, 1]: 1 for a point-like region, lower for a spread one.
     pub concentration: f64,
-    /// The region's box in the partitioned grid.
+    /// The region's box in the partitioned grid (empty for a compact source, which
+    /// is no region of the grid).
     pub region: CellBox,
+    /// Full angular diameter (radians) of the disc the light stands for: 0 for a
+    /// median-cut light (a point), the disc-equivalent size of a compact source
+    /// (`sky::sources`). Not serialised when 0, so plain outputs do not change.
+    #[serde(skip_serializing_if = "is_point_like")]
+    pub angular_diameter: f64,
+}
+
+fn is_point_like(diameter: &f64) -> bool {
+    *diameter == 0.0
 }
 
 /// Running sums over a region's source pixels.
@@ -304,6 +314,7 @@ fn light_from_region(grid: &EnergyGrid, r: &CellBox, s: &RegionSums, intensity: 
         energy_fraction: if total > 0.0 { energy / total } else { 0.0 },
         concentration,
         region: *r,
+        angular_diameter: 0.0,
     }
 }
 

@@ -74,6 +74,8 @@ pub struct ConvertArgs {
     #[arg(long, requires = "min_energy")]
     pub fold: bool,
     #[command(flatten)]
+    pub sun: super::sun::SunArgs,
+    #[command(flatten)]
     pub overlay: super::overlay::OverlayArgs,
     #[command(flatten)]
     pub check: super::check::CheckArgs,
@@ -164,18 +166,33 @@ fn convert_one(args: &ConvertArgs, path: &Path, show_progress: bool) -> anyhow::
         load_with(path, args.layout, args.sanitize, &args.read.options()).map_err(|e| at(path, e))?;
     let t_decode = t0.elapsed();
     let t1 = Instant::now();
-    let outcome = options.run(&probe).map_err(|e| at(path, e))?;
+    // With --sun the residual probe is split off first and outlives the grid cut from it.
+    let split = options.sources.as_ref().map(|s| s.split(&probe)).transpose().map_err(|e| at(path, e))?;
+    let outcome = match &split {
+        Some(split) => options.run_split(split),
+        None => options.run(&probe),
+    }
+    .map_err(|e| at(path, e))?;
     let t_cut = t1.elapsed();
     let notes = notes.into_iter().chain(outcome.notes.iter().cloned()).collect();
-    let doc = Document::new(source_info(path, &probe, &decoded), &outcome, &options, style(args), notes);
+    let mut doc = Document::new(source_info(path, &probe, &decoded), &outcome, &options, style(args), notes);
+    let name = output_stem(args, path, &options);
+    let residual = split.as_ref().map(|split| {
+        let residual = options.sources.as_ref().map(|s| s.residual).unwrap_or_default();
+        let snippet = outputs.iter().find(|(f, _)| f.name() == "pbrt").map(|(_, p)| p.as_path());
+        super::sun::ResidualFiles::new(split, residual, &beside_outputs(args), &name, snippet)
+    });
+    doc.residual = residual.as_ref().map(|r| r.info.clone());
     let conversion = &outcome.conversion;
     // The check renders before anything is written, so that its pictures join the
     // same all-or-none set as the lights.
     let checked = super::check::run(check, &probe, &conversion.lights, options.lit_domain(), show_progress);
-    let name = output_stem(args, path, &options);
     let extras = || -> anyhow::Result<Vec<(output::Staged, String)>> {
         let mut staged: Vec<_> =
             super::overlay::stage_if_asked(&args.overlay, &probe, &outcome.grid, conversion)?.into_iter().collect();
+        if let Some(r) = &residual {
+            staged.extend(r.stage()?);
+        }
         if let Some(c) = &checked {
             staged.extend(super::check::stage_pictures(&c.report, &check_dir(args), &format!("{name}-check"))?);
         }
@@ -217,21 +234,20 @@ fn intensity_ratio(c: &probecut::lights::Conversion, rule: Intensity) -> String 
 /// How many files [`super::check::stage_pictures`] stages.
 const CHECK_PICTURES: usize = 3;
 
-/// Where the check's pictures go: `--check-dir`, else beside the first output named
-/// as a file, else the output directory.
+/// Where the check's pictures go: `--check-dir`, else [`beside_outputs`].
 fn check_dir(args: &ConvertArgs) -> PathBuf {
+    args.check.check_dir.clone().unwrap_or_else(|| beside_outputs(args))
+}
+
+/// The folder of the first output named as a file, else the output directory.
+fn beside_outputs(args: &ConvertArgs) -> PathBuf {
     let beside = |p: &Option<PathBuf>| {
         p.as_ref().filter(|p| p.as_os_str() != "-").map(|p| match p.parent() {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
             _ => PathBuf::from("."),
         })
     };
-    args.check
-        .check_dir
-        .clone()
-        .or_else(|| beside(&args.pbrt))
-        .or_else(|| beside(&args.json))
-        .unwrap_or_else(|| args.out_dir.clone())
+    beside(&args.pbrt).or_else(|| beside(&args.json)).unwrap_or_else(|| args.out_dir.clone())
 }
 
 /// A library error with the probe's path in front, as every message names its file.
@@ -253,6 +269,7 @@ fn options(args: &ConvertArgs) -> Options {
         cull_below: args.cull_below,
         min_energy: args.min_energy,
         fold: args.fold,
+        sources: args.sun.options(),
     }
 }
 
@@ -356,8 +373,9 @@ fn write_outputs(
     checked: bool,
     extras: impl FnOnce() -> anyhow::Result<Vec<(output::Staged, String)>>,
 ) -> anyhow::Result<Vec<String>> {
-    let wants_out_dir =
-        outputs.iter().any(|(_, p)| p.starts_with(&args.out_dir)) || (checked && check_dir(args) == args.out_dir);
+    let wants_out_dir = outputs.iter().any(|(_, p)| p.starts_with(&args.out_dir))
+        || (checked && check_dir(args) == args.out_dir)
+        || (args.sun.sun && beside_outputs(args) == args.out_dir);
     if std::fs::metadata(&args.out_dir).is_ok_and(|m| !m.is_dir()) && wants_out_dir {
         bail!("--out-dir {} is a file, not a directory", args.out_dir.display());
     }

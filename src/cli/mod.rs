@@ -6,6 +6,7 @@ mod overlay;
 mod render;
 #[cfg(feature = "report")]
 mod report;
+mod sun;
 
 use clap::{Parser, Subcommand};
 

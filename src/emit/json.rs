@@ -25,6 +25,8 @@ struct JsonDocument<'a> {
     lights_intensity_rgb: [f64; 3],
     left_out: &'a [crate::lights::LeftOut],
     notes: &'a [String],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    residual: Option<&'a super::residual::ResidualInfo>,
     lights: Vec<JsonLight>,
 }
 
@@ -52,7 +54,14 @@ struct JsonLight {
     solid_angle: f64,
     energy_fraction: f64,
     concentration: f64,
+    /// Radians; only for a compact source (0, a point, is not written).
+    #[serde(skip_serializing_if = "is_zero")]
+    angular_diameter: f64,
     region: JsonRegion,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 #[derive(serde::Serialize)]
@@ -96,6 +105,7 @@ impl Format<Document<'_>> for Json {
                 solid_angle: l.solid_angle,
                 energy_fraction: l.energy_fraction,
                 concentration: l.concentration,
+                angular_diameter: l.angular_diameter,
                 region: JsonRegion { image: doc.grid.image, cells: l.region },
             })
             .collect();
@@ -116,6 +126,7 @@ impl Format<Document<'_>> for Json {
             lights_intensity_rgb: c.intensities(),
             left_out: &c.left_out,
             notes: &doc.notes,
+            residual: doc.residual.as_ref(),
             lights,
         };
         serde_json::to_writer_pretty(&mut *out, &json).map_err(io::Error::other)?;

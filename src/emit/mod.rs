@@ -3,6 +3,7 @@
 
 pub mod json;
 pub mod pbrt;
+pub mod residual;
 
 use crate::convert::{Options, Outcome};
 use crate::frame::Frame;
@@ -48,6 +49,8 @@ pub struct Document<'a> {
     pub settings: Settings,
     /// One-line remarks that belong in the file header (sanitised pixels, shortfall...).
     pub notes: Vec<String>,
+    /// The residual sky of a conversion with compact sources (set by the caller that wrote it).
+    pub residual: Option<residual::ResidualInfo>,
 }
 
 impl<'a> Document<'a> {
@@ -73,8 +76,11 @@ impl<'a> Document<'a> {
                 min_energy: options.min_energy,
                 fold: options.fold,
                 pbrt_transform: style.pbrt_transform,
+                sun_threshold: options.sources.as_ref().map(|s| s.find.threshold),
+                residual: options.sources.as_ref().map(|s| s.residual.name()),
             },
             notes,
+            residual: None,
         }
     }
 }
@@ -102,6 +108,12 @@ pub struct Settings {
     pub min_energy: Option<f64>,
     pub fold: bool,
     pub pbrt_transform: Option<String>,
+    /// `--sun`: the compact sources' threshold (times the surrounding sky)...
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sun_threshold: Option<f64>,
+    /// ...and what the residual sky became (`map` or `lights`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub residual: Option<&'static str>,
 }
 
 impl Settings {
@@ -114,6 +126,9 @@ impl Settings {
         flags.extend(self.min_energy.map(|f| format!("--min-energy {f}")));
         if self.fold {
             flags.push("--fold".into());
+        }
+        if let (Some(t), Some(r)) = (self.sun_threshold, self.residual) {
+            flags.push(format!("--sun --sun-threshold {t} --residual {r}"));
         }
         if let Some(t) = &self.pbrt_transform {
             flags.push(format!("--pbrt-transform {:?}", t.split_whitespace().collect::<Vec<_>>().join(" ")));

@@ -96,6 +96,18 @@ impl Format<Document<'_>> for Pbrt {
         for note in &doc.notes {
             writeln!(out, "# note: {}", note.replace('\n', " "))?;
         }
+        if let Some(r) = &doc.residual {
+            writeln!(
+                out,
+                "# compact sources: the first {} light(s); residual sky (sum L dw [{}]) {}",
+                r.sources,
+                rgb(r.energy_rgb),
+                match r.given_as {
+                    "map" => "as the infinite light below",
+                    _ => "among the distant lights",
+                }
+            )?;
+        }
         match doc.pbrt_version {
             PbrtVersion::V4 => writeln!(
                 out,
@@ -121,6 +133,16 @@ impl Format<Document<'_>> for Pbrt {
                 writeln!(out, "  {statement}")?;
             }
         }
+        if let Some(r) = doc.residual.as_ref().filter(|r| r.given_as == "map") {
+            // The residual sky under the same transform as the lights (CONVENTIONS
+            // section 5): pbrt-v3 takes the lat-long map, pbrt-v4 only its square
+            // equal-area one. Both are radiance as the probe holds it, scale 1.
+            let (parameter, file) = match doc.pbrt_version {
+                PbrtVersion::V3 => ("mapname", &r.latlong_file),
+                PbrtVersion::V4 => ("filename", &r.equal_area_file),
+            };
+            writeln!(out, "  LightSource \"infinite\" \"string {parameter}\" \"{}\"", file.replace('"', "\\\""))?;
+        }
         for (i, l) in c.lights.iter().enumerate() {
             if let Some(v) = l.rgb.iter().find(|v| !(**v as f32).is_finite()) {
                 return Err(io::Error::other(format!(
@@ -128,6 +150,9 @@ impl Format<Document<'_>> for Pbrt {
                 )));
             }
             let d = self.frame(doc).from_probe(l.direction);
+            if l.angular_diameter > 0.0 {
+                writeln!(out, "  # a compact source {:.4} degrees across", l.angular_diameter.to_degrees())?;
+            }
             writeln!(
                 out,
                 "  LightSource \"distant\" \"{point} from\" [{} {} {}] \"{point} to\" [0 0 0] \"rgb L\" [{} {} {}]",

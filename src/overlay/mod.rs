@@ -381,6 +381,7 @@ mod tests {
             energy,
             energy_fraction: fraction,
             concentration: 1.0,
+            angular_diameter: 0.0,
             region: CellBox { x0: 0, y0: 0, x1: 1, y1: 1 },
         };
         let style = Style::new(1024, 512, 4);

@@ -56,7 +56,7 @@ use std::collections::{HashMap, HashSet};
 use std::f64::consts::PI;
 
 /// What counts as a compact source.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Options {
     /// A source's pixels exceed `threshold x` the background, and its peak exceeds
     /// `threshold x` the sky of its ring. 20 finds the unclipped suns and the lamps
@@ -880,7 +880,7 @@ fn plateau_region(probe: &Probe, geometry: &PixelGeometry, start: usize, peak: f
 }
 
 /// How to give a clipped sun its power back.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Restore {
     /// The sun's illuminance at normal incidence, in lux when the map's luminance is
     /// in cd/m^2 (its `sum Y dw` units otherwise).
