@@ -231,11 +231,21 @@ impl Options {
     /// probe (plus what a restored sun added): `lights + left out = probe`.
     pub fn run_split<'a>(&self, split: &'a Split) -> Result<Outcome<'a>, ConvertError> {
         let x = &split.extraction;
+        let mut notes = split.notes.clone();
         let residual = self.sources.as_ref().map_or(Residual::Map, |s| s.residual);
         let (grid, mut conversion) = match residual {
             Residual::Lights => {
                 let grid = lit_grid(&x.residual, self.domain())?;
+                // The residual keeps at least one light: its energy must go somewhere.
                 let n = self.lights.saturating_sub(x.sources.len()).max(1);
+                if x.sources.len() + n > self.lights {
+                    notes.push(format!(
+                        "made {} lights, not {}: {} compact source(s) and one light for the residual sky",
+                        x.sources.len() + n,
+                        self.lights,
+                        x.sources.len()
+                    ));
+                }
                 let c = lights::convert_with(&grid, n, self.intensity, self.method);
                 (grid, c)
             }
@@ -271,12 +281,9 @@ impl Options {
         conversion.lights = sources;
         conversion.probe_power = probe_power;
         conversion.refresh_totals();
-        if conversion.lights.is_empty() {
-            return Err(ConvertError::NothingLeft(
-                "the probe has no compact source and its sky is written as a map: ask for --residual lights".into(),
-            ));
-        }
-        self.finish(grid, conversion, split.notes.clone())
+        // With the residual as a map, no source means no light at all: the map holds
+        // the whole probe, so that is no loss.
+        self.finish(grid, conversion, notes)
     }
 
     /// Leave out what the options say, keep the books, and note what happened.

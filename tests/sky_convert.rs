@@ -1,0 +1,222 @@
+//! `convert --sun` through the binary (issue 11): a synthetic sun probe gives one
+//! source light with the sun's direction and power, the residual written as EXR
+//! maps that read back with the residual's energy, the pbrt snippet's infinite
+//! light, exact books, and `-n` counting sources and residual lights together.
+
+mod common;
+
+use assert_cmd::Command;
+use common::*;
+use glam::DVec3;
+use probecut::probe::read::{LayoutChoice, read_image, read_probe};
+use probecut::probe::{Layout, Probe};
+use serde_json::Value;
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+const W: usize = 256;
+const H: usize = 128;
+/// The sun: a 2 x 2 pixel block of this radiance over a sky of about 1.
+const SUN: f32 = 2.0e5;
+const SUN_PIXELS: [(usize, usize); 4] = [(90, 40), (91, 40), (90, 41), (91, 41)];
+
+/// A smooth sky (brighter up) with the sun block, and the sun's true power and
+/// energy-centroid direction: `sum (L - sky) dw` and `sum (L - sky) dw w`.
+fn sun_probe() -> (Probe, [f64; 3], DVec3) {
+    let mut probe = Probe { width: W, height: H, layout: Layout::LatLong, pixels: vec![[0.0; 3]; W * H] };
+    for y in 0..H {
+        let up = 1.0 - (y as f32 + 0.5) / H as f32;
+        for x in 0..W {
+            probe.pixels[y * W + x] = [0.5 + 0.3 * up, 0.6 + 0.3 * up, 0.8 + 0.3 * up];
+        }
+    }
+    let (mut power, mut moment) = ([0.0; 3], DVec3::ZERO);
+    for &(x, y) in &SUN_PIXELS {
+        let sky = probe.pixels[y * W + x];
+        let sun = [SUN, SUN * 0.9, SUN * 0.8];
+        let dw = probe.solid_angle(x, y);
+        for c in 0..3 {
+            power[c] += (sun[c] as f64 - sky[c] as f64) * dw;
+        }
+        moment += (sun[1] as f64 - sky[1] as f64) * dw * probe.direction(x, y).unwrap();
+        probe.pixels[y * W + x] = sun;
+    }
+    (probe, power, moment.normalize())
+}
+
+/// Convert the sun probe with `flags`; returns the output folder and the run's stderr.
+fn convert(dir: &Path, flags: &[&str]) -> (PathBuf, String) {
+    let input = dir.join("sun.pfm");
+    if !input.exists() {
+        let (probe, _, _) = sun_probe();
+        write_pfm(&input, W, H, &probe.pixels);
+    }
+    let out = dir.join("out");
+    let run = Command::cargo_bin("probecut")
+        .unwrap()
+        .arg("convert")
+        .arg(&input)
+        .args(["--layout", "latlong", "--frame", "probe", "--no-check", "--sun"])
+        .args(flags)
+        .arg("--out-dir")
+        .arg(&out)
+        .assert()
+        .success();
+    (out, String::from_utf8_lossy(&run.get_output().stderr).into_owned())
+}
+
+fn json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn rgb(v: &Value) -> [f64; 3] {
+    [v[0].as_f64().unwrap(), v[1].as_f64().unwrap(), v[2].as_f64().unwrap()]
+}
+
+/// `sum L dw` of an N x N equal-area image: every pixel covers 4 pi / N^2.
+fn equal_area_power(path: &Path) -> [f64; 3] {
+    let image = read_image(path).unwrap();
+    assert_eq!(image.width, image.height, "the equal-area map is square");
+    let dw = 4.0 * PI / (image.width * image.height) as f64;
+    let mut t = [0.0; 3];
+    for p in &image.pixels {
+        (0..3).for_each(|c| t[c] += p[c] as f64 * dw);
+    }
+    t
+}
+
+/// Books: the lights' power plus every left-out share is the probe's, per channel.
+fn assert_books(doc: &Value) {
+    let probe = rgb(&doc["probe"]["energy_rgb"]);
+    let mut total = rgb(&doc["lights_energy_rgb"]);
+    for l in doc["left_out"].as_array().unwrap() {
+        let p = rgb(&l["power"]);
+        (0..3).for_each(|c| total[c] += p[c]);
+    }
+    for c in 0..3 {
+        assert!(rel(total[c], probe[c]) < 1e-9, "channel {c}: {} vs {}", total[c], probe[c]);
+    }
+    let summed = doc["lights"].as_array().unwrap().iter().fold([0.0; 3], |a, l| {
+        let p = rgb(&l["rgb"]);
+        [a[0] + p[0], a[1] + p[1], a[2] + p[2]]
+    });
+    for c in 0..3 {
+        assert!(rel(summed[c], rgb(&doc["lights_energy_rgb"])[c]) < 1e-9);
+    }
+}
+
+#[test]
+fn the_sun_becomes_one_light_and_the_sky_a_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, stderr) = convert(dir.path(), &["-n", "8"]);
+    assert!(stderr.contains("1 compact source"), "{stderr}");
+    let doc = json(&out.join("sun-8-sun.json"));
+    let lights = doc["lights"].as_array().unwrap();
+    assert_eq!(lights.len(), 1, "the residual is a map: the lights are the sources");
+    let (probe, power, centroid) = sun_probe();
+    let sun = &lights[0];
+    let d = rgb(&sun["direction"]);
+    assert!(angle_deg(DVec3::from_array(d), centroid) < 0.05, "{d:?} vs {centroid:?}");
+    let got = rgb(&sun["rgb"]);
+    for c in 0..3 {
+        assert!(rel(got[c], power[c]) < 5e-3, "channel {c}: {} vs {}", got[c], power[c]);
+    }
+    let diameter = sun["angular_diameter"].as_f64().unwrap();
+    assert!(diameter > 0.0 && diameter < 5f64.to_radians(), "{diameter}");
+    assert_books(&doc);
+
+    // The residual files read back with the residual's energy.
+    let residual = &doc["residual"];
+    assert_eq!(residual["given_as"], "map");
+    let energy = rgb(&residual["energy_rgb"]);
+    let latlong = out.join(residual["latlong_file"].as_str().unwrap());
+    let (back, _) = read_probe(&latlong, LayoutChoice::Fixed(Layout::LatLong)).unwrap();
+    let ea = equal_area_power(&out.join(residual["equal_area_file"].as_str().unwrap()));
+    let probe_power = naive_power(&probe);
+    for c in 0..3 {
+        assert!(rel(naive_power(&back)[c], energy[c]) < 1e-6, "lat-long channel {c}");
+        assert!(rel(ea[c], energy[c]) < 1e-6, "equal-area channel {c}: {} vs {}", ea[c], energy[c]);
+        // Sources + residual = probe.
+        assert!(rel(energy[c] + got[c], probe_power[c]) < 1e-6, "channel {c}");
+    }
+    assert_eq!(residual["sh9"]["coefficients"].as_array().unwrap().len(), 9);
+    assert_eq!(doc["left_out"][0]["reason"], "the residual sky, written as an environment map");
+
+    // The pbrt-v4 snippet lights with the equal-area map inside the block.
+    let pbrt = std::fs::read_to_string(out.join("sun-8-sun.pbrt")).unwrap();
+    let infinite =
+        format!("  LightSource \"infinite\" \"string filename\" \"{}\"", residual["equal_area_file"].as_str().unwrap());
+    let at = pbrt.find(&infinite).unwrap_or_else(|| panic!("{pbrt}"));
+    assert!(pbrt.find("AttributeBegin").unwrap() < at && at < pbrt.find("AttributeEnd").unwrap());
+    assert_eq!(pbrt.matches("LightSource \"distant\"").count(), 1);
+}
+
+#[test]
+fn pbrt_v3_takes_the_lat_long_residual_under_the_transform() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, _) = convert(dir.path(), &["--pbrt-version", "3", "--pbrt-transform", "Rotate -90 1 0 0"]);
+    let pbrt = std::fs::read_to_string(out.join("sun-64-sun.pbrt")).unwrap();
+    let block: Vec<&str> = pbrt.lines().skip_while(|l| *l != "AttributeBegin").collect();
+    assert_eq!(block[1], "  Rotate -90 1 0 0");
+    assert_eq!(block[2], "  LightSource \"infinite\" \"string mapname\" \"sun-64-sun-residual-latlong.exr\"");
+}
+
+#[test]
+fn n_counts_the_sources_and_the_residual_lights() {
+    let dir = tempfile::tempdir().unwrap();
+    for n in [2usize, 8, 33] {
+        let (out, _) = convert(dir.path(), &["--residual", "lights", "-n", &n.to_string()]);
+        let doc = json(&out.join(format!("sun-{n}-sun-lights.json")));
+        let lights = doc["lights"].as_array().unwrap();
+        assert_eq!(lights.len(), n, "-n {n}");
+        assert!(lights[0]["angular_diameter"].as_f64().unwrap() > 0.0, "the source comes first");
+        assert!(lights[1..].iter().all(|l| l.get("angular_diameter").is_none()), "median-cut lights are points");
+        assert!(doc["left_out"].as_array().unwrap().is_empty());
+        assert_books(&doc);
+        let pbrt = std::fs::read_to_string(out.join(format!("sun-{n}-sun-lights.pbrt"))).unwrap();
+        assert!(!pbrt.contains("  LightSource \"infinite\""), "the residual is in the lights, not a map too");
+        assert_eq!(pbrt.matches("LightSource \"distant\"").count(), n);
+    }
+    // One light asked: the source and one for the residual, said so.
+    let (_, stderr) = convert(dir.path(), &["--residual", "lights", "-n", "1"]);
+    assert!(stderr.contains("made 2 lights, not 1"), "{stderr}");
+}
+
+#[test]
+fn a_sky_without_a_source_says_so_and_keeps_it_all_in_the_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("overcast.pfm");
+    let probe = constant(Layout::LatLong, 128, 64, [1.0, 1.0, 1.0]);
+    write_pfm(&input, 128, 64, &probe.pixels);
+    let out = dir.path().join("out");
+    let run = Command::cargo_bin("probecut")
+        .unwrap()
+        .args(["convert", "--no-check", "--sun", "--out-dir"])
+        .arg(&out)
+        .arg(&input)
+        .assert()
+        .success();
+    let stderr = String::from_utf8_lossy(&run.get_output().stderr).into_owned();
+    assert!(stderr.contains("no compact source"), "{stderr}");
+    let doc = json(&out.join("overcast-64-sun.json"));
+    assert!(doc["lights"].as_array().unwrap().is_empty());
+    assert_books(&doc);
+}
+
+#[test]
+fn without_sun_the_json_has_no_new_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("plain.pfm");
+    let (probe, _, _) = sun_probe();
+    write_pfm(&input, W, H, &probe.pixels);
+    let out = dir.path().join("out");
+    Command::cargo_bin("probecut")
+        .unwrap()
+        .args(["convert", "--no-check", "-n", "4", "--out-dir"])
+        .arg(&out)
+        .arg(&input)
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(out.join("plain-4.json")).unwrap();
+    assert!(!text.contains("angular_diameter") && !text.contains("residual") && !text.contains("sun_threshold"));
+}
