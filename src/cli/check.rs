@@ -77,10 +77,14 @@ pub struct Checked {
 
 /// Run the check `plan` describes on `lights` made from `probe` (nothing with `--no-check`).
 /// `show_progress`: a bar on stderr if the check takes long (not in batch runs).
+/// With `residual` (`--sun` with the residual as a map), `lights` are the compact
+/// sources and the residual sky is rendered beside them by MIS at a quarter of the
+/// reference's samples (it holds no sun, so it converges faster).
 pub fn run(
     plan: Option<Plan>,
     probe: &Probe,
     lights: &[Light],
+    residual: Option<&Probe>,
     domain: Domain,
     show_progress: bool,
 ) -> Option<Checked> {
@@ -89,7 +93,20 @@ pub fn run(
     let mut notes = Vec::new();
     let reference =
         check::reference(probe, &scene, spp, SEED, check::default_cache_dir().as_deref(), &progress, &mut notes);
-    let report = check::compare(probe, lights, &scene, reference, domain, &progress, notes);
+    let report = match residual {
+        Some(sky) => check::compare_with_residual(
+            probe,
+            lights,
+            sky,
+            (spp / 4).max(16),
+            &scene,
+            reference,
+            domain,
+            &progress,
+            notes,
+        ),
+        None => check::compare(probe, lights, &scene, reference, domain, &progress, notes),
+    };
     progress.finish();
     Some(Checked { label, scene, report })
 }

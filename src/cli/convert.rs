@@ -3,7 +3,7 @@
 
 use anyhow::{Context, bail};
 use glam::DVec3;
-use probecut::convert::{ConvertError, Loaded, Options, load_with};
+use probecut::convert::{ConvertError, Loaded, Options, Residual, load_with};
 use probecut::emit::{self, Document, Emitter, PbrtVersion, SourceInfo, Style};
 use probecut::frame::Frame;
 use probecut::lights::Intensity;
@@ -186,7 +186,12 @@ fn convert_one(args: &ConvertArgs, path: &Path, show_progress: bool) -> anyhow::
     let conversion = &outcome.conversion;
     // The check renders before anything is written, so that its pictures join the
     // same all-or-none set as the lights.
-    let checked = super::check::run(check, &probe, &conversion.lights, options.lit_domain(), show_progress);
+    let residual_map = split
+        .as_ref()
+        .filter(|_| options.sources.as_ref().is_some_and(|s| s.residual == Residual::Map))
+        .map(|s| &s.extraction.residual);
+    let checked =
+        super::check::run(check, &probe, &conversion.lights, residual_map, options.lit_domain(), show_progress);
     let extras = || -> anyhow::Result<Vec<(output::Staged, String)>> {
         let mut staged: Vec<_> =
             super::overlay::stage_if_asked(&args.overlay, &probe, &outcome.grid, conversion)?.into_iter().collect();

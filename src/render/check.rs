@@ -4,7 +4,7 @@
 
 use super::Progress;
 use super::environment::EnvironmentLight;
-use super::estimate::{LightsEstimator, ProbeEstimator, Render, render};
+use super::estimate::{LightsEstimator, ProbeEstimator, Render, SourcesAndMapEstimator, render};
 use super::image::heat_map;
 use super::scene::Scene;
 use crate::lights::Light;
@@ -114,12 +114,39 @@ pub fn irradiance_error(probe: &Probe, lights: &[Light], normals: usize) -> Irra
 /// a scene on a ground plane can receive, which is what `--hemisphere` and
 /// `--cull-below` lights aim to reproduce.
 pub fn irradiance_error_in(probe: &Probe, lights: &[Light], normals: usize, domain: Domain) -> IrradianceError {
+    irradiance_error_of(probe, normals, domain, |n| lights_irradiance(lights, n))
+}
+
+/// Luminance irradiance of directional lights at normal `n`.
+fn lights_irradiance(lights: &[Light], n: DVec3) -> f64 {
+    lights.iter().map(|l| luminance(l.rgb) * n.dot(l.direction).max(0.0)).sum()
+}
+
+/// [`irradiance_error_in`] for compact sources and the residual sky together: the
+/// residual's exact irradiance (inside `domain`) plus the sources'.
+pub fn irradiance_error_with_residual(
+    probe: &Probe,
+    sources: &[Light],
+    residual: &Probe,
+    normals: usize,
+    domain: Domain,
+) -> IrradianceError {
+    let sky = MapIrradiance::new(residual, domain);
+    irradiance_error_of(probe, normals, domain, |n| lights_irradiance(sources, n) + sky.at(n))
+}
+
+/// The irradiance `lit(n)` against the map's (inside `domain`) on `normals` directions.
+fn irradiance_error_of(
+    probe: &Probe,
+    normals: usize,
+    domain: Domain,
+    lit: impl Fn(DVec3) -> f64 + Sync,
+) -> IrradianceError {
     let t0 = std::time::Instant::now();
     let dirs = fibonacci_sphere(normals);
     let map_irradiance = MapIrradiance::new(probe, domain);
     let map: Vec<f64> = dirs.par_iter().map(|n| map_irradiance.at(*n)).collect();
-    let lit: Vec<f64> =
-        dirs.iter().map(|n| lights.iter().map(|l| luminance(l.rgb) * n.dot(l.direction).max(0.0)).sum()).collect();
+    let lit: Vec<f64> = dirs.par_iter().map(|n| lit(*n)).collect();
     let mean = map.iter().sum::<f64>() / normals.max(1) as f64;
     let floor = (0.01 * mean).max(f64::MIN_POSITIVE);
     let (mut d2, mut m2, mut max_rel, mut max_at) = (0.0, 0.0, 0.0, DVec3::Y);
@@ -477,6 +504,45 @@ pub fn compare(
     let irradiance = irradiance_error_in(probe, lights, 300, domain);
     CheckReport { reference, lights: lights_render, image, irradiance, notes }
 }
+
+/// [`compare`] for compact sources with the residual sky as a map: the test image
+/// renders the sources exactly and the residual by MIS at `spp`
+/// ([`SourcesAndMapEstimator`]). Its noise adds to the reference's in quadrature
+/// (independent renders), so the noise figure reported is the two together.
+#[allow(clippy::too_many_arguments)]
+pub fn compare_with_residual(
+    probe: &Probe,
+    sources: &[Light],
+    residual: &Probe,
+    spp: u32,
+    scene: &Scene,
+    reference: Reference,
+    domain: Domain,
+    progress: &Progress,
+    mut notes: Vec<String>,
+) -> CheckReport {
+    progress.reset(&format!("{} sources + residual", sources.len()), scene.camera.height as u64);
+    let estimator = SourcesAndMapEstimator {
+        sources: LightsEstimator { lights: sources },
+        residual: ProbeEstimator { environment: EnvironmentLight::new(residual), spp, seed: RESIDUAL_SEED },
+    };
+    let test = render(scene, probe, &estimator, progress);
+    let r = &reference.render;
+    let mut noise = r.noise.clone();
+    for (n, t) in noise.data.iter_mut().zip(&test.noise.data) {
+        *n = [0, 1, 2].map(|c| n[c].hypot(t[c]));
+    }
+    let image = image_error(&test.image, &r.image, &noise, &r.hit);
+    let irradiance = irradiance_error_with_residual(probe, sources, residual, 300, domain);
+    notes.push(format!(
+        "the test image is the {} compact source(s) plus the residual sky map at {spp} spp; the noise figures are the reference's and that render's together",
+        sources.len()
+    ));
+    CheckReport { reference, lights: test, image, irradiance, notes }
+}
+
+/// The residual's samples are drawn independently of the reference's.
+const RESIDUAL_SEED: u64 = 0x5eed_5a11;
 
 /// The smallest of 1%, 2%, 5%, 10%, ... at or above the 99th percentile of `errors`,
 /// so that a few outliers do not wash out the map.

@@ -7,6 +7,8 @@
 //!   sample, combined with the power heuristic (Veach 1997; pbrt's `EstimateDirect`
 //!   in `shared/seed/`), on randomly shifted R4 points seeded per pixel, so that
 //!   the image is the same bits whatever the number of threads.
+//! - [`SourcesAndMapEstimator`]: compact sources as the lights estimator sums them,
+//!   plus the residual sky as the probe estimator samples it (issue 11).
 
 use super::Progress;
 use super::environment::EnvironmentLight;
@@ -212,5 +214,26 @@ impl Estimator for ProbeEstimator<'_> {
         let half_difference =
             if second == 0 { [0.0; 3] } else { [0, 1, 2].map(|c| a[c] / first as f64 - b[c] / second as f64) };
         PixelValue { radiance, half_difference, shadow_rays: rays }
+    }
+}
+
+/// Compact sources summed exactly plus the residual sky (the probe less its sources)
+/// by importance sampling and MIS: what a renderer given the sources as distant
+/// lights and the residual as an environment map computes. The noise estimate is
+/// the residual's (the sources add none).
+pub struct SourcesAndMapEstimator<'a> {
+    pub sources: LightsEstimator<'a>,
+    pub residual: ProbeEstimator<'a>,
+}
+
+impl Estimator for SourcesAndMapEstimator<'_> {
+    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64) -> PixelValue {
+        let sources = self.sources.shade(scene, h, wo, pixel);
+        let sky = self.residual.shade(scene, h, wo, pixel);
+        PixelValue {
+            radiance: crate::color::add(sources.radiance, sky.radiance),
+            half_difference: sky.half_difference,
+            shadow_rays: sources.shadow_rays + sky.shadow_rays,
+        }
     }
 }
