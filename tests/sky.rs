@@ -263,7 +263,7 @@ fn an_overcast_sky_has_no_source() {
 }
 
 /// A large bright region (a 30-degree window, 1.7% of the sphere) is never a
-/// source, nor are pieces of it.
+/// source, nor are pieces of its edge.
 #[test]
 fn a_large_bright_region_is_not_a_source() {
     let window = Disc { centre: dir(80.0, 30.0), diameter: 30.0, radiance: [500.0; 3] };
@@ -331,20 +331,29 @@ fn energy_centroid(map: &EqualAreaMap) -> DVec3 {
 /// than 1% of the mean irradiance (the dark side of the spot probe) are left out
 /// of the mean: there is no light there to err on.
 fn sh_error(probe: &Probe) -> (f64, f64) {
+    let (relative, _, lowest) = sh_errors(probe);
+    (relative, lowest)
+}
+
+/// [`sh_error`]'s figures and the mean absolute error over the mean irradiance
+/// (which dark normals do not dominate): (relative, normalised, lowest).
+fn sh_errors(probe: &Probe) -> (f64, f64, f64) {
     let normals = sphere_directions(1000);
     let exact = sh::exact_irradiance(probe, &normals);
     let fit = Irradiance::of(probe);
     let mean_e = exact.iter().map(|e| luminance(*e)).sum::<f64>() / normals.len() as f64;
-    let (mut sum, mut count, mut lowest) = (0.0, 0usize, f64::INFINITY);
+    let (mut sum, mut count, mut absolute, mut lowest) = (0.0, 0usize, 0.0, f64::INFINITY);
     for (n, e) in normals.iter().zip(&exact) {
         let got = fit.evaluate(*n);
         lowest = lowest.min(got.into_iter().fold(f64::INFINITY, f64::min));
+        absolute += (luminance(got) - luminance(*e)).abs();
         if luminance(*e) > 0.01 * mean_e {
             sum += (luminance(got) - luminance(*e)).abs() / luminance(*e);
             count += 1;
         }
     }
-    (if count > 0 { sum / count as f64 } else { 0.0 }, lowest)
+    let normalised = if mean_e > 0.0 { absolute / normals.len() as f64 / mean_e } else { 0.0 };
+    (if count > 0 { sum / count as f64 } else { 0.0 }, normalised, lowest)
 }
 
 #[test]
@@ -406,8 +415,8 @@ fn sun_probes_give_their_sun_or_a_clipped_flag() {
     }
 }
 
-/// Interiors give lamps or nothing: every source compact (under 1% of the sphere
-/// in pixels, a few degrees across), never a large dim region.
+/// Interiors give lamps or nothing: every source compact (under 0.1% of the
+/// sphere in pixels, a few degrees across), never a window or a large dim region.
 #[test]
 fn interiors_give_lamps_or_nothing() {
     for name in
@@ -418,7 +427,8 @@ fn interiors_give_lamps_or_nothing() {
         assert_books_balance(&probe, &split, name);
         eprintln!("{name}: {:#?}", split.summary());
         for s in &split.sources {
-            assert!(s.pixel_solid_angle <= 0.01 * 4.0 * PI, "{name}");
+            assert!(s.pixel_solid_angle <= 0.001 * 4.0 * PI, "{name}");
+            assert!(s.angular_diameter.to_degrees() < 7.5, "{name}");
             assert!(s.peak > 20.0 * luminance(s.sky.map(f64::from)), "{name}");
         }
     }
@@ -441,6 +451,7 @@ fn sky_table() {
     for name in names {
         let probe = load(&name).unwrap();
         let split = sources::extract(&probe, &Options::default());
+        assert_books_balance(&probe, &split, &name);
         let shares: Vec<String> = split.sources.iter().map(|s| format!("{:.3}", s.share)).collect();
         let diam: Vec<String> = split
             .sources
@@ -464,37 +475,21 @@ fn sky_table() {
                 c.plateau_pixels
             )
         });
-        let (full, _) = sh_error(&probe);
-        let (res, low) = sh_error(&split.residual);
-        assert!(low >= 0.0);
+        let (full, full_norm, low_full) = sh_errors(&probe);
+        let (res, res_norm, low) = sh_errors(&split.residual);
+        assert!(low >= 0.0 && low_full >= 0.0);
         println!(
-            "| {name} | {} | {} | {} | {clipped} | {:.1}% | {:.2}% |",
+            "| {name} | {} | {} | {} | {clipped} | {:.1}% ({:.1}%) | {:.1}% ({:.1}%) |",
             split.sources.len(),
             shares.join(" "),
             diam.join(" "),
             100.0 * full,
-            100.0 * res
+            100.0 * full_norm,
+            100.0 * res,
+            100.0 * res_norm
         );
         for r in split.rejected.iter().take(3) {
             eprintln!("   {name} rejected: {}", r.reason);
-        }
-    }
-}
-
-#[test]
-#[ignore]
-fn debug_dump() {
-    for &(name, x0, y0) in SUN_PROBES {
-        let probe = load(name).unwrap();
-        println!("{name}");
-        for y in y0 - 4..=y0 + 4 {
-            let row: Vec<String> = (x0 - 5..=x0 + 5)
-                .map(|x| {
-                    let p = probe.pixel(x, y);
-                    format!("{:6.2}/{:6.2}/{:6.2}", p[0], p[1], p[2])
-                })
-                .collect();
-            println!("  {}", row.join(" "));
         }
     }
 }

@@ -24,8 +24,8 @@
 //! region rather than pieces of its edge), and its ring is measured again. A
 //! region is a source when its peak luminance
 //! exceeds `threshold x` that sky, its pixels cover at most `max_solid_angle`
-//! (1% of the sphere by default: interiors give their lamps or nothing, never a
-//! large dim region) and it carries at least `min_share` of the probe's energy.
+//! (0.1% of the sphere by default, a 7.3-degree disc: interiors give their lamps
+//! or nothing, never a window or a large dim region) and it carries at least `min_share` of the probe's energy.
 //!
 //! **A source** (CONVENTIONS section 3): power `sum_p (L_p - sky) dw_p` per channel
 //! in f64; direction the energy centroid of the excess luminance
@@ -63,7 +63,10 @@ pub struct Options {
     /// of the shared interiors while a clear blue sky's brightest parts stay well
     /// below it (see `docs/sky.md`).
     pub threshold: f64,
-    /// The largest solid angle (sr) a source's pixels may cover: 1% of the sphere.
+    /// The largest solid angle (sr) a source's pixels may cover: 0.1% of the sphere
+    /// (0.0126 sr, a disc 7.3 degrees across). The sun with its aureole and the
+    /// shared interiors' lamps stay well inside it (under 2 degrees); the windows of
+    /// newport_loft (15 to 18 degrees) and grace's window groups (10 to 14) do not.
     pub max_solid_angle: f64,
     /// The smallest share of the probe's luminance energy a source may carry (1%):
     /// fainter spots (the dozens of small lamps and window panes of the shared
@@ -80,7 +83,7 @@ impl Default for Options {
     fn default() -> Self {
         Options {
             threshold: 20.0,
-            max_solid_angle: 0.01 * 4.0 * PI,
+            max_solid_angle: 0.001 * 4.0 * PI,
             min_share: 0.01,
             sun_min_ratio: 1000.0,
             unresolved_diameter: 0.53,
@@ -212,7 +215,7 @@ pub fn extract(probe: &Probe, options: &Options) -> Extraction {
         if region.iter().any(|i| claimed.contains(i)) {
             continue;
         }
-        let region = grow(probe, &geometry, &region, &candidate_set, threshold, options.max_solid_angle);
+        let region = grow(probe, &geometry, &region, &candidate_set, &claimed, threshold, options.max_solid_angle);
         claimed.extend(region.iter().copied());
         match judge(probe, &geometry, &region, &candidate_set, total_energy, threshold, options) {
             Ok(s) => sources.push(s),
@@ -396,13 +399,13 @@ fn connected_regions(probe: &Probe, candidates: &[(usize, DVec3)]) -> Vec<Vec<us
     }
     let mut regions: Vec<Vec<usize>> = Vec::new();
     let mut slot: HashMap<usize, usize> = HashMap::new();
-    for i in 0..candidates.len() {
+    for (i, c) in candidates.iter().enumerate() {
         let root = find(&mut parent, i);
         let k = *slot.entry(root).or_insert_with(|| {
             regions.push(Vec::new());
             regions.len() - 1
         });
-        regions[k].push(candidates[i].0);
+        regions[k].push(c.0);
     }
     regions
 }
@@ -413,10 +416,11 @@ fn pixels_within(probe: &Probe, centre: DVec3, radius: f64) -> Vec<(usize, DVec3
     let cos_r = radius.min(PI).cos();
     let mut out = Vec::new();
     let mut visit = |x: usize, y: usize| {
-        if let Some(d) = probe.direction(x, y) {
-            if d.dot(centre) >= cos_r && probe.solid_angle(x, y) > 0.0 {
-                out.push((y * w + x, d));
-            }
+        if let Some(d) = probe.direction(x, y)
+            && d.dot(centre) >= cos_r
+            && probe.solid_angle(x, y) > 0.0
+        {
+            out.push((y * w + x, d));
         }
     };
     match probe.layout {
@@ -523,12 +527,14 @@ fn centre_and_radius(probe: &Probe, geometry: &PixelGeometry, region: &[usize]) 
 /// of its ring: the background finds a source's core, this gives it all of its
 /// pixels above the sky, and makes a large bright area (whose own background hides
 /// its inside, leaving candidates only along its edge) one region too large to be
-/// a source. Growth stops past `max_solid_angle`.
+/// a source. Growth stops past `max_solid_angle`, and at pixels an earlier
+/// (brighter) region holds: every pixel belongs to one region at most.
 fn grow(
     probe: &Probe,
     geometry: &PixelGeometry,
     region: &[usize],
     candidates: &HashSet<usize>,
+    claimed: &HashSet<usize>,
     threshold: f64,
     max_solid_angle: f64,
 ) -> Vec<usize> {
@@ -549,7 +555,7 @@ fn grow(
         }
         let Some((_, d)) = geometry.at(i % w, i / w) else { continue };
         for (j, _) in pixels_within(probe, d, reach) {
-            if !members.contains(&j) && pixel_luminance(probe.pixels[j]) > level {
+            if !members.contains(&j) && !claimed.contains(&j) && pixel_luminance(probe.pixels[j]) > level {
                 members.insert(j);
                 solid_angle += geometry.at(j % w, j / w).map_or(0.0, |g| g.0);
                 stack.push(j);
