@@ -158,13 +158,6 @@ fn check_one_sun(layout: Layout, w: usize, h: usize, place: &str, centre: DVec3,
     assert_eq!(split.sources.len(), 1, "{what}: {:#?}", split.summary());
     let s = &split.sources[0];
     let dir_err = angle(s.direction, centre).to_degrees();
-    eprintln!(
-        "{what}: dir {dir_err:.4} {:.4} deg, range {:.3}..{:.3}, {} px",
-        s.angular_diameter.to_degrees(),
-        s.disc.range.0.to_degrees(),
-        s.disc.range.1.to_degrees(),
-        s.pixels.len()
-    );
     let power_err = rel(luminance(s.power), luminance(truth[0].power));
     let diameter_err = rel(s.angular_diameter.to_degrees(), SUN);
     assert!(dir_err < 0.05, "{what}: direction off by {dir_err} degrees");
@@ -181,31 +174,48 @@ fn check_one_sun(layout: Layout, w: usize, h: usize, place: &str, centre: DVec3,
     (dir_err, power_err, diameter_err)
 }
 
+/// The largest errors of a set of cases, for `docs/sky.md`.
+fn print_worst(what: &str, errors: &[(f64, f64, f64)]) {
+    let worst = |f: fn(&(f64, f64, f64)) -> f64| errors.iter().map(f).fold(0.0, f64::max);
+    eprintln!(
+        "{what}: worst direction {:.4} deg, power {:.2e}, diameter {:.3}",
+        worst(|e| e.0),
+        worst(|e| e.1),
+        worst(|e| e.2)
+    );
+}
+
 #[test]
 fn one_sun_at_twelve_places_latlong_1k() {
+    let mut errors = Vec::new();
     for (place, centre) in places() {
         for ratio in [1e4, 1e6] {
-            check_one_sun(Layout::LatLong, 1024, 512, place, centre, ratio);
+            errors.push(check_one_sun(Layout::LatLong, 1024, 512, place, centre, ratio));
         }
     }
+    print_worst("lat-long 1k", &errors);
 }
 
 #[test]
 fn one_sun_at_twelve_places_angular_1k() {
+    let mut errors = Vec::new();
     for (place, centre) in places() {
         for ratio in [1e4, 1e6] {
-            check_one_sun(Layout::Angular, 1024, 1024, place, centre, ratio);
+            errors.push(check_one_sun(Layout::Angular, 1024, 1024, place, centre, ratio));
         }
     }
+    print_worst("angular 1k", &errors);
 }
 
 #[test]
 fn one_sun_latlong_2k_and_4k() {
+    let mut errors = Vec::new();
     for (w, h) in [(2048, 1024), (4096, 2048)] {
         for (place, centre) in places().into_iter().step_by(3) {
-            check_one_sun(Layout::LatLong, w, h, place, centre, 1e4);
+            errors.push(check_one_sun(Layout::LatLong, w, h, place, centre, 1e4));
         }
     }
+    print_worst("lat-long 2k and 4k", &errors);
 }
 
 #[test]
