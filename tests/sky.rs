@@ -503,3 +503,25 @@ fn sky_table() {
         }
     }
 }
+
+/// Pictures to look at: quarry_01's residual as a lat-long and an equal-area map
+/// (`SKY_PICTURES=dir cargo test --release --test sky -- --ignored sky_pictures`).
+#[test]
+#[ignore]
+fn sky_pictures() {
+    let Some(out) = std::env::var_os("SKY_PICTURES").map(std::path::PathBuf::from) else { return };
+    let Some(probe) = load("quarry_01_latlong.hdr") else { return };
+    let split = sources::extract(&probe, &Options::default());
+    let n = equal_area::default_size(&probe);
+    let map = equal_area::resample(&split.residual, n, equal_area::default_supersampling(&probe, n));
+    let png = |name: &str, w: usize, h: usize, pixels: &[[f32; 3]]| {
+        let bytes: Vec<u8> = pixels
+            .iter()
+            .flat_map(|p| p.map(|v| (255.0 * (v / (1.0 + v)).powf(1.0 / 2.2)).round().clamp(0.0, 255.0) as u8))
+            .collect();
+        probecut::emit::stage_png(&out.join(name), w as u32, h as u32, &bytes).unwrap().commit().unwrap();
+    };
+    png("residual_latlong.png", probe.width, probe.height, &split.residual.pixels);
+    png("residual_equal_area.png", n, n, &map.pixels);
+    png("probe_equal_area.png", n, n, &equal_area::resample(&probe, n, 2).pixels);
+}

@@ -169,12 +169,27 @@ pub fn resample(probe: &Probe, size: usize, k: usize) -> EqualAreaMap {
     EqualAreaMap { size: n, pixels }
 }
 
+/// A fixed pseudo-random offset in [0.1, 0.9) for sub-pixel `(i, j)` of pixel
+/// `(x, y)` along one axis (`axis` 0 or 1): a hash, so the map is the same on every run.
+fn jitter(x: usize, y: usize, i: usize, j: usize, axis: u64) -> f64 {
+    let mut v = (x as u64) ^ ((y as u64) << 20) ^ ((i as u64) << 40) ^ ((j as u64) << 50) ^ (axis << 62);
+    // SplitMix64's finaliser.
+    v = (v ^ (v >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+    v = (v ^ (v >> 27)).wrapping_mul(0x94d049bb133111eb);
+    v ^= v >> 31;
+    0.1 + 0.8 * (v >> 11) as f64 / (1u64 << 53) as f64
+}
+
 /// Positions and solid-angle fractions (summing to 1) of the `k x k` sub-pixels of
-/// pixel `(x, y)`.
+/// pixel `(x, y)`. Each sub-pixel's point sits at a fixed pseudo-random place inside
+/// it (stratified jitter): on a regular grid the counts of points per map cell beat
+/// against the cell grid into a visible moire; jittered, they are noise. The shares
+/// are the sub-pixels' own, wherever their point sits.
 fn sub_pixel_shares(probe: &Probe, x: usize, y: usize, k: usize, out: &mut Vec<(f64, f64, f64)>) {
     out.clear();
     let (w, h) = (probe.width, probe.height);
-    let at = |i: usize| (i as f64 + 0.5) / k as f64;
+    let at =
+        |i: usize, j: usize, axis: u64| (if axis == 0 { i } else { j } as f64 + jitter(x, y, i, j, axis)) / k as f64;
     match probe.layout {
         Layout::LatLong => {
             // Exact band fractions: (cos t0 - cos t1) of each sub-row over the row's.
@@ -184,14 +199,14 @@ fn sub_pixel_shares(probe: &Probe, x: usize, y: usize, k: usize, out: &mut Vec<(
                 let band = theta(j as f64).cos() - theta(j as f64 + 1.0).cos();
                 let share = if row > 0.0 { band / row } else { 1.0 / k as f64 } / k as f64;
                 for i in 0..k {
-                    out.push((x as f64 + at(i), y as f64 + at(j), share));
+                    out.push((x as f64 + at(i, j, 0), y as f64 + at(i, j, 1), share));
                 }
             }
         }
         Layout::Angular => {
             for j in 0..k {
                 for i in 0..k {
-                    let (px, py) = (x as f64 + at(i), y as f64 + at(j));
+                    let (px, py) = (x as f64 + at(i, j, 0), y as f64 + at(i, j, 1));
                     out.push((px, py, probe.layout.jacobian_at(px, py, w, h)));
                 }
             }
