@@ -389,6 +389,30 @@ fn sh9_needs_the_sun_removed() {
     assert!(low_full >= 0.0 && low_res >= 0.0);
 }
 
+/// The stability suite's extreme maps (single pixels, 1e30 beside 1e-30, black,
+/// half-float-clipped, tiny): no panic, every number finite, the books balanced.
+#[test]
+fn extreme_maps_split_cleanly() {
+    for case in probecut::synthetic::stability_cases() {
+        let probe = &case.probe;
+        let split = sources::extract(probe, &Options::default());
+        for s in &split.sources {
+            let numbers = [s.power[0], s.power[1], s.power[2], s.energy, s.share, s.solid_angle, s.angular_diameter];
+            assert!(numbers.iter().all(|v| v.is_finite()), "{}: {s:?}", case.name);
+            assert!(s.direction.is_finite(), "{}", case.name);
+        }
+        assert!(split.residual.pixels.iter().flatten().all(|v| v.is_finite()), "{}", case.name);
+        if naive_power(probe).iter().all(|&p| p > 0.0 && p < 1e300) {
+            assert_books_balance(probe, &split, case.name);
+        }
+        let sh = Irradiance::of(&split.residual);
+        assert!(sh.coefficients.iter().flatten().all(|v| v.is_finite()), "{}", case.name);
+        let n = equal_area::default_size(probe).min(64);
+        let map = equal_area::resample(probe, n, 2);
+        assert!(map.pixels.iter().flatten().all(|v| v.is_finite()), "{}", case.name);
+    }
+}
+
 fn load(name: &str) -> Option<Probe> {
     let dir = shared_probes()?;
     Some(read_probe(&dir.join(name), LayoutChoice::Auto).unwrap_or_else(|e| panic!("{name}: {e}")).0)

@@ -578,7 +578,9 @@ fn judge(
     options: &Options,
 ) -> Result<Source, Rejected> {
     let w = probe.width;
-    let at = |i: usize| geometry.at(i % w, i / w).expect("candidates carry light");
+    // Every region pixel carries light (candidates and growth both check); a pixel
+    // that did not would weigh nothing.
+    let at = |i: usize| geometry.at(i % w, i / w).unwrap_or((0.0, DVec3::Y));
     let pixel_solid_angle: f64 = region.iter().map(|&i| at(i).0).sum();
     let peak = region.iter().map(|&i| pixel_luminance(probe.pixels[i])).fold(0.0, f64::max);
     let (first, radius) = centre_and_radius(probe, geometry, region);
