@@ -158,13 +158,6 @@ fn check_one_sun(layout: Layout, w: usize, h: usize, place: &str, centre: DVec3,
     assert_eq!(split.sources.len(), 1, "{what}: {:#?}", split.summary());
     let s = &split.sources[0];
     let dir_err = angle(s.direction, centre).to_degrees();
-    eprintln!(
-        "{what}: dir {dir_err:.4} {:.4} deg, range {:.3}..{:.3}, {} px",
-        s.angular_diameter.to_degrees(),
-        s.disc.range.0.to_degrees(),
-        s.disc.range.1.to_degrees(),
-        s.pixels.len()
-    );
     let power_err = rel(luminance(s.power), luminance(truth[0].power));
     let diameter_err = rel(s.angular_diameter.to_degrees(), SUN);
     assert!(dir_err < 0.05, "{what}: direction off by {dir_err} degrees");
@@ -181,31 +174,48 @@ fn check_one_sun(layout: Layout, w: usize, h: usize, place: &str, centre: DVec3,
     (dir_err, power_err, diameter_err)
 }
 
+/// The largest errors of a set of cases, for `docs/sky.md`.
+fn print_worst(what: &str, errors: &[(f64, f64, f64)]) {
+    let worst = |f: fn(&(f64, f64, f64)) -> f64| errors.iter().map(f).fold(0.0, f64::max);
+    eprintln!(
+        "{what}: worst direction {:.4} deg, power {:.2e}, diameter {:.3}",
+        worst(|e| e.0),
+        worst(|e| e.1),
+        worst(|e| e.2)
+    );
+}
+
 #[test]
 fn one_sun_at_twelve_places_latlong_1k() {
+    let mut errors = Vec::new();
     for (place, centre) in places() {
         for ratio in [1e4, 1e6] {
-            check_one_sun(Layout::LatLong, 1024, 512, place, centre, ratio);
+            errors.push(check_one_sun(Layout::LatLong, 1024, 512, place, centre, ratio));
         }
     }
+    print_worst("lat-long 1k", &errors);
 }
 
 #[test]
 fn one_sun_at_twelve_places_angular_1k() {
+    let mut errors = Vec::new();
     for (place, centre) in places() {
         for ratio in [1e4, 1e6] {
-            check_one_sun(Layout::Angular, 1024, 1024, place, centre, ratio);
+            errors.push(check_one_sun(Layout::Angular, 1024, 1024, place, centre, ratio));
         }
     }
+    print_worst("angular 1k", &errors);
 }
 
 #[test]
 fn one_sun_latlong_2k_and_4k() {
+    let mut errors = Vec::new();
     for (w, h) in [(2048, 1024), (4096, 2048)] {
         for (place, centre) in places().into_iter().step_by(3) {
-            check_one_sun(Layout::LatLong, w, h, place, centre, 1e4);
+            errors.push(check_one_sun(Layout::LatLong, w, h, place, centre, 1e4));
         }
     }
+    print_worst("lat-long 2k and 4k", &errors);
 }
 
 #[test]
@@ -263,7 +273,7 @@ fn an_overcast_sky_has_no_source() {
 }
 
 /// A large bright region (a 30-degree window, 1.7% of the sphere) is never a
-/// source, nor are pieces of it.
+/// source, nor are pieces of its edge.
 #[test]
 fn a_large_bright_region_is_not_a_source() {
     let window = Disc { centre: dir(80.0, 30.0), diameter: 30.0, radiance: [500.0; 3] };
@@ -331,20 +341,29 @@ fn energy_centroid(map: &EqualAreaMap) -> DVec3 {
 /// than 1% of the mean irradiance (the dark side of the spot probe) are left out
 /// of the mean: there is no light there to err on.
 fn sh_error(probe: &Probe) -> (f64, f64) {
+    let (relative, _, lowest) = sh_errors(probe);
+    (relative, lowest)
+}
+
+/// [`sh_error`]'s figures and the mean absolute error over the mean irradiance
+/// (which dark normals do not dominate): (relative, normalised, lowest).
+fn sh_errors(probe: &Probe) -> (f64, f64, f64) {
     let normals = sphere_directions(1000);
     let exact = sh::exact_irradiance(probe, &normals);
     let fit = Irradiance::of(probe);
     let mean_e = exact.iter().map(|e| luminance(*e)).sum::<f64>() / normals.len() as f64;
-    let (mut sum, mut count, mut lowest) = (0.0, 0usize, f64::INFINITY);
+    let (mut sum, mut count, mut absolute, mut lowest) = (0.0, 0usize, 0.0, f64::INFINITY);
     for (n, e) in normals.iter().zip(&exact) {
         let got = fit.evaluate(*n);
         lowest = lowest.min(got.into_iter().fold(f64::INFINITY, f64::min));
+        absolute += (luminance(got) - luminance(*e)).abs();
         if luminance(*e) > 0.01 * mean_e {
             sum += (luminance(got) - luminance(*e)).abs() / luminance(*e);
             count += 1;
         }
     }
-    (if count > 0 { sum / count as f64 } else { 0.0 }, lowest)
+    let normalised = if mean_e > 0.0 { absolute / normals.len() as f64 / mean_e } else { 0.0 };
+    (if count > 0 { sum / count as f64 } else { 0.0 }, normalised, lowest)
 }
 
 #[test]
@@ -368,6 +387,30 @@ fn sh9_needs_the_sun_removed() {
     assert!(residual < 0.01, "{residual}");
     assert!(with_sun > 5.0 * residual);
     assert!(low_full >= 0.0 && low_res >= 0.0);
+}
+
+/// The stability suite's extreme maps (single pixels, 1e30 beside 1e-30, black,
+/// half-float-clipped, tiny): no panic, every number finite, the books balanced.
+#[test]
+fn extreme_maps_split_cleanly() {
+    for case in probecut::synthetic::stability_cases() {
+        let probe = &case.probe;
+        let split = sources::extract(probe, &Options::default());
+        for s in &split.sources {
+            let numbers = [s.power[0], s.power[1], s.power[2], s.energy, s.share, s.solid_angle, s.angular_diameter];
+            assert!(numbers.iter().all(|v| v.is_finite()), "{}: {s:?}", case.name);
+            assert!(s.direction.is_finite(), "{}", case.name);
+        }
+        assert!(split.residual.pixels.iter().flatten().all(|v| v.is_finite()), "{}", case.name);
+        if naive_power(probe).iter().all(|&p| p > 0.0 && p < 1e300) {
+            assert_books_balance(probe, &split, case.name);
+        }
+        let sh = Irradiance::of(&split.residual);
+        assert!(sh.coefficients.iter().flatten().all(|v| v.is_finite()), "{}", case.name);
+        let n = equal_area::default_size(probe).min(64);
+        let map = equal_area::resample(probe, n, 2);
+        assert!(map.pixels.iter().flatten().all(|v| v.is_finite()), "{}", case.name);
+    }
 }
 
 fn load(name: &str) -> Option<Probe> {
@@ -406,8 +449,8 @@ fn sun_probes_give_their_sun_or_a_clipped_flag() {
     }
 }
 
-/// Interiors give lamps or nothing: every source compact (under 1% of the sphere
-/// in pixels, a few degrees across), never a large dim region.
+/// Interiors give lamps or nothing: every source compact (under 0.1% of the
+/// sphere in pixels, a few degrees across), never a window or a large dim region.
 #[test]
 fn interiors_give_lamps_or_nothing() {
     for name in
@@ -418,7 +461,8 @@ fn interiors_give_lamps_or_nothing() {
         assert_books_balance(&probe, &split, name);
         eprintln!("{name}: {:#?}", split.summary());
         for s in &split.sources {
-            assert!(s.pixel_solid_angle <= 0.01 * 4.0 * PI, "{name}");
+            assert!(s.pixel_solid_angle <= 0.001 * 4.0 * PI, "{name}");
+            assert!(s.angular_diameter.to_degrees() < 7.5, "{name}");
             assert!(s.peak > 20.0 * luminance(s.sky.map(f64::from)), "{name}");
         }
     }
@@ -441,6 +485,7 @@ fn sky_table() {
     for name in names {
         let probe = load(&name).unwrap();
         let split = sources::extract(&probe, &Options::default());
+        assert_books_balance(&probe, &split, &name);
         let shares: Vec<String> = split.sources.iter().map(|s| format!("{:.3}", s.share)).collect();
         let diam: Vec<String> = split
             .sources
@@ -464,16 +509,18 @@ fn sky_table() {
                 c.plateau_pixels
             )
         });
-        let (full, _) = sh_error(&probe);
-        let (res, low) = sh_error(&split.residual);
-        assert!(low >= 0.0);
+        let (full, full_norm, low_full) = sh_errors(&probe);
+        let (res, res_norm, low) = sh_errors(&split.residual);
+        assert!(low >= 0.0 && low_full >= 0.0);
         println!(
-            "| {name} | {} | {} | {} | {clipped} | {:.1}% | {:.2}% |",
+            "| {name} | {} | {} | {} | {clipped} | {:.1}% ({:.1}%) | {:.1}% ({:.1}%) |",
             split.sources.len(),
             shares.join(" "),
             diam.join(" "),
             100.0 * full,
-            100.0 * res
+            100.0 * full_norm,
+            100.0 * res,
+            100.0 * res_norm
         );
         for r in split.rejected.iter().take(3) {
             eprintln!("   {name} rejected: {}", r.reason);
@@ -481,20 +528,24 @@ fn sky_table() {
     }
 }
 
+/// Pictures to look at: quarry_01's residual as a lat-long and an equal-area map
+/// (`SKY_PICTURES=dir cargo test --release --test sky -- --ignored sky_pictures`).
 #[test]
 #[ignore]
-fn debug_dump() {
-    for &(name, x0, y0) in SUN_PROBES {
-        let probe = load(name).unwrap();
-        println!("{name}");
-        for y in y0 - 4..=y0 + 4 {
-            let row: Vec<String> = (x0 - 5..=x0 + 5)
-                .map(|x| {
-                    let p = probe.pixel(x, y);
-                    format!("{:6.2}/{:6.2}/{:6.2}", p[0], p[1], p[2])
-                })
-                .collect();
-            println!("  {}", row.join(" "));
-        }
-    }
+fn sky_pictures() {
+    let Some(out) = std::env::var_os("SKY_PICTURES").map(std::path::PathBuf::from) else { return };
+    let Some(probe) = load("quarry_01_latlong.hdr") else { return };
+    let split = sources::extract(&probe, &Options::default());
+    let n = equal_area::default_size(&probe);
+    let map = equal_area::resample(&split.residual, n, equal_area::default_supersampling(&probe, n));
+    let png = |name: &str, w: usize, h: usize, pixels: &[[f32; 3]]| {
+        let bytes: Vec<u8> = pixels
+            .iter()
+            .flat_map(|p| p.map(|v| (255.0 * (v / (1.0 + v)).powf(1.0 / 2.2)).round().clamp(0.0, 255.0) as u8))
+            .collect();
+        probecut::emit::stage_png(&out.join(name), w as u32, h as u32, &bytes).unwrap().commit().unwrap();
+    };
+    png("residual_latlong.png", probe.width, probe.height, &split.residual.pixels);
+    png("residual_equal_area.png", n, n, &map.pixels);
+    png("probe_equal_area.png", n, n, &equal_area::resample(&probe, n, 2).pixels);
 }
