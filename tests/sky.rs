@@ -543,7 +543,7 @@ fn sky_pictures() {
             .iter()
             .flat_map(|p| p.map(|v| (255.0 * (v / (1.0 + v)).powf(1.0 / 2.2)).round().clamp(0.0, 255.0) as u8))
             .collect();
-        probecut::emit::stage_png(&out.join(name), w as u32, h as u32, &bytes).unwrap().commit().unwrap();
+        probecut::output::stage_png(&out.join(name), w as u32, h as u32, &bytes).unwrap().commit().unwrap();
     };
     png("residual_latlong.png", probe.width, probe.height, &split.residual.pixels);
     png("residual_equal_area.png", n, n, &map.pixels);

@@ -100,8 +100,8 @@ fn assert_books(doc: &Value) {
         let p = rgb(&l["rgb"]);
         [a[0] + p[0], a[1] + p[1], a[2] + p[2]]
     });
-    for c in 0..3 {
-        assert!(rel(summed[c], rgb(&doc["lights_energy_rgb"])[c]) < 1e-9);
+    for (s, l) in summed.iter().zip(rgb(&doc["lights_energy_rgb"])) {
+        assert!(rel(*s, l) < 1e-9);
     }
 }
 
