@@ -21,6 +21,7 @@ use crate::probe::read::{Decoded, LayoutChoice, ReadError, ReadOptions, read_pro
 use crate::probe::{Layout, NEGLIGIBLE_NEGATIVE_SHARE, Probe};
 use crate::sky::sources::{self, Extraction, Restore, Source};
 use glam::DVec3;
+use std::f64::consts::PI;
 use std::path::Path;
 
 /// Everything that shapes the lights, beyond the probe itself.
@@ -371,6 +372,58 @@ impl Options {
     }
 }
 
+/// A light of visible size (`angular_diameter > 0`) as `k` distant lights spread
+/// over its disc, so that a renderer's hard delta shadow becomes a penumbra; a
+/// point light, or `k <= 1`, stays one light. The directions are a Fibonacci
+/// spiral on the spherical cap of the disc, uniform in solid angle (light `i` at
+/// `cos t = 1 - (i + 1/2)/k (1 - cos a)`, `a` the half-angle, turned by the golden
+/// angle each step), moved together so that their mean is the light's direction
+/// (for small k a point may then lie slightly outside the disc). Each gets `1/k` of the power and the last what is left, so
+/// their sum is the light's power to rounding; the parts are points.
+pub fn disc_lights(light: &Light, k: usize) -> Vec<Light> {
+    if k <= 1 || light.angular_diameter <= 0.0 {
+        return vec![light.clone()];
+    }
+    let (cos_a, golden) = ((light.angular_diameter / 2.0).cos(), PI * (3.0 - 5f64.sqrt()));
+    let (t, b) = light.direction.any_orthonormal_pair();
+    let last = |i: usize| i + 1 == k;
+    // Equal parts; the last takes what the others leave, so the sum is exact to rounding.
+    let share =
+        |v: [f64; 3], i: usize| v.map(|c| if last(i) { c - (k - 1) as f64 * (c / k as f64) } else { c / k as f64 });
+    // The spiral's points, then moved together so that their mean is the centre:
+    // the parts keep the light's first moment (its direction), whatever k.
+    let points: Vec<(f64, f64, f64)> = (0..k)
+        .map(|i| {
+            let cos_t = 1.0 - (i as f64 + 0.5) / k as f64 * (1.0 - cos_a);
+            let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+            let (sp, cp) = (golden * i as f64).sin_cos();
+            (cos_t, sin_t * cp, sin_t * sp)
+        })
+        .collect();
+    let (mx, my) = points.iter().fold((0.0, 0.0), |(x, y), p| (x + p.1 / k as f64, y + p.2 / k as f64));
+    points
+        .iter()
+        .enumerate()
+        .map(|(i, &(z, x, y))| {
+            let mut l = light.clone();
+            l.direction = (z * light.direction + (x - mx) * t + (y - my) * b).normalize();
+            l.rgb = share(light.rgb, i);
+            l.power = share(light.power, i);
+            l.energy = light.energy / k as f64;
+            l.energy_fraction = light.energy_fraction / k as f64;
+            l.solid_angle = light.solid_angle / k as f64;
+            l.concentration = 1.0;
+            l.angular_diameter = 0.0;
+            l
+        })
+        .collect()
+}
+
+/// Every light of `lights`, those of visible size as [`disc_lights`] of `k`.
+pub fn with_discs(lights: &[Light], k: usize) -> Vec<Light> {
+    lights.iter().flat_map(|l| disc_lights(l, k)).collect()
+}
+
 /// A compact source as a distant light: its exact power, its direction, its size.
 /// For a uniform disc of half-angle `a`, `|sum L dw w| / sum L dw = (1 + cos a) / 2`:
 /// the concentration, and the factor `--intensity moment` applies.
@@ -416,4 +469,41 @@ fn percent(share: f64) -> String {
 
 fn plural(k: usize) -> &'static str {
     if k == 1 { "" } else { "s" }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The disc's parts keep the power exactly, lie inside the disc, and their mean
+    /// direction is the light's.
+    #[test]
+    fn a_disc_of_lights_splits_the_power_over_the_disc() {
+        let light = Light {
+            direction: DVec3::new(0.3, 0.8, -0.5).normalize(),
+            rgb: [3.0, 2.0, 1.0],
+            power: [3.0, 2.0, 1.0],
+            solid_angle: 7e-5,
+            energy: 2.1,
+            energy_fraction: 0.4,
+            concentration: 1.0,
+            region: CellBox { x0: 0, y0: 0, x1: 0, y1: 0 },
+            angular_diameter: 0.53f64.to_radians(),
+        };
+        for k in [2, 7, 16] {
+            let parts = disc_lights(&light, k);
+            assert_eq!(parts.len(), k);
+            let power = color::sum(parts.iter().map(|l| l.power));
+            (0..3).for_each(|c| assert!((power[c] - light.power[c]).abs() <= 1e-15 * light.power[c]));
+            let mean: DVec3 = parts.iter().map(|l| l.direction).sum();
+            assert!(mean.normalize().angle_between(light.direction) < 1e-6 * light.angular_diameter, "{k}");
+            for p in &parts {
+                assert!(p.direction.angle_between(light.direction) <= 0.75 * light.angular_diameter, "{k}");
+                assert_eq!(p.angular_diameter, 0.0);
+            }
+        }
+        let point = Light { angular_diameter: 0.0, ..light.clone() };
+        assert_eq!(disc_lights(&point, 16), vec![point]);
+        assert_eq!(disc_lights(&light, 1), vec![light]);
+    }
 }

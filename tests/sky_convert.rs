@@ -220,3 +220,29 @@ fn without_sun_the_json_has_no_new_fields() {
     let text = std::fs::read_to_string(out.join("plain-4.json")).unwrap();
     assert!(!text.contains("angular_diameter") && !text.contains("residual") && !text.contains("sun_threshold"));
 }
+
+#[test]
+fn sun_disc_writes_the_source_as_k_lights_with_its_power() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, _) = convert(dir.path(), &["--sun-disc", "8"]);
+    let doc = json(&out.join("sun-64-sun.json"));
+    assert_eq!(doc["lights"].as_array().unwrap().len(), 1, "the JSON keeps one light with its size");
+    let want = rgb(&doc["lights"][0]["rgb"]);
+    let pbrt = std::fs::read_to_string(out.join("sun-64-sun.pbrt")).unwrap();
+    let lights: Vec<[f64; 3]> = pbrt
+        .lines()
+        .filter(|l| l.contains("LightSource \"distant\""))
+        .map(|l| {
+            let rgb = l.split("\"rgb L\" [").nth(1).unwrap().trim_end_matches(']');
+            let v: Vec<f64> = rgb.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect();
+    assert_eq!(lights.len(), 8, "{pbrt}");
+    assert!(pbrt.contains("as 8 distant lights over its disc"));
+    for c in 0..3 {
+        let sum: f64 = lights.iter().map(|l| l[c]).sum();
+        // pbrt's numbers are written with f32 precision.
+        assert!(rel(sum, want[c]) < 1e-6, "channel {c}: {sum} vs {}", want[c]);
+    }
+}

@@ -180,7 +180,8 @@ fn convert_one(args: &ConvertArgs, path: &Path, show_progress: bool) -> anyhow::
     let residual = split.as_ref().map(|split| {
         let residual = options.sources.as_ref().map(|s| s.residual).unwrap_or_default();
         let snippet = outputs.iter().find(|(f, _)| f.name() == "pbrt").map(|(_, p)| p.as_path());
-        super::sun::ResidualFiles::new(split, residual, &beside_outputs(args), &name, snippet)
+        let disc = args.sun.sun_disc as usize;
+        super::sun::ResidualFiles::new(split, residual, disc, &beside_outputs(args), &name, snippet)
     });
     doc.residual = residual.as_ref().map(|r| r.info.clone());
     let conversion = &outcome.conversion;
@@ -190,8 +191,9 @@ fn convert_one(args: &ConvertArgs, path: &Path, show_progress: bool) -> anyhow::
         .as_ref()
         .filter(|_| options.sources.as_ref().is_some_and(|s| s.residual == Residual::Map))
         .map(|s| &s.extraction.residual);
-    let checked =
-        super::check::run(check, &probe, &conversion.lights, residual_map, options.lit_domain(), show_progress);
+    // The check renders the lights as pbrt gets them: sources of visible size as their discs.
+    let checked_lights = probecut::convert::with_discs(&conversion.lights, args.sun.sun_disc as usize);
+    let checked = super::check::run(check, &probe, &checked_lights, residual_map, options.lit_domain(), show_progress);
     let extras = || -> anyhow::Result<Vec<(output::Staged, String)>> {
         let mut staged: Vec<_> =
             super::overlay::stage_if_asked(&args.overlay, &probe, &outcome.grid, conversion)?.into_iter().collect();

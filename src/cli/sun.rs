@@ -33,6 +33,13 @@ pub struct SunArgs {
     /// Give a detected clipped sun this multiple of the residual sky's energy (3 to 10 at midday).
     #[arg(long, value_name = "RATIO", value_parser = parse_positive, requires = "sun")]
     pub sun_sky_ratio: Option<f64>,
+    /// Write each source of visible size into the pbrt snippet as K distant lights spread
+    /// over its disc (equal shares of its power), so that pbrt's hard shadow gets the
+    /// source's penumbra; the JSON keeps one light with its angular_diameter. The check
+    /// renders the same K lights.
+    #[arg(long, value_name = "K", default_value_t = 1, requires = "sun",
+          value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub sun_disc: u32,
 }
 
 impl SunArgs {
@@ -74,7 +81,7 @@ impl ResidualFiles {
     /// The residual of `split` as `<stem>-residual-latlong.exr` and
     /// `<stem>-residual-equal-area.exr` in `dir`, named in the outputs relative to
     /// `snippet`'s folder when they are beside it.
-    pub fn new(split: &Split, residual: Residual, dir: &Path, stem: &str, snippet: Option<&Path>) -> Self {
+    pub fn new(split: &Split, residual: Residual, disc: usize, dir: &Path, stem: &str, snippet: Option<&Path>) -> Self {
         let probe = &split.extraction.residual;
         let latlong_path = dir.join(format!("{stem}-residual-latlong.exr"));
         let equal_area_path = dir.join(format!("{stem}-residual-equal-area.exr"));
@@ -85,6 +92,7 @@ impl ResidualFiles {
             given_as: residual.name(),
             sources: split.extraction.sources.len(),
             threshold: split.extraction.threshold,
+            pbrt_disc_lights: disc,
             latlong_file: named_from(&latlong_path, snippet),
             equal_area_file: named_from(&equal_area_path, snippet),
             equal_area_size: size,

@@ -143,26 +143,34 @@ impl Format<Document<'_>> for Pbrt {
             };
             writeln!(out, "  LightSource \"infinite\" \"string {parameter}\" \"{}\"", file.replace('"', "\\\""))?;
         }
-        for (i, l) in c.lights.iter().enumerate() {
-            if let Some(v) = l.rgb.iter().find(|v| !(**v as f32).is_finite()) {
-                return Err(io::Error::other(format!(
-                    "light {i}'s intensity {v:e} does not fit pbrt's 32-bit floats (largest 3.4e38): scale the probe down"
-                )));
+        let disc = doc.residual.as_ref().map_or(1, |r| r.pbrt_disc_lights);
+        for (i, source) in c.lights.iter().enumerate() {
+            if source.angular_diameter > 0.0 {
+                writeln!(
+                    out,
+                    "  # a compact source {:.4} degrees across{}",
+                    source.angular_diameter.to_degrees(),
+                    if disc > 1 { format!(", as {disc} distant lights over its disc") } else { String::new() }
+                )?;
             }
-            let d = self.frame(doc).from_probe(l.direction);
-            if l.angular_diameter > 0.0 {
-                writeln!(out, "  # a compact source {:.4} degrees across", l.angular_diameter.to_degrees())?;
+            for l in crate::convert::disc_lights(source, disc) {
+                if let Some(v) = l.rgb.iter().find(|v| !(**v as f32).is_finite()) {
+                    return Err(io::Error::other(format!(
+                        "light {i}'s intensity {v:e} does not fit pbrt's 32-bit floats (largest 3.4e38): scale the probe down"
+                    )));
+                }
+                let d = self.frame(doc).from_probe(l.direction);
+                writeln!(
+                    out,
+                    "  LightSource \"distant\" \"{point} from\" [{} {} {}] \"{point} to\" [0 0 0] \"rgb L\" [{} {} {}]",
+                    format_number(d.x),
+                    format_number(d.y),
+                    format_number(d.z),
+                    format_number(l.rgb[0]),
+                    format_number(l.rgb[1]),
+                    format_number(l.rgb[2]),
+                )?;
             }
-            writeln!(
-                out,
-                "  LightSource \"distant\" \"{point} from\" [{} {} {}] \"{point} to\" [0 0 0] \"rgb L\" [{} {} {}]",
-                format_number(d.x),
-                format_number(d.y),
-                format_number(d.z),
-                format_number(l.rgb[0]),
-                format_number(l.rgb[1]),
-                format_number(l.rgb[2]),
-            )?;
         }
         writeln!(out, "AttributeEnd")
     }

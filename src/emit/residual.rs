@@ -14,6 +14,9 @@ pub struct ResidualInfo {
     pub sources: usize,
     /// The extraction's threshold (times the surrounding sky).
     pub threshold: f64,
+    /// The pbrt snippet writes each source of visible size as this many distant
+    /// lights over its disc (`convert::disc_lights`); 1: one light.
+    pub pbrt_disc_lights: usize,
     /// The lat-long EXR (pbrt-v3 `mapname`, Mitsuba `envmap`, Blender), named as the
     /// pbrt snippet refers to it: relative to the snippet's folder when beside it.
     pub latlong_file: String,
