@@ -35,6 +35,9 @@ pub const DARK: [u8; 3] = [0, 0, 0];
 pub const CENTRE: [u8; 3] = [0, 0, 0];
 /// Label digits.
 pub const LABEL: [u8; 3] = [255, 255, 255];
+/// The ring around a compact source's marker (a light with an angular diameter,
+/// `convert --sun`): white, a colour the markers' blue-to-red ramp never takes.
+pub const SOURCE: [u8; 3] = [255, 255, 255];
 
 /// Which picture the overlay is drawn on.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -220,6 +223,11 @@ pub fn render_overlay(probe: &Probe, grid: &EnergyGrid, conversion: &Conversion,
     let radii = style.marker_radii(&conversion.lights, &centres);
     // Faintest first, so the brightest lights (the ones that matter) stay on top.
     for ((light, &c), &r) in conversion.lights.iter().zip(&centres).zip(&radii).rev() {
+        if light.angular_diameter > 0.0 {
+            let ring = (r * 0.5).max(2.0 * style.line_radius);
+            canvas.disc(c, r + 2.0 * style.halo + ring, DARK);
+            canvas.disc(c, r + style.halo + ring, SOURCE);
+        }
         canvas.disc(c, r + style.halo, DARK);
         canvas.disc(c, r, marker_colour(light.energy_fraction, count));
     }
