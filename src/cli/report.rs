@@ -55,6 +55,10 @@ pub struct ReportArgs {
     /// Replace NaN, Inf and negative pixel values with 0 instead of refusing the probe.
     #[arg(long)]
     pub sanitize: bool,
+    /// Also sweep the compact sources (summed exactly) plus the residual sky map (by MIS)
+    /// at every --spp: a third curve.
+    #[arg(long)]
+    pub sun: bool,
     #[command(flatten)]
     pub read: super::ReadArgs,
 }
@@ -95,6 +99,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
         reference_seed: SEED,
         seed: args.seed,
         repeats: args.repeats as usize,
+        sources: args.sun,
         ..SweepConfig::default()
     };
     if args.seed == SEED {

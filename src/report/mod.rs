@@ -29,6 +29,9 @@ pub enum EstimatorKind {
     Lights,
     /// Importance sampling of the full map with MIS (unbiased, noisy).
     Probe,
+    /// The compact sources summed exactly plus the residual sky by MIS (issue 11).
+    #[serde(rename = "sources-map")]
+    SourcesMap,
 }
 
 impl EstimatorKind {
@@ -37,6 +40,7 @@ impl EstimatorKind {
         match self {
             EstimatorKind::Lights => "lights",
             EstimatorKind::Probe => "probe",
+            EstimatorKind::SourcesMap => "sources-map",
         }
     }
 }

@@ -52,6 +52,7 @@ fn colour(estimator: EstimatorKind, method: Option<Method>) -> RGBColor {
             let index = Method::value_variants().iter().position(|v| *v == m).unwrap_or(0);
             PALETTE[index % PALETTE.len()]
         }
+        (EstimatorKind::SourcesMap, _) => RGBColor(214, 39, 40),
         _ => RGBColor(20, 20, 20),
     }
 }
@@ -145,7 +146,8 @@ where
     for (name, points) in report.curves() {
         let first = points[0];
         let c = colour(first.estimator, first.method);
-        let width = if first.estimator == EstimatorKind::Probe { 3 } else { 2 };
+        let sampled = first.estimator != EstimatorKind::Lights;
+        let width = if sampled { 3 } else { 2 };
         let style = c.stroke_width(width);
         let line: Vec<(f64, f64)> = points.iter().map(|p| (p.seconds, p.rel_rmse.max(ys.start))).collect();
         let dashed = intensity_dash(first.intensity);
@@ -159,16 +161,16 @@ where
         legend.push((
             match first.estimator {
                 EstimatorKind::Probe => "probe: map + BSDF sampling (MIS)".to_string(),
+                EstimatorKind::SourcesMap => "sources exact + residual map (MIS)".to_string(),
                 EstimatorKind::Lights => name.clone(),
             },
             Key::Line { colour: c, width, dashed, filled: !dashed },
         ));
         // The sweep parameter beside every other point of the two reference curves,
         // so that a time can be read as a count.
-        let annotate = first.estimator == EstimatorKind::Probe
-            || (first.method == Some(Method::MedianCut) && first.intensity == Some(Intensity::Sum));
+        let annotate = sampled || (first.method == Some(Method::MedianCut) && first.intensity == Some(Intensity::Sum));
         if annotate {
-            let probe = first.estimator == EstimatorKind::Probe;
+            let probe = sampled;
             let offset = if probe { (7, 0) } else { (-6, -19) };
             let font = (FONT, 13).into_font().color(&c);
             let labels =

@@ -7,6 +7,7 @@ use crate::partition::{Domain, EnergyGrid, Method};
 use crate::probe::Probe;
 use crate::render::check::{self, image_error};
 use crate::render::environment::EnvironmentLight;
+use crate::render::estimate::SourcesAndMapEstimator;
 use crate::render::{LightsEstimator, ProbeEstimator, Progress, Render, Scene, render};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -30,6 +31,8 @@ pub struct SweepConfig {
     pub repeats: usize,
     /// ...when one run takes less than this; slower points are run once.
     pub repeat_below_seconds: f64,
+    /// Also sweep the compact sources (default extraction) plus the residual map at every `spp`.
+    pub sources: bool,
 }
 
 impl Default for SweepConfig {
@@ -44,6 +47,7 @@ impl Default for SweepConfig {
             seed: 1,
             repeats: 3,
             repeat_below_seconds: 0.5,
+            sources: false,
         }
     }
 }
@@ -51,7 +55,8 @@ impl Default for SweepConfig {
 impl SweepConfig {
     /// Number of sweep points (the progress bar's length).
     pub fn points(&self) -> usize {
-        self.counts.len() * self.methods.len() * self.intensities.len() + self.spp.len()
+        let sampled = if self.sources { 2 } else { 1 };
+        self.counts.len() * self.methods.len() * self.intensities.len() + sampled * self.spp.len()
     }
 }
 
@@ -145,6 +150,30 @@ pub fn run_sweep(
         let timing = Timing { setup_seconds, render_seconds, runs };
         points.push(Point { spp: Some(spp), ..measured(EstimatorKind::Probe, &error_of(&test), &test, timing) });
         progress.inc(1);
+    }
+    if config.sources {
+        // The split is the setup, as the grid is the lights'; the sources are summed
+        // exactly, the residual sampled like the probe.
+        let (split, split_seconds, _) =
+            timed(repeats, cheap, || crate::sky::sources::extract(probe, &crate::sky::sources::Options::default()));
+        let total = crate::color::luminance(split.probe_power);
+        let sources: Vec<lights::Light> =
+            split.sources.iter().map(|s| crate::convert::source_light(s, Intensity::Sum, total)).collect();
+        notes.push(format!("sources-map: {} compact source(s) at the default threshold", sources.len()));
+        for &spp in &config.spp {
+            check_cancel()?;
+            progress.message(&format!("sources + residual {spp} spp"));
+            let (environment, map_seconds, _) = timed(repeats, cheap, || EnvironmentLight::new(&split.residual));
+            let estimator = SourcesAndMapEstimator {
+                sources: LightsEstimator { lights: &sources },
+                residual: ProbeEstimator { environment, spp, seed: config.seed },
+            };
+            let (test, render_seconds, runs) = timed(repeats, cheap, || render(scene, probe, &estimator, &hidden));
+            let timing = Timing { setup_seconds: split_seconds + map_seconds, render_seconds, runs };
+            let point = measured(EstimatorKind::SourcesMap, &error_of(&test), &test, timing);
+            points.push(Point { spp: Some(spp), lights: Some(sources.len()), ..point });
+            progress.inc(1);
+        }
     }
     if config.spp.iter().any(|&s| s.saturating_mul(4) > config.reference_spp) {
         notes.push(format!(
