@@ -246,3 +246,43 @@ fn sun_disc_writes_the_source_as_k_lights_with_its_power() {
         assert!(rel(sum, want[c]) < 1e-6, "channel {c}: {sum} vs {}", want[c]);
     }
 }
+
+/// The check of sources + residual map renders both: its error against the full
+/// probe is within a few times the noise, where the sources alone would miss the
+/// sky (here, with the sun dimmed 50 times, about half the light).
+#[test]
+fn the_check_renders_the_sources_and_the_residual_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("sun.pfm");
+    let (mut probe, _, _) = sun_probe();
+    for &(x, y) in &SUN_PIXELS {
+        probe.pixels[y * W + x] = probe.pixels[y * W + x].map(|v| v / 50.0);
+    }
+    write_pfm(&input, W, H, &probe.pixels);
+    let run = Command::cargo_bin("probecut")
+        .unwrap()
+        .args(["convert", "--layout", "latlong", "--sun", "--check-spp", "64", "--check-scene", "sphere-on-plane"])
+        .arg("--check-dir")
+        .arg(dir.path())
+        .arg("--out-dir")
+        .arg(dir.path().join("out"))
+        .arg(&input)
+        .env("XDG_CACHE_HOME", dir.path().join("cache"))
+        .assert()
+        .success();
+    let stderr = String::from_utf8_lossy(&run.get_output().stderr).into_owned();
+    assert!(stderr.contains("1 compact source(s) plus the residual sky map at 16 spp"), "{stderr}");
+    // "rel RMSE a% (reference noise b%; c% with that noise taken out)"
+    let line = stderr.lines().find(|l| l.starts_with("check (")).unwrap();
+    let number = |after: &str| -> f64 {
+        let rest = &line[line.find(after).unwrap() + after.len()..];
+        rest[..rest.find('%').unwrap()].trim().parse().unwrap()
+    };
+    let (error, noise) = (number("rel RMSE "), number("reference noise "));
+    assert!(error < 3.0 * noise.max(0.5), "{line}");
+    // Sources + the residual's exact irradiance are the probe's: no sampling there.
+    let costs = stderr.lines().find(|l| l.contains("irradiance on 300 normals")).unwrap();
+    let rms = &costs[costs.find("rel RMS ").unwrap() + 8..];
+    let rms: f64 = rms[..rms.find('%').unwrap()].parse().unwrap();
+    assert!(rms < 1.0, "{costs}");
+}

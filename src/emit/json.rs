@@ -57,7 +57,9 @@ struct JsonLight {
     /// Radians; only for a compact source (0, a point, is not written).
     #[serde(skip_serializing_if = "is_zero")]
     angular_diameter: f64,
-    region: JsonRegion,
+    /// None for a compact source, which is no region of the grid.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    region: Option<JsonRegion>,
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -106,7 +108,7 @@ impl Format<Document<'_>> for Json {
                 energy_fraction: l.energy_fraction,
                 concentration: l.concentration,
                 angular_diameter: l.angular_diameter,
-                region: JsonRegion { image: doc.grid.image, cells: l.region },
+                region: (l.angular_diameter == 0.0).then_some(JsonRegion { image: doc.grid.image, cells: l.region }),
             })
             .collect();
         let json = JsonDocument {

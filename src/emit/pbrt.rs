@@ -63,14 +63,22 @@ impl Format<Document<'_>> for Pbrt {
             doc.source.width,
             doc.source.height
         )?;
-        writeln!(
-            out,
-            "# {}: {} regions asked, {} lights made; intensity {}",
-            c.partition.method.name(),
-            c.partition.requested,
-            c.lights.len(),
-            doc.intensity.name()
-        )?;
+        match &doc.residual {
+            Some(r) if r.given_as == "map" => writeln!(
+                out,
+                "# {} compact source(s) and the residual sky as a map; intensity {}",
+                r.sources,
+                doc.intensity.name()
+            )?,
+            _ => writeln!(
+                out,
+                "# {}: {} regions asked, {} lights made; intensity {}",
+                c.partition.method.name(),
+                c.partition.requested,
+                c.lights.len(),
+                doc.intensity.name()
+            )?,
+        }
         writeln!(out, "# settings: {}", doc.settings.as_flags())?;
         // pbrt reads pbrt's axes whatever --frame says (that option is for the JSON).
         writeln!(out, "# frame: {}", self.frame(doc).description())?;
