@@ -286,3 +286,41 @@ fn the_check_renders_the_sources_and_the_residual_map() {
     let rms: f64 = rms[..rms.find('%').unwrap()].parse().unwrap();
     assert!(rms < 1.0, "{costs}");
 }
+
+/// A clipped sun (a 3 x 3 plateau only 50 times its sky) is reported, and
+/// `--sun-illuminance` gives it that power, with the books growing by what was added.
+#[test]
+fn a_clipped_sun_is_restored_on_request() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("clipped.pfm");
+    let mut probe = constant(Layout::LatLong, W, H, [1.0, 1.0, 1.0]);
+    for y in 40..43 {
+        for x in 90..93 {
+            probe.pixels[y * W + x] = [50.0; 3];
+        }
+    }
+    write_pfm(&input, W, H, &probe.pixels);
+    let out = dir.path().join("out");
+    let run = |extra: &[&str]| {
+        let run = Command::cargo_bin("probecut")
+            .unwrap()
+            .args(["convert", "--layout", "latlong", "--no-check", "--sun", "--out-dir"])
+            .arg(&out)
+            .args(extra)
+            .arg(&input)
+            .assert()
+            .success();
+        String::from_utf8_lossy(&run.get_output().stderr).into_owned()
+    };
+    let plain = run(&[]);
+    assert!(plain.contains("clipped"), "{plain}");
+    let restored = run(&["--sun-illuminance", "1000"]);
+    assert!(restored.contains("restored the clipped sun"), "{restored}");
+    let doc = json(&out.join("clipped-64-sun.json"));
+    let sun = rgb(&doc["lights"][0]["rgb"]);
+    let energy = probecut::probe::luminance(sun);
+    assert!(rel(energy, 1000.0) < 1e-9, "{energy}");
+    assert_books(&doc);
+    let added = rel(rgb(&doc["probe"]["energy_rgb"])[1], naive_power(&probe)[1]);
+    assert!(added > 0.5, "the probe's books include the restored power");
+}
