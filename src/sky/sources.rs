@@ -22,10 +22,11 @@
 //! pixel above `threshold x` that sky (so a source keeps all its bright pixels,
 //! and a large bright area, whose inside its own background hides, is one large
 //! region rather than pieces of its edge), and its ring is measured again. A
-//! region is a source when its peak luminance
-//! exceeds `threshold x` that sky, its pixels cover at most `max_solid_angle`
-//! (0.1% of the sphere by default, a 7.3-degree disc: interiors give their lamps
-//! or nothing, never a window or a large dim region) and it carries at least `min_share` of the probe's energy.
+//! region is a source when its peak luminance exceeds `threshold x` that sky, its
+//! pixels cover at most `max_solid_angle` (0.1% of the sphere by default, a
+//! 7.3-degree disc: interiors give their lamps or nothing, never a window or a
+//! large dim region) and it carries at least `min_share` of the probe's energy.
+//! Regions are taken brightest first and never share a pixel.
 //!
 //! **A source** (CONVENTIONS section 3): power `sum_p (L_p - sky) dw_p` per channel
 //! in f64; direction the energy centroid of the excess luminance
@@ -35,7 +36,7 @@
 //! a disc at the centroid) because a 0.53-degree sun is one or two pixels of a 1k
 //! map and the plain pixel count would make it twice as wide. A source smaller
 //! than its pixels can resolve (a sun on the corner of four 0.35-degree pixels fits
-//! any disc up to 0.7 degree) reports the range of sizes its pixels allow
+//! any disc up to 1.2 degrees) reports the range of sizes its pixels allow
 //! ([`DiscFit`]) and takes `unresolved_diameter` (the sun's) when inside it.
 //!
 //! **The residual** is the probe with every source pixel replaced by its source's
@@ -46,9 +47,12 @@
 //! (65504), when it is a plateau (4 or more connected pixels within 3% of the
 //! brightest value, at 2 to `sun_min_ratio` times its sky, no larger than
 //! `max_solid_angle`: a smooth sky's broad maximum is no plateau), or when it is a
-//! spot 5 to `sun_min_ratio` times its sky
-//! (an unclipped sun is 1e4 to 1e6 times a clear sky; camera-clipped suns in the
-//! shared probes are 10 to 600). [`restore_clipped_sun`] gives it a chosen power.
+//! spot 5 to `sun_min_ratio` times its sky (an unclipped sun is 1e4 to 1e6 times a
+//! clear sky; the clipped suns of the shared probes are 9 to 159 times theirs).
+//! The flag is a remark; [`restore_clipped_sun`] gives the sun a chosen power.
+//!
+//! The probe is expected to hold finite, non-negative radiance (as after
+//! [`Probe::sanitize`]); the measurements are in `docs/sky.md`.
 
 use crate::probe::{Layout, PixelGeometry, Probe, luminance, pixel_luminance};
 use glam::DVec3;
