@@ -185,26 +185,25 @@ fn print_worst(what: &str, errors: &[(f64, f64, f64)]) {
     );
 }
 
-#[test]
-fn one_sun_at_twelve_places_latlong_1k() {
+/// Both ratios at the twelve places on one map size.
+fn twelve_places(layout: Layout, w: usize, h: usize) {
     let mut errors = Vec::new();
     for (place, centre) in places() {
         for ratio in [1e4, 1e6] {
-            errors.push(check_one_sun(Layout::LatLong, 1024, 512, place, centre, ratio));
+            errors.push(check_one_sun(layout, w, h, place, centre, ratio));
         }
     }
-    print_worst("lat-long 1k", &errors);
+    print_worst(&format!("{layout:?} {w}x{h}"), &errors);
+}
+
+#[test]
+fn one_sun_at_twelve_places_latlong_1k() {
+    twelve_places(Layout::LatLong, 1024, 512);
 }
 
 #[test]
 fn one_sun_at_twelve_places_angular_1k() {
-    let mut errors = Vec::new();
-    for (place, centre) in places() {
-        for ratio in [1e4, 1e6] {
-            errors.push(check_one_sun(Layout::Angular, 1024, 1024, place, centre, ratio));
-        }
-    }
-    print_worst("angular 1k", &errors);
+    twelve_places(Layout::Angular, 1024, 1024);
 }
 
 #[test]
