@@ -4,6 +4,7 @@
 use anyhow::{Context, bail};
 use glam::DVec3;
 use probecut::convert::{ConvertError, Loaded, Options, load};
+use probecut::emit::photometry::Photometry;
 use probecut::emit::{self, Document, Emitter, PbrtVersion, SourceInfo, Style};
 use probecut::frame::Frame;
 use probecut::lights::Intensity;
@@ -11,6 +12,7 @@ use probecut::output;
 use probecut::partition::Method;
 use probecut::probe::Probe;
 use probecut::probe::read::{Decoded, LayoutChoice};
+use probecut::render::check::map_irradiance;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -47,6 +49,10 @@ pub struct ConvertArgs {
     /// Also write format NAME, to OUT_DIR/<probe>-<n>.<ext> or to FILE (`-` for stdout). Repeatable.
     #[arg(long = "format", value_name = "NAME[=FILE]", value_parser = parse_format)]
     pub formats: Vec<FormatRequest>,
+    /// Scale the photometric formats (gltf, usd) so that the probe's illuminance on an
+    /// upward plane (probe frame +Y) is LUX; without it the probe's values are read as cd/m^2.
+    #[arg(long, value_name = "LUX", value_parser = parse_lux)]
+    pub illuminance: Option<f64>,
     /// Directory for the outputs not named explicitly.
     #[arg(long, default_value = "probecut-out")]
     pub out_dir: PathBuf,
@@ -87,7 +93,8 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     let outcome = options.run(&probe).map_err(|e| at(&args.probe, e))?;
     let t_cut = t1.elapsed();
     let notes = notes.into_iter().chain(outcome.notes.iter().cloned()).collect();
-    let doc = Document::new(source_info(&args, &probe, &decoded), &outcome, &options, style(&args), notes);
+    let mut doc = Document::new(source_info(&args, &probe, &decoded), &outcome, &options, style(&args), notes);
+    doc.photometry = photometry(args.illuminance, &probe)?;
     let overlay = || super::overlay::stage_if_asked(&args.overlay, &probe, &outcome.grid, &outcome.conversion);
     let written = write_outputs(&args, &outputs, &doc, overlay)?;
 
@@ -148,6 +155,24 @@ fn source_info(args: &ConvertArgs, probe: &Probe, decoded: &Decoded) -> SourceIn
         layout: probe.layout,
         width: probe.width,
         height: probe.height,
+    }
+}
+
+/// `--illuminance`'s scale, refused when the probe casts no light on an upward plane.
+fn photometry(lux: Option<f64>, probe: &Probe) -> anyhow::Result<Option<Photometry>> {
+    let Some(lux) = lux else { return Ok(None) };
+    let upward = map_irradiance(probe, DVec3::Y);
+    match Photometry::new(lux, upward) {
+        Some(p) => Ok(Some(p)),
+        None => bail!("--illuminance: the probe casts no light on an upward plane (+y), so there is nothing to scale"),
+    }
+}
+
+/// Lux: finite and > 0.
+fn parse_lux(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("--illuminance takes lux > 0, not {s}")),
     }
 }
 

@@ -1,8 +1,14 @@
 //! Writing conversions out: one small module per format behind [`Emitter`]
 //! (after hyperfine's `export/`), written through [`crate::output`]'s staging.
 
+pub mod blender;
+pub mod gltf;
+mod header;
 pub mod json;
+pub mod mitsuba;
 pub mod pbrt;
+pub mod photometry;
+pub mod usd;
 
 use crate::convert::{Options, Outcome};
 use crate::frame::Frame;
@@ -48,6 +54,8 @@ pub struct Document<'a> {
     pub settings: Settings,
     /// One-line remarks that belong in the file header (sanitised pixels, shortfall...).
     pub notes: Vec<String>,
+    /// `--illuminance`: how the photometric formats (glTF, USD) put the probe's units into lux.
+    pub photometry: Option<photometry::Photometry>,
 }
 
 impl<'a> Document<'a> {
@@ -75,6 +83,7 @@ impl<'a> Document<'a> {
                 pbrt_transform: style.pbrt_transform,
             },
             notes,
+            photometry: None,
         }
     }
 }
@@ -134,7 +143,15 @@ pub trait Emitter: for<'a> Format<Document<'a>> {
 
 /// Every light format, in the order `--help` lists them. A new format is a module
 /// of this folder and one entry here; the command line and default names follow.
-pub static FORMATS: &[&dyn Emitter] = &[&pbrt::Pbrt, &json::Json];
+pub static FORMATS: &[&dyn Emitter] = &[
+    &pbrt::Pbrt,
+    &json::Json,
+    &mitsuba::MitsubaXml,
+    &mitsuba::MitsubaPython,
+    &blender::Blender,
+    &usd::Usd,
+    &gltf::Gltf,
+];
 
 /// The format named `name`.
 pub fn find(name: &str) -> Option<&'static dyn Emitter> {
@@ -157,4 +174,15 @@ pub fn format_number(v: f64) -> String {
     } else {
         format!("{f:e}")
     }
+}
+
+/// A number with every digit an f64 holds (the shortest that reads back the same),
+/// in a form Python, XML attributes and USD all parse (`1.0`, `2.5e-7`).
+pub fn format_exact(v: f64) -> String {
+    format!("{v:?}")
+}
+
+/// `s` as a quoted string literal that JSON, Python and USD read alike.
+pub fn quoted(s: &str) -> String {
+    serde_json::to_string(s).expect("a string always serialises")
 }

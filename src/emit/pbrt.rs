@@ -8,7 +8,6 @@
 use super::{Document, Emitter, format_number};
 use crate::frame::Frame;
 use crate::output::Format;
-use crate::probe::luminance;
 use std::io::{self, Write};
 
 /// Which pbrt's syntax to write.
@@ -53,40 +52,9 @@ impl Format<Document<'_>> for Pbrt {
             PbrtVersion::V3 => ("pbrt-v3", "point"),
             PbrtVersion::V4 => ("pbrt-v4", "point3"),
         };
-        writeln!(out, "# probecut {}: {} distant lights for {v}", env!("CARGO_PKG_VERSION"), c.lights.len())?;
-        writeln!(
-            out,
-            "# probe: {} ({} {} {}x{})",
-            doc.source.path.replace('\n', " "),
-            doc.source.format,
-            doc.source.layout.name(),
-            doc.source.width,
-            doc.source.height
-        )?;
-        writeln!(
-            out,
-            "# {}: {} regions asked, {} lights made; intensity {}",
-            c.partition.method.name(),
-            c.partition.requested,
-            c.lights.len(),
-            doc.intensity.name()
-        )?;
-        writeln!(out, "# settings: {}", doc.settings.as_flags())?;
         // pbrt reads pbrt's axes whatever --frame says (that option is for the JSON).
-        writeln!(out, "# frame: {}", self.frame(doc).description())?;
-        writeln!(
-            out,
-            "# energy (sum L dw, RGB): probe [{} {} {}], lights [{} {} {}]; luminance ratio {:.9}",
-            format_number(c.probe_power[0]),
-            format_number(c.probe_power[1]),
-            format_number(c.probe_power[2]),
-            format_number(c.lights_power[0]),
-            format_number(c.lights_power[1]),
-            format_number(c.lights_power[2]),
-            ratio(luminance(c.lights_power), luminance(c.probe_power)),
-        )?;
-        for note in &doc.notes {
-            writeln!(out, "# note: {}", note.replace('\n', " "))?;
+        for line in super::header::lines(doc, self, &format!("distant lights for {v}")) {
+            writeln!(out, "# {line}")?;
         }
         match doc.pbrt_version {
             PbrtVersion::V4 => writeln!(
@@ -116,8 +84,4 @@ impl Format<Document<'_>> for Pbrt {
         }
         writeln!(out, "AttributeEnd")
     }
-}
-
-fn ratio(a: f64, b: f64) -> f64 {
-    if b > 0.0 { a / b } else { 0.0 }
 }

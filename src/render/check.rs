@@ -116,6 +116,17 @@ pub fn fibonacci_sphere(n: usize) -> Vec<DVec3> {
         .collect()
 }
 
+/// The map's luminance irradiance on a plane with normal `n`, `sum_p Y_p dw_p max(0, n . w_p)`
+/// (`--illuminance` scales the probe so that this, with `n` = +Y, is the lux given).
+pub fn map_irradiance(probe: &Probe, n: DVec3) -> f64 {
+    MapIrradiance::new(probe, Domain::Sphere).at(n.normalize())
+}
+
+/// The lights' luminance irradiance on a plane with normal `n`, `sum_i Y_i max(0, n . w_i)`.
+pub fn lights_irradiance(lights: &[Light], n: DVec3) -> f64 {
+    lights.iter().map(|l| luminance(l.rgb) * n.dot(l.direction).max(0.0)).sum()
+}
+
 pub fn irradiance_error(probe: &Probe, lights: &[Light], normals: usize) -> IrradianceError {
     irradiance_error_in(probe, lights, normals, Domain::Sphere)
 }
@@ -128,8 +139,7 @@ pub fn irradiance_error_in(probe: &Probe, lights: &[Light], normals: usize, doma
     let dirs = fibonacci_sphere(normals);
     let map_irradiance = MapIrradiance::new(probe, domain);
     let map: Vec<f64> = dirs.par_iter().map(|n| map_irradiance.at(*n)).collect();
-    let lit: Vec<f64> =
-        dirs.iter().map(|n| lights.iter().map(|l| luminance(l.rgb) * n.dot(l.direction).max(0.0)).sum()).collect();
+    let lit: Vec<f64> = dirs.iter().map(|n| lights_irradiance(lights, *n)).collect();
     let mean = map.iter().sum::<f64>() / normals.max(1) as f64;
     let floor = (0.01 * mean).max(f64::MIN_POSITIVE);
     let (mut d2, mut m2, mut max_rel, mut max_at) = (0.0, 0.0, 0.0, DVec3::Y);

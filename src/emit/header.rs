@@ -1,0 +1,49 @@
+//! The lines every light file opens with (as comments, or as metadata where the
+//! format has no comments): probecut's version, the probe, the count, the frame,
+//! the units, the settings, the energy books and the notes.
+
+use super::{Document, Emitter, format_number};
+use crate::probe::luminance;
+
+/// The header of `doc` written by `emitter`; `what` names the lights, e.g.
+/// "distant lights for pbrt-v4".
+pub fn lines(doc: &Document, emitter: &dyn Emitter, what: &str) -> Vec<String> {
+    let c = doc.conversion;
+    let mut lines = vec![
+        format!("probecut {}: {} {what}", env!("CARGO_PKG_VERSION"), c.lights.len()),
+        format!(
+            "probe: {} ({} {} {}x{})",
+            doc.source.path.replace('\n', " "),
+            doc.source.format,
+            doc.source.layout.name(),
+            doc.source.width,
+            doc.source.height
+        ),
+        format!(
+            "{}: {} regions asked, {} lights made; intensity {}",
+            c.partition.method.name(),
+            c.partition.requested,
+            c.lights.len(),
+            doc.intensity.name()
+        ),
+        format!("settings: {}", doc.settings.as_flags()),
+        format!("frame: {}", emitter.frame(doc).description()),
+        format!("units: {}", emitter.units()),
+        format!(
+            "energy (sum L dw, RGB): probe [{} {} {}], lights [{} {} {}]; luminance ratio {:.9}",
+            format_number(c.probe_power[0]),
+            format_number(c.probe_power[1]),
+            format_number(c.probe_power[2]),
+            format_number(c.lights_power[0]),
+            format_number(c.lights_power[1]),
+            format_number(c.lights_power[2]),
+            ratio(luminance(c.lights_power), luminance(c.probe_power)),
+        ),
+    ];
+    lines.extend(doc.notes.iter().map(|n| format!("note: {}", n.replace('\n', " "))));
+    lines
+}
+
+fn ratio(a: f64, b: f64) -> f64 {
+    if b > 0.0 { a / b } else { 0.0 }
+}
