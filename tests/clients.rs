@@ -1,0 +1,373 @@
+//! Every light format read back by its own software: Mitsuba 3 (`mitsuba`,
+//! `mitsuba-py`), Blender (`blender`, the `bpy` module), usd-core (`usd`) and the
+//! `gltf` crate (`gltf`). A hot pixel at six places of a lat-long probe (across the
+//! u = 0/1 seam and by both poles) becomes one light; each client's reading of its
+//! direction, in the client's own world axes, must match the probe direction
+//! through that client's documented convention (CONVENTIONS sections 4 and 8,
+//! written out here, not taken from the library) within 0.1 degree, and its
+//! strength must match the JSON's within 0.1% after the format's units. Then
+//! Mitsuba renders the sphere-on-plane preset from the written XML against
+//! probecut's own render, and Cycles renders the Blender script's lights on a
+//! diffuse sphere against the analytic shading.
+//!
+//! Needs `PROBECUT_CLIENTS_DIR` (the Python environments `.ci/clients` installs):
+//! `.ci/clients cargo test --release --test clients`.
+
+mod common;
+
+use assert_cmd::Command;
+use common::*;
+use glam::DVec3;
+use probecut::color::luminance;
+use probecut::probe::Layout;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+const W: usize = 64;
+const H: usize = 32;
+/// The hot pixel's radiance: not grey, so that a swapped channel shows.
+const HOT: [f32; 3] = [400.0, 200.0, 50.0];
+/// `--illuminance` for the photometric formats.
+const LUX: f64 = 80_000.0;
+const MAX_DEGREES: f64 = 0.1;
+const MAX_STRENGTH: f64 = 1e-3;
+
+/// The six places: the u = 0 and u = 1 columns (the seam), the top and bottom rows
+/// (by the poles), and two ordinary ones.
+const PLACES: [(usize, usize); 6] = [(0, 12), (63, 20), (20, 0), (45, 31), (16, 8), (40, 14)];
+
+// The clients' documented conventions, from a probe direction d towards the light.
+fn mitsuba_axes(d: DVec3) -> DVec3 {
+    DVec3::new(-d.x, d.y, -d.z)
+}
+fn blender_axes(d: DVec3) -> DVec3 {
+    DVec3::new(-d.z, -d.x, d.y)
+}
+
+/// The Python of client environment `name`, or a panic that says how to get it.
+fn python(name: &str) -> PathBuf {
+    let dir = std::env::var_os("PROBECUT_CLIENTS_DIR").map(PathBuf::from).unwrap_or_else(|| {
+        panic!("PROBECUT_CLIENTS_DIR is not set: run `.ci/clients cargo test --release --test clients`")
+    });
+    let python = dir.join(name).join("bin/python");
+    assert!(python.exists(), "{} is missing: run .ci/clients to install the clients", python.display());
+    python
+}
+
+/// Run a script of tests/clients/ and return the JSON it prints after `PROBECUT-JSON `.
+fn client(env: &str, script: &str, args: &[&Path]) -> Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/clients").join(script);
+    let out = std::process::Command::new(python(env)).arg(&script).args(args).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{} failed:\n{stdout}\n{}", script.display(), String::from_utf8_lossy(&out.stderr));
+    let line = stdout.lines().find_map(|l| l.strip_prefix("PROBECUT-JSON ")).expect("the script prints its result");
+    serde_json::from_str(line).unwrap()
+}
+
+fn vec3(v: &Value) -> DVec3 {
+    DVec3::new(v[0].as_f64().unwrap(), v[1].as_f64().unwrap(), v[2].as_f64().unwrap())
+}
+
+fn rgb(v: &Value) -> [f64; 3] {
+    vec3(v).to_array()
+}
+
+fn assert_direction(what: &str, got: DVec3, want: DVec3) {
+    let deg = angle_deg(got.normalize(), want);
+    assert!(deg < MAX_DEGREES, "{what}: direction {got} is {deg} degrees from {want}");
+}
+
+fn assert_strength(what: &str, got: [f64; 3], want: [f64; 3]) {
+    for c in 0..3 {
+        let r = rel(got[c], want[c]);
+        assert!(r < MAX_STRENGTH, "{what}: channel {c} is {} against {} ({r:e} off)", got[c], want[c]);
+    }
+}
+
+/// A probe black but for one pixel.
+fn hot_pixel_probe(dir: &Path, (x, y): (usize, usize)) -> PathBuf {
+    let mut pixels = vec![[0.0f32; 3]; W * H];
+    pixels[y * W + x] = HOT;
+    let path = dir.join(format!("hot-{x}-{y}.pfm"));
+    write_pfm(&path, W, H, &pixels);
+    path
+}
+
+/// One converted light, as the JSON says it, and the files of every format.
+struct Case {
+    /// Probe frame, towards the light.
+    direction: DVec3,
+    /// Irradiance at normal incidence, probe units.
+    e: [f64; 3],
+    /// Lux per probe unit in the photometric formats.
+    lux_per_unit: f64,
+    files: std::collections::HashMap<&'static str, PathBuf>,
+}
+
+const FORMATS: [(&str, &str); 5] =
+    [("mitsuba", "xml"), ("mitsuba-py", "mitsuba.py"), ("blender", "blender.py"), ("usd", "usda"), ("gltf", "gltf")];
+
+fn convert(dir: &Path, place: (usize, usize)) -> Case {
+    let probe = hot_pixel_probe(dir, place);
+    let stem = probe.file_stem().unwrap().to_string_lossy().into_owned();
+    let d = Layout::LatLong.pixel_direction(place.0, place.1, W, H).unwrap();
+    let dw = Layout::LatLong.pixel_solid_angle(place.0, place.1, W, H);
+    // The probe's illuminance on an upward plane, by the definition.
+    let upward = luminance(HOT.map(f64::from)) * dw * d.y.max(0.0);
+    let mut cmd = Command::cargo_bin("probecut").unwrap();
+    cmd.args(["convert", probe.to_str().unwrap(), "-n", "1", "--frame", "probe", "--no-check", "--out-dir"]).arg(dir);
+    for (name, _) in FORMATS {
+        cmd.args(["--format", name]);
+    }
+    // Below the horizon there is nothing to scale (and --illuminance says so).
+    if upward > 0.0 {
+        cmd.args(["--illuminance", &LUX.to_string()]);
+    }
+    cmd.assert().success();
+    let json: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join(format!("{stem}-1.json"))).unwrap()).unwrap();
+    assert_eq!(json["frame"], "probe");
+    let light = &json["lights"][0];
+    let case = Case {
+        direction: vec3(&light["direction"]),
+        e: rgb(&light["rgb"]),
+        lux_per_unit: if upward > 0.0 { LUX / upward } else { 1.0 },
+        files: FORMATS.iter().map(|(name, ext)| (*name, dir.join(format!("{stem}-1.{ext}")))).collect(),
+    };
+    assert_eq!(json["lights"].as_array().unwrap().len(), 1);
+    assert!(angle_deg(case.direction, d) < 1e-6, "the light of a hot pixel is at the pixel");
+    assert_strength("json", case.e, HOT.map(|c| c as f64 * dw));
+    case
+}
+
+fn cases(dir: &Path) -> Vec<Case> {
+    PLACES.iter().map(|&p| convert(dir, p)).collect()
+}
+
+#[test]
+fn mitsuba_reads_direction_and_irradiance() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = cases(dir.path());
+    let files: Vec<&Path> =
+        cases.iter().flat_map(|c| [c.files["mitsuba"].as_path(), c.files["mitsuba-py"].as_path()]).collect();
+    let read = client("render", "mitsuba_lights.py", &files);
+    for c in &cases {
+        for format in ["mitsuba", "mitsuba-py"] {
+            let path = c.files[format].to_str().unwrap();
+            let emitters = read[path].as_array().unwrap();
+            assert_eq!(emitters.len(), 1, "{path}");
+            let e = &emitters[0];
+            assert_eq!(e["delta"], true, "{path}: a directional emitter is a delta light");
+            assert_direction(path, vec3(&e["towards"]), mitsuba_axes(c.direction));
+            assert_strength(path, rgb(&e["irradiance"]), c.e);
+        }
+    }
+}
+
+#[test]
+fn blender_reads_direction_energy_and_colour_and_keeps_one_rig() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = cases(dir.path());
+    let files: Vec<&Path> = cases.iter().map(|c| c.files["blender"].as_path()).collect();
+    // One Blender session runs every script twice in turn: each run replaces the rig.
+    let read = client("blender", "blender_lights.py", &files);
+    for c in &cases {
+        let path = c.files["blender"].to_str().unwrap();
+        let r = &read[path];
+        assert_eq!(r["collections_named"], 1, "{path}: one collection");
+        assert_eq!(r["lamps"], 1, "{path}: the earlier rigs' lamps are gone");
+        assert_eq!(r["lamp_objects"], 1, "{path}");
+        let sun = &r["suns"][0];
+        assert_eq!(sun["type"], "SUN");
+        assert_eq!(sun["angle"], 0.0);
+        assert_direction(path, vec3(&sun["towards"]), blender_axes(c.direction));
+        // energy = Y(E) in W/m^2, color = E / Y(E).
+        let energy = sun["energy"].as_f64().unwrap();
+        let colour = rgb(&sun["color"]);
+        assert!(rel(energy, luminance(c.e)) < MAX_STRENGTH, "{path}: energy {energy} is not Y(E)");
+        assert!((luminance(colour) - 1.0).abs() < MAX_STRENGTH, "{path}: colour {colour:?} has luminance 1");
+        assert_strength(path, colour.map(|k| k * energy), c.e);
+    }
+}
+
+#[test]
+fn usd_core_validates_and_reads_back_the_distant_lights() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = cases(dir.path());
+    let files: Vec<&Path> = cases.iter().map(|c| c.files["usd"].as_path()).collect();
+    let read = client("render", "usd_lights.py", &files);
+    for c in &cases {
+        let path = c.files["usd"].to_str().unwrap();
+        let r = &read[path];
+        assert!(r["validators"].as_u64().unwrap() > 10, "{path}: usd-core's validators ran");
+        assert_eq!(r["problems"].as_array().unwrap().len(), 0, "{path}: {}", r["problems"]);
+        assert_eq!(r["up_axis"], "Y");
+        assert_eq!(r["default_prim"], "/ProbecutLights");
+        assert_eq!(r["metadata"]["probecut_lights"], 1);
+        assert_eq!(r["metadata"]["probecut_version"], env!("CARGO_PKG_VERSION"));
+        let lights = r["lights"].as_array().unwrap();
+        assert_eq!(lights.len(), 1);
+        let l = &lights[0];
+        assert_eq!(l["angle"], 0.0, "{path}: a point-like light");
+        assert_eq!(l["normalize"], true);
+        // USD's axes are the probe's.
+        assert_direction(path, vec3(&l["towards"]), c.direction);
+        let k = l["intensity"].as_f64().unwrap() * 2f64.powf(l["exposure"].as_f64().unwrap());
+        let colour = rgb(&l["color"]);
+        assert!(colour.iter().all(|v| (0.0..=1.0).contains(v)), "{path}: colour {colour:?}");
+        assert_strength(path, colour.map(|v| v * k), c.e.map(|v| v * c.lux_per_unit));
+    }
+}
+
+#[test]
+fn gltf_crate_loads_the_lights_on_their_nodes() {
+    let dir = tempfile::tempdir().unwrap();
+    for c in cases(dir.path()) {
+        let path = &c.files["gltf"];
+        let bytes = std::fs::read(path).unwrap();
+        // The gltf crate parses and validates the document (as Bevy and others load it).
+        let gltf = gltf::Gltf::from_slice(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(gltf.extensions_used().any(|e| e == "KHR_lights_punctual"));
+        let json: Value = serde_json::from_slice(&bytes).unwrap();
+        assert_eq!(json["asset"]["version"], "2.0");
+        assert_eq!(json["asset"]["extras"]["lights"], 1);
+        let scene = gltf.default_scene().expect("a default scene");
+        let mut found = Vec::new();
+        for node in scene.nodes() {
+            collect_lights(node, glam::Mat4::IDENTITY, &mut found);
+        }
+        assert_eq!(found.len(), 1, "{}", path.display());
+        let (world, kind, intensity, colour) = found[0];
+        assert!(kind, "a directional light");
+        // A directional light shines along its node's -Z; glTF's axes are the probe's.
+        let travel = world.transform_vector3(glam::Vec3::NEG_Z).as_dvec3();
+        assert_direction(&path.display().to_string(), -travel, c.direction);
+        assert!(colour.iter().all(|v| (0.0..=1.0).contains(v)));
+        let got = colour.map(|v| v as f64 * intensity as f64);
+        assert_strength(&path.display().to_string(), got, c.e.map(|v| v * c.lux_per_unit));
+    }
+}
+
+/// Every light under `node`: world matrix, whether directional, intensity, colour.
+fn collect_lights(node: gltf::Node, parent: glam::Mat4, found: &mut Vec<(glam::Mat4, bool, f32, [f32; 3])>) {
+    let world = parent * glam::Mat4::from_cols_array_2d(&node.transform().matrix());
+    if let Some(light) = node.light() {
+        let directional = matches!(light.kind(), gltf::khr_lights_punctual::Kind::Directional);
+        found.push((world, directional, light.intensity(), light.color()));
+    }
+    for child in node.children() {
+        collect_lights(child, world, found);
+    }
+}
+
+/// A light above and behind the preset cameras (which look down -Z), so that it
+/// lights what they see and is not itself in view.
+fn render_place() -> (usize, usize) {
+    Layout::LatLong.pixel_of(DVec3::new(0.5, 0.7, 0.5).normalize(), W, H)
+}
+
+#[test]
+fn mitsuba_renders_the_sphere_on_plane_as_probecut_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = convert(dir.path(), render_place());
+    let probe = dir.path().join(format!("hot-{}-{}.pfm", render_place().0, render_place().1));
+    let reference = dir.path().join("probecut.exr");
+    Command::cargo_bin("probecut")
+        .unwrap()
+        .args(["render", probe.to_str().unwrap(), "--estimator", "lights", "-n", "1", "--scene", "sphere-on-plane"])
+        .arg("-o")
+        .arg(&reference)
+        .assert()
+        .success();
+    let scene = dir.path().join("scene.xml");
+    let preset = probecut::render::Scene::preset("sphere-on-plane").unwrap();
+    std::fs::write(&scene, mitsuba_scene(&preset, &c.files["mitsuba"])).unwrap();
+    let out = dir.path().join("mitsuba.exr");
+    let r = client("render", "mitsuba_render.py", &[&scene, &out, &reference]);
+    let rel_rmse = r["rel_rmse"].as_f64().unwrap();
+    eprintln!("mitsuba against probecut: relative RMSE {rel_rmse:.6} ({r})");
+    assert!(r["mean_reference"].as_f64().unwrap() > 0.0, "the light reaches what the camera sees");
+    assert!(rel_rmse < 0.005, "Mitsuba's render is {rel_rmse} (relative RMSE) from probecut's");
+}
+
+/// A Mitsuba 3 scene of a probecut scene (spheres, planes, diffuse materials),
+/// including the written lights: the camera takes one sample at each pixel centre
+/// through a box filter, as probecut's renderer does.
+fn mitsuba_scene(scene: &probecut::render::Scene, lights: &Path) -> String {
+    use probecut::render::bsdf::Material;
+    use probecut::render::geometry::Shape;
+    let v = |p: DVec3| format!("x=\"{}\" y=\"{}\" z=\"{}\"", p.x, p.y, p.z);
+    let cam = &scene.camera;
+    let mut xml = format!(
+        r#"<scene version="3.0.0">
+    <integrator type="direct"/>
+    <sensor type="perspective">
+        <float name="fov" value="{}"/>
+        <string name="fov_axis" value="y"/>
+        <float name="far_clip" value="1e6"/>
+        <transform name="to_world"><lookat origin="{}, {}, {}" target="{}, {}, {}" up="{}, {}, {}"/></transform>
+        <sampler type="stratified"><integer name="sample_count" value="1"/><boolean name="jitter" value="false"/></sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="{}"/><integer name="height" value="{}"/>
+            <string name="pixel_format" value="rgb"/><rfilter type="box"/>
+        </film>
+    </sensor>
+    <include filename="{}"/>
+"#,
+        cam.vfov,
+        cam.from.x,
+        cam.from.y,
+        cam.from.z,
+        cam.to.x,
+        cam.to.y,
+        cam.to.z,
+        cam.up.x,
+        cam.up.y,
+        cam.up.z,
+        cam.width,
+        cam.height,
+        lights.display()
+    );
+    for o in &scene.objects {
+        let Material::Diffuse { albedo } = o.material else { panic!("only diffuse materials are written") };
+        let bsdf = format!(
+            r#"<bsdf type="diffuse"><rgb name="reflectance" value="{}, {}, {}"/></bsdf>"#,
+            albedo[0], albedo[1], albedo[2]
+        );
+        match o.shape {
+            Shape::Sphere { center, radius } => xml.push_str(&format!(
+                "    <shape type=\"sphere\"><point name=\"center\" {}/><float name=\"radius\" value=\"{radius}\"/>{bsdf}</shape>\n",
+                v(center)
+            )),
+            Shape::Plane { point, normal, radius } => {
+                // A rectangle (local [-1, 1]^2, normal +Z) scaled out towards the horizon.
+                let size = radius.unwrap_or(1e4);
+                let t = point + normal;
+                let up = if normal.y.abs() < 0.9 { DVec3::Y } else { DVec3::Z };
+                xml.push_str(&format!(
+                    "    <shape type=\"rectangle\"><transform name=\"to_world\"><scale value=\"{size}\"/><lookat origin=\"{}, {}, {}\" target=\"{}, {}, {}\" up=\"{}, {}, {}\"/></transform>{bsdf}</shape>\n",
+                    point.x, point.y, point.z, t.x, t.y, t.z, up.x, up.y, up.z
+                ));
+            }
+        }
+    }
+    xml.push_str("</scene>\n");
+    xml
+}
+
+#[test]
+fn blender_renders_the_sun_on_a_diffuse_sphere_analytically() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = convert(dir.path(), render_place());
+    let expected = dir.path().join("expected.json");
+    let lights = serde_json::json!([{ "towards": blender_axes(c.direction).to_array(), "irradiance": c.e }]);
+    std::fs::write(&expected, lights.to_string()).unwrap();
+    let out = dir.path().join("blender.exr");
+    let r = client("blender", "blender_render.py", &[&c.files["blender"], &expected, &out]);
+    eprintln!("blender against albedo/pi * E max(0, n.d): {r}");
+    for (channel, ratio) in r["ratio"].as_array().unwrap().iter().enumerate() {
+        let ratio = ratio.as_f64().unwrap();
+        assert!((ratio - 1.0).abs() < 0.02, "channel {channel}: Cycles renders {ratio} times the analytic shading");
+    }
+    assert!(r["worst_pixel"].as_f64().unwrap() < 0.1, "{r}");
+}
