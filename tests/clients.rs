@@ -284,20 +284,27 @@ fn mitsuba_renders_the_sphere_on_plane_as_probecut_does() {
     std::fs::write(&scene, mitsuba_scene(&preset, &c.files["mitsuba"])).unwrap();
     let out = dir.path().join("mitsuba.exr");
     let r = client("render", "mitsuba_render.py", &[&scene, &out, &reference]);
-    let rel_rmse = r["rel_rmse"].as_f64().unwrap();
-    eprintln!("mitsuba against probecut: relative RMSE {rel_rmse:.6} ({r})");
+    eprintln!("mitsuba against probecut: {r}");
     assert!(r["mean_reference"].as_f64().unwrap() > 0.0, "the light reaches what the camera sees");
+    // The shading everywhere both see the light (or both do not), and visibility
+    // everywhere but a few grazing shadow rays (a coin toss between f32 and f64).
+    let rel_rmse = r["rel_rmse_agreeing"].as_f64().unwrap();
     assert!(rel_rmse < 0.005, "Mitsuba's render is {rel_rmse} (relative RMSE) from probecut's");
+    let disagreeing = r["disagreeing_pixels"].as_u64().unwrap();
+    assert!(disagreeing <= 3, "{disagreeing} pixels disagree on the shadows");
 }
 
 /// A Mitsuba 3 scene of a probecut scene (spheres, planes, diffuse materials),
-/// including the written lights: the camera takes one sample at each pixel centre
-/// through a box filter, as probecut's renderer does.
+/// including the written lights. Probecut's scenes are in the probe frame and the
+/// lights in Mitsuba's (`envmap`) axes, so every point and vector of the scene goes
+/// through the same map (a rotation: the picture is the same). The camera takes
+/// one sample at each pixel centre through a box filter, as probecut's renderer does.
 fn mitsuba_scene(scene: &probecut::render::Scene, lights: &Path) -> String {
     use probecut::render::bsdf::Material;
     use probecut::render::geometry::Shape;
     let v = |p: DVec3| format!("x=\"{}\" y=\"{}\" z=\"{}\"", p.x, p.y, p.z);
-    let cam = &scene.camera;
+    let mut cam = scene.camera;
+    (cam.from, cam.to, cam.up) = (mitsuba_axes(cam.from), mitsuba_axes(cam.to), mitsuba_axes(cam.up));
     let mut xml = format!(
         r#"<scene version="3.0.0">
     <integrator type="direct"/>
@@ -335,11 +342,15 @@ fn mitsuba_scene(scene: &probecut::render::Scene, lights: &Path) -> String {
             albedo[0], albedo[1], albedo[2]
         );
         match o.shape {
-            Shape::Sphere { center, radius } => xml.push_str(&format!(
-                "    <shape type=\"sphere\"><point name=\"center\" {}/><float name=\"radius\" value=\"{radius}\"/>{bsdf}</shape>\n",
-                v(center)
-            )),
+            Shape::Sphere { center, radius } => {
+                let center = mitsuba_axes(center);
+                xml.push_str(&format!(
+                    "    <shape type=\"sphere\"><point name=\"center\" {}/><float name=\"radius\" value=\"{radius}\"/>{bsdf}</shape>\n",
+                    v(center)
+                ));
+            }
             Shape::Plane { point, normal, radius } => {
+                let (point, normal) = (mitsuba_axes(point), mitsuba_axes(normal));
                 // A rectangle (local [-1, 1]^2, normal +Z) scaled out towards the horizon.
                 let size = radius.unwrap_or(1e4);
                 let t = point + normal;
