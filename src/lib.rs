@@ -3,8 +3,8 @@
 //!
 //! The modules follow the pipeline: [`probe`] (reading files, layouts, solid
 //! angles) -> [`partition`] (median cut over an energy grid) -> [`lights`]
-//! (a light per region) -> [`frame`] (probe, pbrt and Mitsuba axes) -> [`emit`]
-//! (pbrt snippets and JSON, written atomically).
+//! (a light per region) -> [`frame`] (probe, pbrt, Mitsuba, Blender, USD, glTF axes)
+//! -> [`emit`] (pbrt, JSON, Mitsuba 3, Blender, USD and glTF files, written atomically).
 
 pub mod alloc;
 pub mod color;

@@ -104,9 +104,6 @@ struct Case {
     files: std::collections::HashMap<&'static str, PathBuf>,
 }
 
-const FORMATS: [(&str, &str); 5] =
-    [("mitsuba", "xml"), ("mitsuba-py", "mitsuba.py"), ("blender", "blender.py"), ("usd", "usda"), ("gltf", "gltf")];
-
 fn convert(dir: &Path, place: (usize, usize)) -> Case {
     let probe = hot_pixel_probe(dir, place);
     let stem = probe.file_stem().unwrap().to_string_lossy().into_owned();
@@ -116,7 +113,7 @@ fn convert(dir: &Path, place: (usize, usize)) -> Case {
     let upward = luminance(HOT.map(f64::from)) * dw * d.y.max(0.0);
     let mut cmd = Command::cargo_bin("probecut").unwrap();
     cmd.args(["convert", probe.to_str().unwrap(), "-n", "1", "--frame", "probe", "--no-check", "--out-dir"]).arg(dir);
-    for (name, _) in FORMATS {
+    for (name, _) in CLIENT_FORMATS {
         cmd.args(["--format", name]);
     }
     // Below the horizon there is nothing to scale (and --illuminance says so).
@@ -132,7 +129,7 @@ fn convert(dir: &Path, place: (usize, usize)) -> Case {
         direction: vec3(&light["direction"]),
         e: rgb(&light["rgb"]),
         lux_per_unit: if upward > 0.0 { LUX / upward } else { 1.0 },
-        files: FORMATS.iter().map(|(name, ext)| (*name, dir.join(format!("{stem}-1.{ext}")))).collect(),
+        files: CLIENT_FORMATS.iter().map(|(name, ext)| (*name, dir.join(format!("{stem}-1.{ext}")))).collect(),
     };
     assert_eq!(json["lights"].as_array().unwrap().len(), 1);
     assert!(angle_deg(case.direction, d) < 1e-6, "the light of a hot pixel is at the pixel");

@@ -15,20 +15,17 @@ fn probecut() -> Command {
     Command::cargo_bin("probecut").unwrap()
 }
 
-const FORMATS: [(&str, &str); 5] =
-    [("mitsuba", "xml"), ("mitsuba-py", "mitsuba.py"), ("blender", "blender.py"), ("usd", "usda"), ("gltf", "gltf")];
-
 #[test]
 fn every_format_names_version_probe_count_frame_and_units() {
     let dir = tempfile::tempdir().unwrap();
     let probe = shipped("quarry_01_latlong.hdr");
     let mut cmd = probecut();
     cmd.args(["convert", probe.to_str().unwrap(), "-n", "8", "--no-check", "--out-dir"]).arg(dir.path());
-    for (name, _) in FORMATS {
+    for (name, _) in CLIENT_FORMATS {
         cmd.args(["--format", name]);
     }
     cmd.assert().success();
-    for (name, ext) in FORMATS {
+    for (name, ext) in CLIENT_FORMATS {
         let text = std::fs::read_to_string(dir.path().join(format!("quarry_01_latlong-8.{ext}"))).unwrap();
         for needle in [
             format!("probecut {}: 8 ", env!("CARGO_PKG_VERSION")),

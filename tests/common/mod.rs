@@ -105,3 +105,7 @@ impl Lcg {
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
 }
+
+/// The formats beyond pbrt and JSON, with their default file extensions.
+pub const CLIENT_FORMATS: [(&str, &str); 5] =
+    [("mitsuba", "xml"), ("mitsuba-py", "mitsuba.py"), ("blender", "blender.py"), ("usd", "usda"), ("gltf", "gltf")];
