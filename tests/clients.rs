@@ -1,6 +1,6 @@
 //! Every light format read back by its own software: Mitsuba 3 (`mitsuba`,
-//! `mitsuba-py`), Blender (`blender`, the `bpy` module), usd-core (`usd`) and the
-//! `gltf` crate (`gltf`). A hot pixel at six places of a lat-long probe (across the
+//! `mitsuba-py`), Blender (`blender`, the `bpy` module), usd-core (`usd`), and
+//! Khronos' glTF validator and the `gltf` crate (`gltf`). A hot pixel at six places of a lat-long probe (across the
 //! u = 0/1 seam and by both poles) becomes one light; each client's reading of its
 //! direction, in the client's own world axes, must match the probe direction
 //! through that client's documented convention (CONVENTIONS sections 4 and 8,
@@ -10,7 +10,7 @@
 //! probecut's own render, and Cycles renders the Blender script's lights on a
 //! diffuse sphere against the analytic shading.
 //!
-//! Needs `PROBECUT_CLIENTS_DIR` (the Python environments `.ci/clients` installs):
+//! Needs `PROBECUT_CLIENTS_DIR` (the environments `.ci/clients` installs):
 //! `.ci/clients cargo test --release --test clients`.
 
 mod common;
@@ -44,20 +44,32 @@ fn blender_axes(d: DVec3) -> DVec3 {
     DVec3::new(-d.z, -d.x, d.y)
 }
 
-/// The Python of client environment `name`, or a panic that says how to get it.
-fn python(name: &str) -> PathBuf {
-    let dir = std::env::var_os("PROBECUT_CLIENTS_DIR").map(PathBuf::from).unwrap_or_else(|| {
+/// The clients' directory, or a panic that says how to get it.
+fn clients_dir() -> PathBuf {
+    std::env::var_os("PROBECUT_CLIENTS_DIR").map(PathBuf::from).unwrap_or_else(|| {
         panic!("PROBECUT_CLIENTS_DIR is not set: run `.ci/clients cargo test --release --test clients`")
-    });
-    let python = dir.join(name).join("bin/python");
+    })
+}
+
+/// The Python of client environment `name`.
+fn python(name: &str) -> PathBuf {
+    let python = clients_dir().join(name).join("bin/python");
     assert!(python.exists(), "{} is missing: run .ci/clients to install the clients", python.display());
     python
 }
 
-/// Run a script of tests/clients/ and return the JSON it prints after `PROBECUT-JSON `.
-fn client(env: &str, script: &str, args: &[&Path]) -> Value {
+/// Node.js, once Khronos' validator is installed beside the Python clients.
+fn node() -> PathBuf {
+    let validator = clients_dir().join("gltf-validator/node_modules/gltf-validator");
+    assert!(validator.exists(), "{} is missing: run .ci/clients to install the clients", validator.display());
+    PathBuf::from("node")
+}
+
+/// Run a script of tests/clients/ with `program` and return the JSON it prints
+/// after `PROBECUT-JSON `.
+fn client(program: PathBuf, script: &str, args: &[&Path]) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/clients").join(script);
-    let out = std::process::Command::new(python(env)).arg(&script).args(args).output().unwrap();
+    let out = std::process::Command::new(program).arg(&script).args(args).output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{} failed:\n{stdout}\n{}", script.display(), String::from_utf8_lossy(&out.stderr));
     let line = stdout.lines().find_map(|l| l.strip_prefix("PROBECUT-JSON ")).expect("the script prints its result");
@@ -147,7 +159,7 @@ fn mitsuba_reads_direction_and_irradiance() {
     let cases = cases(dir.path());
     let files: Vec<&Path> =
         cases.iter().flat_map(|c| [c.files["mitsuba"].as_path(), c.files["mitsuba-py"].as_path()]).collect();
-    let read = client("render", "mitsuba_lights.py", &files);
+    let read = client(python("render"), "mitsuba_lights.py", &files);
     for c in &cases {
         for format in ["mitsuba", "mitsuba-py"] {
             let path = c.files[format].to_str().unwrap();
@@ -167,7 +179,7 @@ fn blender_reads_direction_energy_and_colour_and_keeps_one_rig() {
     let cases = cases(dir.path());
     let files: Vec<&Path> = cases.iter().map(|c| c.files["blender"].as_path()).collect();
     // One Blender session runs every script twice in turn: each run replaces the rig.
-    let read = client("blender", "blender_lights.py", &files);
+    let read = client(python("blender"), "blender_lights.py", &files);
     for c in &cases {
         let path = c.files["blender"].to_str().unwrap();
         let r = &read[path];
@@ -192,7 +204,7 @@ fn usd_core_validates_and_reads_back_the_distant_lights() {
     let dir = tempfile::tempdir().unwrap();
     let cases = cases(dir.path());
     let files: Vec<&Path> = cases.iter().map(|c| c.files["usd"].as_path()).collect();
-    let read = client("render", "usd_lights.py", &files);
+    let read = client(python("render"), "usd_lights.py", &files);
     for c in &cases {
         let path = c.files["usd"].to_str().unwrap();
         let r = &read[path];
@@ -217,9 +229,19 @@ fn usd_core_validates_and_reads_back_the_distant_lights() {
 }
 
 #[test]
-fn gltf_crate_loads_the_lights_on_their_nodes() {
+fn gltf_validator_and_gltf_crate_load_the_lights_on_their_nodes() {
     let dir = tempfile::tempdir().unwrap();
-    for c in cases(dir.path()) {
+    let cases = cases(dir.path());
+    let files: Vec<&Path> = cases.iter().map(|c| c.files["gltf"].as_path()).collect();
+    let reports = client(node(), "gltf_validate.js", &files);
+    for c in &cases {
+        let path = c.files["gltf"].to_str().unwrap();
+        let issues = &reports[path]["issues"];
+        assert_eq!(issues["numErrors"], 0, "{path}: {issues}");
+        assert_eq!(issues["numWarnings"], 0, "{path}: {issues}");
+        assert!(reports[path]["validator"].as_str().is_some_and(|v| !v.is_empty()));
+    }
+    for c in cases {
         let path = &c.files["gltf"];
         let bytes = std::fs::read(path).unwrap();
         // The gltf crate parses and validates the document (as Bevy and others load it).
@@ -280,7 +302,7 @@ fn mitsuba_renders_the_sphere_on_plane_as_probecut_does() {
     let preset = probecut::render::Scene::preset("sphere-on-plane").unwrap();
     std::fs::write(&scene, mitsuba_scene(&preset, &c.files["mitsuba"])).unwrap();
     let out = dir.path().join("mitsuba.exr");
-    let r = client("render", "mitsuba_render.py", &[&scene, &out, &reference]);
+    let r = client(python("render"), "mitsuba_render.py", &[&scene, &out, &reference]);
     eprintln!("mitsuba against probecut: {r}");
     assert!(r["mean_reference"].as_f64().unwrap() > 0.0, "the light reaches what the camera sees");
     // The shading everywhere both see the light (or both do not), and visibility
@@ -371,7 +393,7 @@ fn blender_renders_the_sun_on_a_diffuse_sphere_analytically() {
     let lights = serde_json::json!([{ "towards": blender_axes(c.direction).to_array(), "irradiance": c.e }]);
     std::fs::write(&expected, lights.to_string()).unwrap();
     let out = dir.path().join("blender.exr");
-    let r = client("blender", "blender_render.py", &[&c.files["blender"], &expected, &out]);
+    let r = client(python("blender"), "blender_render.py", &[&c.files["blender"], &expected, &out]);
     eprintln!("blender against albedo/pi * E max(0, n.d): {r}");
     for (channel, ratio) in r["ratio"].as_array().unwrap().iter().enumerate() {
         let ratio = ratio.as_f64().unwrap();
