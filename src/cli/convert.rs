@@ -46,8 +46,8 @@ pub struct ConvertArgs {
     /// JSON light list to write (`-` for stdout). Default: OUT_DIR/<probe>-<n>.json
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Also write format NAME, to OUT_DIR/<probe>-<n>.<ext> or to FILE (`-` for stdout). Repeatable.
-    #[arg(long = "format", value_name = "NAME[=FILE]", value_parser = parse_format)]
+    // The help names the formats of the table.
+    #[arg(long = "format", value_name = "NAME[=FILE]", value_parser = parse_format, help = format_help())]
     pub formats: Vec<FormatRequest>,
     /// Scale the photometric formats (gltf, usd) so that the probe's illuminance on an
     /// upward plane (probe frame +Y) is LUX; without it the probe's values are read as cd/m^2.
@@ -197,15 +197,25 @@ impl std::fmt::Debug for FormatRequest {
     }
 }
 
+/// The names of the formats of the table, for messages.
+fn format_names() -> String {
+    emit::FORMATS.iter().map(|f| f.name()).collect::<Vec<_>>().join(", ")
+}
+
+/// `--format`'s help.
+fn format_help() -> String {
+    format!(
+        "Also write format NAME ({}), to OUT_DIR/<probe>-<n>.<ext> or to FILE (`-` for stdout). Repeatable.",
+        format_names()
+    )
+}
+
 fn parse_format(s: &str) -> Result<FormatRequest, String> {
     let (name, path) = match s.split_once('=') {
         Some((name, path)) => (name, Some(PathBuf::from(path))),
         None => (s, None),
     };
-    let format = emit::find(name).ok_or_else(|| {
-        let names: Vec<&str> = emit::FORMATS.iter().map(|f| f.name()).collect();
-        format!("unknown format {name:?}: choose from {}", names.join(", "))
-    })?;
+    let format = emit::find(name).ok_or_else(|| format!("unknown format {name:?}: choose from {}", format_names()))?;
     Ok(FormatRequest { format, path })
 }
 

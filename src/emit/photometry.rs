@@ -18,9 +18,11 @@ pub struct Photometry {
 }
 
 impl Photometry {
-    /// `None` when the probe casts no light on an upward plane (nothing to scale).
+    /// `None` when the probe casts no light on an upward plane (nothing to scale),
+    /// or so little that the scale would overflow.
     pub fn new(lux: f64, probe_illuminance: f64) -> Option<Photometry> {
-        (lux.is_finite() && lux > 0.0 && probe_illuminance.is_finite() && probe_illuminance > 0.0)
+        let scale = lux / probe_illuminance;
+        (lux.is_finite() && lux > 0.0 && probe_illuminance > 0.0 && scale.is_finite())
             .then_some(Photometry { lux, probe_illuminance })
     }
 
@@ -79,5 +81,6 @@ mod tests {
         assert!(Photometry::new(1000.0, 0.0).is_none());
         assert!(Photometry::new(f64::NAN, 1.0).is_none());
         assert!(Photometry::new(-1.0, 1.0).is_none());
+        assert!(Photometry::new(1e5, 1e-320).is_none(), "a scale that overflows");
     }
 }
