@@ -180,7 +180,7 @@ const MAX_REGIONS_BY_ROWS: usize = 1 << 16;
 /// [`fold_row`]. The same operations in the same order as summing region by
 /// region ([`latlong_region_sums`]), so the same bits, but the pixels stream through
 /// the cache in memory order instead of one short segment per region per row
-/// (16 -> 11.5 ms on one thread for the 3000x1500 studio probe at 256 lights).
+/// (docs/performance.md has the gain).
 fn latlong_sums_by_rows(probe: &Probe, geometry: &PixelGeometry, regions: &[CellBox]) -> Vec<RegionSums> {
     let (w, h) = (probe.width, probe.height);
     let columns = geometry.latlong_columns();
@@ -339,6 +339,12 @@ impl Conversion {
         if p > 0.0 { luminance(self.lights_power) / p } else { 0.0 }
     }
 
+    /// The intensities written (`sum of rgb`): the regions' power for `Intensity::Sum`,
+    /// less for `Intensity::Moment`.
+    pub fn intensities(&self) -> [f64; 3] {
+        color::sum(self.lights.iter().map(|l| l.rgb))
+    }
+
     /// Recompute `lights_power` and `energy_fraction` after lights were removed or merged.
     pub fn refresh_totals(&mut self) {
         self.lights_power = self.lights.iter().fold([0.0; 3], |a, l| color::add(a, l.power));
@@ -363,9 +369,15 @@ pub fn convert_with(grid: &EnergyGrid, n: usize, intensity: Intensity, method: c
     let probe_power = color::add(grid.domain_power(), grid.outside_power());
     let lights = lights_from_sums(grid, &partition.regions, &sums, intensity, luminance(probe_power));
     let mut left_out = Vec::new();
-    if let crate::partition::Domain::Hemisphere(n) = grid.domain {
+    // Nothing to book when no light lies below the horizon.
+    if let crate::partition::Domain::Hemisphere(n) = grid.domain
+        && grid.outside_power() != [0.0; 3]
+    {
         left_out.push(LeftOut {
-            reason: format!("below the horizon of ({:.4}, {:.4}, {:.4}): not partitioned", n.x, n.y, n.z),
+            reason: format!(
+                "below the horizon of ({:.4}, {:.4}, {:.4}) in the probe frame: not partitioned",
+                n.x, n.y, n.z
+            ),
             lights: 0,
             power: grid.outside_power(),
         });

@@ -102,3 +102,25 @@ fn illuminance_without_light_above_is_refused() {
         probecut().args(["convert", p.to_str().unwrap(), "--illuminance", bad]).assert().failure();
     }
 }
+
+#[test]
+fn intensities_beyond_f32_are_refused_not_written_as_infinity() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("dim.pfm");
+    let mut px = vec![[0.0f32; 3]; 32 * 16];
+    px[4 * 32 + 3] = [1.0; 3];
+    write_pfm(&p, 32, 16, &px);
+    for format in ["usd", "gltf"] {
+        let out = probecut()
+            .args(["convert", p.to_str().unwrap(), "-n", "1", "--no-check", "--illuminance", "1e300", "--format"])
+            .arg(format)
+            .arg("--out-dir")
+            .arg(dir.path())
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{format}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("does not fit") && err.contains("32-bit floats"), "{format}: {err}");
+    }
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "nothing written");
+}

@@ -4,6 +4,7 @@ mod check;
 mod convert;
 mod overlay;
 mod render;
+#[cfg(feature = "report")]
 mod report;
 
 use clap::{Parser, Subcommand};
@@ -24,6 +25,7 @@ enum Command {
     /// Render a scene under the probe (reference) or under its N lights.
     Render(render::RenderArgs),
     /// Error against run time: sweep light counts and samples per pixel against one reference.
+    #[cfg(feature = "report")]
     Report(report::ReportArgs),
 }
 
@@ -95,15 +97,19 @@ pub fn run() -> anyhow::Result<()> {
         Command::Convert(args) => convert::run(args),
         Command::Overlay(args) => overlay::run(args),
         Command::Render(args) => render::run(args),
+        #[cfg(feature = "report")]
         Command::Report(args) => report::run(args),
     }
 }
 
-/// Ctrl-C for every subcommand: remove the temporary files being written (an
-/// interrupt skips destructors) and exit with 130. A command that can stop cleanly
-/// by itself (`report`) asks to [`interrupts::cooperate`] instead: the first Ctrl-C
-/// only raises its flag, a second one exits.
+/// SIGINT (Ctrl-C), SIGTERM and SIGHUP for every subcommand: remove the temporary
+/// files being written (a signal skips destructors; a set being put in place is
+/// finished first) and exit with 128 + the signal's number, as a shell reports a
+/// process killed by it. A command that can stop cleanly by itself (`report`) asks
+/// to [`interrupts::cooperate`] instead: the first signal only raises its flag, a
+/// second one exits.
 pub mod interrupts {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     use std::sync::atomic::{AtomicBool, Ordering};
 
     static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -111,21 +117,25 @@ pub mod interrupts {
 
     pub fn install() {
         // Failing to install (no signal support) leaves the default behaviour.
-        let _ = ctrlc::set_handler(|| {
-            let again = INTERRUPTED.swap(true, Ordering::SeqCst);
-            if COOPERATIVE.load(Ordering::SeqCst) && !again {
-                eprintln!(
-                    "interrupted: stopping after the current render (Ctrl-C again to stop now); nothing is written"
-                );
-                return;
+        let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else { return };
+        std::thread::spawn(move || {
+            for signal in signals.forever() {
+                let again = INTERRUPTED.swap(true, Ordering::SeqCst);
+                if COOPERATIVE.load(Ordering::SeqCst) && !again {
+                    eprintln!(
+                        "interrupted: stopping after the current render (once more to stop now); nothing is written"
+                    );
+                    continue;
+                }
+                probecut::output::remove_temporary_files();
+                eprintln!("probecut: interrupted");
+                std::process::exit(128 + signal);
             }
-            probecut::output::remove_temporary_files();
-            eprintln!("probecut: interrupted");
-            std::process::exit(130);
         });
     }
 
     /// The flag a cooperative command polls.
+    #[cfg_attr(not(feature = "report"), allow(dead_code))]
     pub fn cooperate() -> &'static AtomicBool {
         COOPERATIVE.store(true, Ordering::SeqCst);
         &INTERRUPTED

@@ -50,6 +50,7 @@ impl Format<Document<'_>> for Blender {
     }
 
     fn write(&self, doc: &Document, out: &mut dyn Write) -> io::Result<()> {
+        super::refuse_beyond_f32(doc, 1.0, "Blender")?;
         for line in header::lines(doc, self, "sun lamps for Blender") {
             writeln!(out, "# {line}")?;
         }

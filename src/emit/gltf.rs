@@ -40,6 +40,7 @@ impl Format<Document<'_>> for Gltf {
     }
 
     fn write(&self, doc: &Document, out: &mut dyn Write) -> io::Result<()> {
+        super::refuse_beyond_f32(doc, photometry::lux_per_unit(doc), "glTF readers")?;
         let k = photometry::lux_per_unit(doc);
         let lights = &doc.conversion.lights;
         let mut header = header::lines(doc, self, "KHR_lights_punctual directional lights");

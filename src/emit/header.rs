@@ -29,17 +29,24 @@ pub fn lines(doc: &Document, emitter: &dyn Emitter, what: &str) -> Vec<String> {
         format!("settings: {}", doc.settings.as_flags()),
         format!("frame: {}", emitter.frame(doc).description()),
         format!("units: {}", emitter.units()),
-        format!(
-            "energy (sum L dw, RGB): probe [{} {} {}], lights [{} {} {}]; luminance ratio {:.9}",
-            format_number(c.probe_power[0]),
-            format_number(c.probe_power[1]),
-            format_number(c.probe_power[2]),
-            format_number(c.lights_power[0]),
-            format_number(c.lights_power[1]),
-            format_number(c.lights_power[2]),
-            ratio(luminance(c.lights_power), luminance(c.probe_power)),
-        ),
     ];
+    let rgb = |v: [f64; 3]| v.map(format_number).join(" ");
+    let moment = doc.intensity != crate::lights::Intensity::Sum;
+    let regions = if moment { "lights' regions" } else { "lights" };
+    lines.push(format!(
+        "energy (sum L dw, RGB): probe [{}], {regions} [{}]; luminance ratio {:.9}",
+        rgb(c.probe_power),
+        rgb(c.lights_power),
+        ratio(luminance(c.lights_power), luminance(c.probe_power)),
+    ));
+    if moment {
+        lines.push(format!(
+            "intensities written (--intensity {}): sum of L [{}]; luminance ratio to the probe {:.9}",
+            doc.intensity.name(),
+            rgb(c.intensities()),
+            ratio(luminance(c.intensities()), luminance(c.probe_power)),
+        ));
+    }
     lines.extend(doc.notes.iter().map(|n| format!("note: {}", n.replace('\n', " "))));
     lines
 }

@@ -66,6 +66,7 @@ impl Format<Document<'_>> for MitsubaXml {
     }
 
     fn write(&self, doc: &Document, out: &mut dyn Write) -> io::Result<()> {
+        super::refuse_beyond_f32(doc, 1.0, "Mitsuba")?;
         writeln!(out, "<?xml version=\"1.0\" encoding=\"utf-8\"?>")?;
         writeln!(out, "<!--")?;
         let usage = "use: <include filename=\"this file\"/> inside a Mitsuba 3 <scene>, or mi.load_file it";
@@ -121,6 +122,7 @@ impl Format<Document<'_>> for MitsubaPython {
     }
 
     fn write(&self, doc: &Document, out: &mut dyn Write) -> io::Result<()> {
+        super::refuse_beyond_f32(doc, 1.0, "Mitsuba")?;
         let header = header::lines(doc, self, "directional emitters for Mitsuba 3 (load_dict)");
         for line in &header {
             writeln!(out, "# {line}")?;

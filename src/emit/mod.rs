@@ -124,6 +124,9 @@ impl Settings {
         if self.fold {
             flags.push("--fold".into());
         }
+        if let Some(t) = &self.pbrt_transform {
+            flags.push(format!("--pbrt-transform {:?}", t.split_whitespace().collect::<Vec<_>>().join(" ")));
+        }
         flags.join(" ")
     }
 }
@@ -185,4 +188,17 @@ pub fn format_exact(v: f64) -> String {
 /// `s` as a quoted string literal that JSON, Python and USD read alike.
 pub fn quoted(s: &str) -> String {
     serde_json::to_string(s).expect("a string always serialises")
+}
+
+/// Refuse a light whose written intensity (`rgb` times `scale`) does not fit in an
+/// f32, which every renderer written for reads it into (an infinite light).
+pub fn refuse_beyond_f32(doc: &Document, scale: f64, reader: &str) -> io::Result<()> {
+    for (i, l) in doc.conversion.lights.iter().enumerate() {
+        if let Some(v) = l.rgb.iter().map(|v| v * scale).find(|v| !(*v as f32).is_finite()) {
+            return Err(io::Error::other(format!(
+                "light {i}'s intensity {v:e} does not fit {reader}'s 32-bit floats (largest 3.4e38): scale the probe down"
+            )));
+        }
+    }
+    Ok(())
 }

@@ -61,12 +61,25 @@ impl Format<Document<'_>> for Pbrt {
                 out,
                 "# Include this file inside the world block (after WorldBegin): pbrt-v4 rejects lights before it."
             )?,
-            PbrtVersion::V3 => writeln!(out, "# Include this file between WorldBegin and WorldEnd.")?,
+            PbrtVersion::V3 => {
+                writeln!(out, "# Include this file between WorldBegin and WorldEnd.")?;
+                if c.lights.len() > 1 {
+                    // pbrt-v3's DirectLightingIntegrator with strategy "all" asks the sampler
+                    // for 2D sample arrays per light; some samplers cannot supply that many.
+                    writeln!(
+                        out,
+                        "# Many lights: use Integrator \"path\", or \"directlighting\" \"string strategy\" \"one\"; \"directlighting\" with its default strategy \"all\" requests sample arrays for every light, which some samplers cannot supply beyond about 50 lights."
+                    )?;
+                }
+            }
         }
+        super::refuse_beyond_f32(doc, 1.0, "pbrt")?;
         writeln!(out, "AttributeBegin")?;
         if let Some(t) = &doc.settings.pbrt_transform {
-            for line in t.lines() {
-                writeln!(out, "  {}", line.trim())?;
+            // One statement per line: a pbrt-v3 reader has been seen to take only the
+            // first statement of a line.
+            for statement in statements(t) {
+                writeln!(out, "  {statement}")?;
             }
         }
         for l in &c.lights {
@@ -83,5 +96,46 @@ impl Format<Document<'_>> for Pbrt {
             )?;
         }
         writeln!(out, "AttributeEnd")
+    }
+}
+
+/// pbrt statements in `text`, one string each: a statement starts at every bare
+/// word (`Rotate`, `Translate`, ...; parameter names are quoted), and runs to the next.
+pub fn statements(text: &str) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    let mut quoted = false;
+    let mut token_start = true;
+    for ch in text.chars() {
+        let starts_word = !quoted && token_start && ch.is_ascii_alphabetic();
+        if starts_word || out.is_empty() && !ch.is_whitespace() {
+            out.push(String::new());
+        }
+        if let Some(current) = out.last_mut() {
+            current.push(if ch.is_whitespace() { ' ' } else { ch });
+        }
+        if ch == '"' {
+            quoted = !quoted;
+        }
+        token_start = ch.is_whitespace() || ch == ']' || ch == '[';
+    }
+    out.into_iter().map(|s| s.split_whitespace().collect::<Vec<_>>().join(" ")).filter(|s| !s.is_empty()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::statements;
+
+    #[test]
+    fn transforms_are_split_one_statement_per_line() {
+        assert_eq!(statements("Rotate -90 1 0 0 Scale -1 1 1"), ["Rotate -90 1 0 0", "Scale -1 1 1"]);
+        assert_eq!(statements("Rotate -90 1 0 0\n  Translate 0 1e-3 2"), ["Rotate -90 1 0 0", "Translate 0 1e-3 2"]);
+        assert_eq!(
+            statements(
+                "Transform [1 0 0 0  0 1 0 0  0 0 1 0  0 0 0 1] ConcatTransform [2 0 0 0 0 2 0 0 0 0 2 0 0 0 0 1]"
+            ),
+            ["Transform [1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1]", "ConcatTransform [2 0 0 0 0 2 0 0 0 0 2 0 0 0 0 1]"]
+        );
+        assert_eq!(statements("CoordSysTransform \"camera\""), ["CoordSysTransform \"camera\""]);
+        assert!(statements("   ").is_empty());
     }
 }

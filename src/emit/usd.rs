@@ -43,6 +43,7 @@ impl Format<Document<'_>> for Usd {
     }
 
     fn write(&self, doc: &Document, out: &mut dyn Write) -> io::Result<()> {
+        super::refuse_beyond_f32(doc, photometry::lux_per_unit(doc), "USD")?;
         let mut lines = header::lines(doc, self, "UsdLux DistantLights");
         lines.push(photometry::describe(doc));
         writeln!(out, "#usda 1.0")?;

@@ -10,11 +10,14 @@
 
 use super::{CrossoverKind, EstimatorKind, Report};
 use crate::lights::Intensity;
+use crate::output::{self, Staged};
 use crate::partition::Method;
 use crate::render::image::Picture;
+use clap::ValueEnum;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use std::path::Path;
+use std::io;
+use std::path::{Path, PathBuf};
 
 pub const SIZE: (u32, u32) = (1200, 660);
 const FONT: &str = "sans-serif";
@@ -33,11 +36,24 @@ fn intensity_dash(i: Option<Intensity>) -> bool {
     i == Some(Intensity::Moment)
 }
 
+/// Sampling is black; each partition method gets the next colour of a palette
+/// (Tableau 10's first colours), in the order `Method` lists them, so a new method
+/// needs no entry here.
 fn colour(estimator: EstimatorKind, method: Option<Method>) -> RGBColor {
+    const PALETTE: [RGBColor; 6] = [
+        RGBColor(31, 110, 200),
+        RGBColor(230, 120, 0),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+    ];
     match (estimator, method) {
-        (EstimatorKind::Probe, _) => RGBColor(20, 20, 20),
-        (_, Some(Method::Variance)) => RGBColor(230, 120, 0),
-        _ => RGBColor(31, 110, 200),
+        (EstimatorKind::Lights, Some(m)) => {
+            let index = Method::value_variants().iter().position(|v| *v == m).unwrap_or(0);
+            PALETTE[index % PALETTE.len()]
+        }
+        _ => RGBColor(20, 20, 20),
     }
 }
 
@@ -82,11 +98,11 @@ enum Key {
 const CROSS_RED: RGBColor = RGBColor(200, 0, 40);
 const NOISE_GREY: RGBColor = RGBColor(120, 120, 120);
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, report: &Report) -> anyhow::Result<()>
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, report: &Report) -> io::Result<()>
 where
     DB::ErrorType: 'static,
 {
-    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing the plot: {err}");
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| io::Error::other(format!("drawing the plot: {err}"));
     root.fill(&WHITE).map_err(e)?;
     let title =
         format!("{} on {} ({}x{}): error against time", report.probe, report.scene, report.width, report.height);
@@ -236,7 +252,7 @@ fn draw_legend<DB: DrawingBackend>(
 }
 
 /// The plot as SVG text.
-pub fn svg(report: &Report) -> anyhow::Result<String> {
+pub fn svg(report: &Report) -> io::Result<String> {
     register_font();
     let mut text = String::new();
     {
@@ -247,7 +263,7 @@ pub fn svg(report: &Report) -> anyhow::Result<String> {
 }
 
 /// The plot as an RGB picture.
-pub fn picture(report: &Report) -> anyhow::Result<Picture> {
+pub fn picture(report: &Report) -> io::Result<Picture> {
     register_font();
     let (w, h) = SIZE;
     let mut buffer = vec![0u8; (w * h * 3) as usize];
@@ -259,12 +275,14 @@ pub fn picture(report: &Report) -> anyhow::Result<Picture> {
     Ok(Picture { width: w as usize, height: h as usize, data })
 }
 
-/// Write `<stem>.svg` and `<stem>.png` in `dir`, each atomically.
-pub fn write(report: &Report, dir: &Path, stem: &str) -> anyhow::Result<Vec<std::path::PathBuf>> {
+/// Stage `<stem>.svg` and `<stem>.png` in `dir` (see [`crate::output::stage`]):
+/// nothing is in place until the caller commits them.
+pub fn stage(report: &Report, dir: &Path, stem: &str) -> io::Result<Vec<(Staged, PathBuf)>> {
     let svg_path = dir.join(format!("{stem}.svg"));
     let text = svg(report)?;
-    crate::output::write_atomic(&svg_path, |out| out.write_all(text.as_bytes()))?;
+    let svg = output::stage(&svg_path, |out| out.write_all(text.as_bytes()))?;
     let png_path = dir.join(format!("{stem}.png"));
-    picture(report)?.write_png(&png_path)?;
-    Ok(vec![svg_path, png_path])
+    let p = picture(report)?;
+    let png = output::stage_png(&png_path, p.width as u32, p.height as u32, p.data.as_flattened())?;
+    Ok(vec![(svg, svg_path), (png, png_path)])
 }
