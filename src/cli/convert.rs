@@ -4,6 +4,7 @@
 use anyhow::{Context, bail};
 use glam::DVec3;
 use probecut::convert::{ConvertError, Loaded, Options, load_with};
+use probecut::emit::photometry::Photometry;
 use probecut::emit::{self, Document, Emitter, PbrtVersion, SourceInfo, Style};
 use probecut::frame::Frame;
 use probecut::lights::Intensity;
@@ -11,6 +12,7 @@ use probecut::output;
 use probecut::partition::Method;
 use probecut::probe::Probe;
 use probecut::probe::read::{Decoded, LayoutChoice};
+use probecut::render::check::map_irradiance;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -47,9 +49,13 @@ pub struct ConvertArgs {
     /// JSON light list to write (`-` for stdout). Default: OUT_DIR/<probe>-<n>.json
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Also write format NAME, to OUT_DIR/<probe>-<n>.<ext> or to FILE (`-` for stdout). Repeatable.
-    #[arg(long = "format", value_name = "NAME[=FILE]", value_parser = parse_format)]
+    // The help names the formats of the table.
+    #[arg(long = "format", value_name = "NAME[=FILE]", value_parser = parse_format, help = format_help())]
     pub formats: Vec<FormatRequest>,
+    /// Scale the photometric formats (gltf, usd) so that the probe's illuminance on an
+    /// upward plane (probe frame +Y) is LUX; without it the probe's values are read as cd/m^2.
+    #[arg(long, value_name = "LUX", value_parser = parse_lux)]
+    pub illuminance: Option<f64>,
     /// Directory for the outputs not named explicitly.
     #[arg(long, default_value = "probecut-out")]
     pub out_dir: PathBuf,
@@ -167,7 +173,8 @@ fn convert_one(args: &ConvertArgs, path: &Path, show_progress: bool) -> anyhow::
     let outcome = options.run(&probe).map_err(|e| at(path, e))?;
     let t_cut = t1.elapsed();
     let notes = notes.into_iter().chain(outcome.notes.iter().cloned()).collect();
-    let doc = Document::new(source_info(path, &probe, &decoded), &outcome, &options, style(args), notes);
+    let mut doc = Document::new(source_info(path, &probe, &decoded), &outcome, &options, style(args), notes);
+    doc.photometry = photometry(args.illuminance, &probe)?;
     let conversion = &outcome.conversion;
     // The check renders before anything is written, so that its pictures join the
     // same all-or-none set as the lights.
@@ -274,6 +281,24 @@ fn source_info(path: &Path, probe: &Probe, decoded: &Decoded) -> SourceInfo {
     }
 }
 
+/// `--illuminance`'s scale, refused when the probe casts no light on an upward plane.
+fn photometry(lux: Option<f64>, probe: &Probe) -> anyhow::Result<Option<Photometry>> {
+    let Some(lux) = lux else { return Ok(None) };
+    let upward = map_irradiance(probe, DVec3::Y);
+    match Photometry::new(lux, upward) {
+        Some(p) => Ok(Some(p)),
+        None => bail!("--illuminance: the probe casts no light on an upward plane (+y), so there is nothing to scale"),
+    }
+}
+
+/// Lux: finite and > 0.
+fn parse_lux(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("--illuminance takes lux > 0, not {s}")),
+    }
+}
+
 /// A share of the energy in [0, 1).
 fn parse_fraction(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
@@ -295,15 +320,25 @@ impl std::fmt::Debug for FormatRequest {
     }
 }
 
+/// The names of the formats of the table, for messages.
+fn format_names() -> String {
+    emit::FORMATS.iter().map(|f| f.name()).collect::<Vec<_>>().join(", ")
+}
+
+/// `--format`'s help.
+fn format_help() -> String {
+    format!(
+        "Also write format NAME ({}), to OUT_DIR/<probe>-<n>.<ext> or to FILE (`-` for stdout). Repeatable.",
+        format_names()
+    )
+}
+
 fn parse_format(s: &str) -> Result<FormatRequest, String> {
     let (name, path) = match s.split_once('=') {
         Some((name, path)) => (name, Some(PathBuf::from(path))),
         None => (s, None),
     };
-    let format = emit::find(name).ok_or_else(|| {
-        let names: Vec<&str> = emit::FORMATS.iter().map(|f| f.name()).collect();
-        format!("unknown format {name:?}: choose from {}", names.join(", "))
-    })?;
+    let format = emit::find(name).ok_or_else(|| format!("unknown format {name:?}: choose from {}", format_names()))?;
     Ok(FormatRequest { format, path })
 }
 
