@@ -358,9 +358,29 @@ pub fn convert(grid: &EnergyGrid, n: usize, intensity: Intensity) -> Conversion 
 pub fn convert_with(grid: &EnergyGrid, n: usize, intensity: Intensity, method: crate::partition::Method) -> Conversion {
     let partition = crate::partition::partition(grid, n, method);
     let sums = region_sums(grid, &partition.regions);
+    let regions = partition.regions.clone();
+    conversion_from_sums(grid, partition, &regions, &sums, intensity)
+}
+
+/// The conversion whose lights have the sums `sums` (one per box of `regions`:
+/// the partition's regions, or the cells a refinement made from them, each with
+/// the box it started from), with the books of what the domain left out.
+pub fn conversion_from_sums(
+    grid: &EnergyGrid,
+    partition: Partition,
+    regions: &[CellBox],
+    sums: &[RegionSums],
+    intensity: Intensity,
+) -> Conversion {
     let lights_power = sums.iter().fold([0.0; 3], |acc, s| add_rgb(acc, s.power));
     let probe_power = add_rgb(grid.domain_power(), grid.outside_power());
-    let lights = lights_from_sums(grid, &partition.regions, &sums, intensity, luminance(probe_power));
+    let lights = lights_from_sums(grid, regions, sums, intensity, luminance(probe_power));
+    Conversion { partition, lights, probe_power, lights_power, left_out: left_out_of(grid) }
+}
+
+/// What the grid's domain leaves out of the partition: the light below a
+/// hemisphere's horizon, or nothing.
+pub fn left_out_of(grid: &EnergyGrid) -> Vec<LeftOut> {
     let mut left_out = Vec::new();
     if let crate::partition::Domain::Hemisphere(n) = grid.domain {
         left_out.push(LeftOut {
@@ -369,7 +389,7 @@ pub fn convert_with(grid: &EnergyGrid, n: usize, intensity: Intensity, method: c
             power: grid.outside_power(),
         });
     }
-    Conversion { partition, lights, probe_power, lights_power, left_out }
+    left_out
 }
 
 /// Channel-wise sum of two RGB triples.

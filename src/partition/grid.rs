@@ -42,6 +42,16 @@ impl CellBox {
     pub fn height(&self) -> usize {
         self.y1 - self.y0
     }
+
+    /// The box as pieces inside a grid `width` wide: itself, or, for a box that
+    /// wraps over the lat-long seam (`x1 > width`, made by `partition::seam`), its
+    /// part up to the seam and its part after it.
+    pub fn wrapped_parts(&self, width: usize) -> Vec<CellBox> {
+        if self.x1 <= width {
+            return vec![*self];
+        }
+        vec![CellBox { x1: width, ..*self }, CellBox { x0: 0, x1: self.x1 - width, ..*self }]
+    }
 }
 
 /// Which directions the partition may use: all of them, or one hemisphere.

@@ -17,9 +17,14 @@
 //! non-zero cells, and [`Partition::shortfall`] says so.
 
 pub mod grid;
+pub mod horizon;
+mod options;
+pub mod refine;
+pub mod seam;
 mod variance;
 
 pub use grid::{CellBox, Domain, EnergyGrid};
+pub use options::{Options, convert};
 
 /// How a region is cut in two.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -88,7 +93,15 @@ pub fn partition(grid: &EnergyGrid, n: usize, method: Method) -> Partition {
     if grid.nonzero_cells(&whole) == 0 {
         return Partition { method, regions: Vec::new(), requested: n, shortfall: Some(Shortfall::NoEnergy) };
     }
-    let mut regions = vec![tighten(grid, whole)];
+    let regions = partition_box(grid, whole, n, method);
+    let shortfall = (regions.len() < n).then_some(Shortfall::TooFewNonZeroCells(regions.len()));
+    Partition { method, regions, requested: n, shortfall }
+}
+
+/// The regions of `root` (holding at least one non-zero cell) cut into `n` by
+/// `method`: full binary passes, then greedy splits.
+fn partition_box(grid: &EnergyGrid, root: CellBox, n: usize, method: Method) -> Vec<CellBox> {
+    let mut regions = vec![tighten(grid, root)];
 
     // Full binary passes while a whole pass fits the budget; the regions of a pass
     // split independently, so in parallel (collected in order: deterministic).
@@ -111,8 +124,7 @@ pub fn partition(grid: &EnergyGrid, n: usize, method: Method) -> Partition {
     if regions.len() < n {
         regions = split_most_energetic(grid, regions, n, method);
     }
-    let shortfall = (regions.len() < n).then_some(Shortfall::TooFewNonZeroCells(regions.len()));
-    Partition { method, regions, requested: n, shortfall }
+    regions
 }
 
 /// Greedy splitting until `n` regions or none can be split. Ties go to the region

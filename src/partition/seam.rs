@@ -1,0 +1,105 @@
+//! Partitioning a lat-long map without its seam (issue 12, item 3).
+//!
+//! A box partition of the lat-long grid cannot hold a source that crosses the
+//! `u = 0 / 1` edge in one region: the edge is a cut made before any other. The
+//! map is therefore partitioned rolled so that the seam falls on its darkest
+//! column, where a cut costs least, and the results are rolled back: a roll of
+//! `k` columns is a rotation by `2 pi k / W` about `+y` (CONVENTIONS section 1:
+//! `phi` grows with the column), which the lights' directions undergo exactly and
+//! the pixel values, solid angles and so energies not at all.
+//!
+//! Boxes are rolled back as boxes whose columns run modulo the width: `x0 < W`
+//! and `x1` up to `x0 + W`, a box with `x1 > W` wrapping over the seam
+//! ([`CellBox::wrapped_parts`] gives its two pieces).
+
+use super::{CellBox, Domain, EnergyGrid};
+use crate::lights::Conversion;
+use crate::probe::{Layout, Probe};
+use glam::DVec3;
+
+/// The column of a lat-long grid with the least energy (the first on ties), or
+/// `None` for a grid that is not the probe itself (an angular probe's
+/// resampling) or has nothing to roll.
+pub fn darkest_column(grid: &EnergyGrid) -> Option<usize> {
+    if grid.is_resampled() || grid.width < 2 {
+        return None;
+    }
+    let column = |x: usize| grid.box_energy(&CellBox { x0: x, x1: x + 1, y0: 0, y1: grid.height });
+    let mut best = (0, column(0));
+    for x in 1..grid.width {
+        let e = column(x);
+        if e < best.1 {
+            best = (x, e);
+        }
+    }
+    Some(best.0)
+}
+
+/// `probe` rolled left by `k` columns: column `x` of the result is column
+/// `(x + k) mod W` of the probe.
+pub fn rolled(probe: &Probe, k: usize) -> Probe {
+    let w = probe.width;
+    let mut pixels = Vec::with_capacity(probe.pixels.len());
+    for row in probe.pixels.chunks_exact(w) {
+        pixels.extend_from_slice(&row[k..]);
+        pixels.extend_from_slice(&row[..k]);
+    }
+    Probe { width: w, height: probe.height, layout: Layout::LatLong, pixels }
+}
+
+/// Rotation by `a` about `+y` in the direction of growing `phi`: with
+/// `w = (sin t sin p, cos t, -sin t cos p)`, `p -> p + a` gives
+/// `x' = x cos a - z sin a`, `z' = x sin a + z cos a`.
+pub fn rotate_phi(d: DVec3, a: f64) -> DVec3 {
+    let (s, c) = a.sin_cos();
+    DVec3::new(d.x * c - d.z * s, d.y, d.x * s + d.z * c)
+}
+
+/// The angle a roll of `k` columns of a `w`-wide map turns by.
+pub fn roll_angle(k: usize, w: usize) -> f64 {
+    2.0 * std::f64::consts::PI * k as f64 / w as f64
+}
+
+/// The domain as the rolled map sees it.
+pub fn rolled_domain(domain: Domain, k: usize, w: usize) -> Domain {
+    match domain {
+        Domain::Sphere => Domain::Sphere,
+        Domain::Hemisphere(n) => Domain::Hemisphere(rotate_phi(n, -roll_angle(k, w))),
+    }
+}
+
+/// Turn a conversion made on the map rolled by `k` columns back into the
+/// probe's coordinates: directions rotated, boxes shifted (wrapping past the seam).
+pub fn unroll(conversion: &mut Conversion, k: usize, w: usize) {
+    let a = roll_angle(k, w);
+    let shift = |b: &mut CellBox| {
+        let (x0, x1) = (b.x0 + k, b.x1 + k);
+        (b.x0, b.x1) = if x0 >= w { (x0 - w, x1 - w) } else { (x0, x1) };
+    };
+    for l in &mut conversion.lights {
+        l.direction = rotate_phi(l.direction, a).normalize();
+        shift(&mut l.region);
+    }
+    conversion.partition.regions.iter_mut().for_each(shift);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rolling the map by `k` columns turns every pixel's direction by `roll_angle`.
+    #[test]
+    fn a_roll_is_a_rotation_about_y() {
+        let (w, h) = (16, 8);
+        for k in [1, 5, 15] {
+            for y in 0..h {
+                for x in 0..w {
+                    let rolled = Layout::LatLong.direction_at(x as f64 + 0.5, y as f64 + 0.5, w, h).unwrap();
+                    let src = ((x + k) % w) as f64 + 0.5;
+                    let original = Layout::LatLong.direction_at(src, y as f64 + 0.5, w, h).unwrap();
+                    assert!((rotate_phi(rolled, roll_angle(k, w)) - original).length() < 1e-12, "{k} {x} {y}");
+                }
+            }
+        }
+    }
+}
