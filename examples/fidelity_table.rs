@@ -23,9 +23,11 @@ fn options() -> Vec<Options> {
         o(Method::Variance, false, false, 0),
         o(Method::MedianCut, true, false, 0),
         o(Method::MedianCut, false, true, 0),
-        o(Method::MedianCut, false, false, 8),
-        o(Method::MedianCut, true, false, 8),
+        o(Method::MedianCut, false, false, 16),
+        o(Method::MedianCut, true, false, 16),
+        o(Method::Variance, true, false, 0),
         o(Method::Variance, true, false, 8),
+        o(Method::Variance, true, false, 16),
     ]
 }
 

@@ -204,7 +204,9 @@ impl<'a> EnergyGrid<'a> {
         if fast < self.total * SAT_RELATIVE_FLOOR { self.direct_energy(b) } else { fast }
     }
 
-    fn sat_energy(&self, b: &CellBox) -> f64 {
+    /// Energy of box `b` from the summed-area table alone (O(1); its absolute error
+    /// is about 1e-16 x total, see [`EnergyGrid::needs_direct_sums`]).
+    pub(crate) fn sat_energy(&self, b: &CellBox) -> f64 {
         let s = |x: usize, y: usize| self.sat_at(x, y);
         ((s(b.x1, b.y1) - s(b.x0, b.y1)) - (s(b.x1, b.y0) - s(b.x0, b.y0))).max(0.0)
     }
@@ -214,9 +216,7 @@ impl<'a> EnergyGrid<'a> {
     /// that pass over the whole table.)
     #[inline]
     fn sat_at(&self, x: usize, y: usize) -> f64 {
-        let stride = self.width + 1;
-        let band = y.saturating_sub(1) / BAND_ROWS;
-        self.sat[y * stride + x] + self.carry[band * stride + x]
+        banded_at(&self.sat, &self.carry, self.width + 1, x, y)
     }
 
     fn direct_energy(&self, b: &CellBox) -> f64 {
@@ -277,13 +277,7 @@ impl<'a> EnergyGrid<'a> {
                 (rows, empty)
             })
             .collect();
-        let mut carry = vec![0f64; bands.len() * stride];
-        for k in 1..bands.len() {
-            let last = &sat[k * BAND_ROWS * stride..][..stride];
-            let (done, next) = carry.split_at_mut(k * stride);
-            let prev = &done[(k - 1) * stride..];
-            next[..stride].iter_mut().zip(prev.iter().zip(last)).for_each(|(c, (&p, &l))| *c = l + p);
-        }
+        let carry = band_carries(&sat, stride, bands.len());
         self.sat = sat;
         self.carry = carry;
         self.total = self.sat_at(w, h);
@@ -415,6 +409,67 @@ impl<'a> EnergyGrid<'a> {
     pub fn is_plain_latlong(&self) -> bool {
         matches!((&self.source, self.domain), (CellSource::Identity, Domain::Sphere))
     }
+}
+
+/// Entry `(x, y)` of a band-local summed-area table (rows of `stride` entries, row
+/// 0 zero, bands of [`BAND_ROWS`] rows) with its band's carry: the sum over
+/// `[0, x) x [0, y)`. (The same sum a final "add the carry to every row" pass
+/// would store, without that pass over the whole table.)
+#[inline]
+pub(crate) fn banded_at<T: Copy + std::ops::Add<Output = T>>(
+    sat: &[T],
+    carry: &[T],
+    stride: usize,
+    x: usize,
+    y: usize,
+) -> T {
+    let band = y.saturating_sub(1) / BAND_ROWS;
+    sat[y * stride + x] + carry[band * stride + x]
+}
+
+/// The carries of a band-local table of `bands` bands: `carry[k * stride + x]` is
+/// the sum over `[0, x) x [0, k * BAND_ROWS)`, made sequentially from the bands'
+/// last rows (so the same on any number of threads).
+pub(crate) fn band_carries<T: Copy + Default + std::ops::Add<Output = T>>(
+    sat: &[T],
+    stride: usize,
+    bands: usize,
+) -> Vec<T> {
+    let mut carry = vec![T::default(); bands * stride];
+    for k in 1..bands {
+        let last = &sat[k * BAND_ROWS * stride..][..stride];
+        let (done, next) = carry.split_at_mut(k * stride);
+        let prev = &done[(k - 1) * stride..];
+        next[..stride].iter_mut().zip(prev.iter().zip(last)).for_each(|(c, (&p, &l))| *c = l + p);
+    }
+    carry
+}
+
+/// Build a band-local summed-area table (see [`banded_at`]) of a `w x h` grid:
+/// `row(y, out)` writes row `y`'s own prefix sums into `out[1..=w]`; bands of
+/// [`BAND_ROWS`] rows run in parallel, each row then gaining the row above it
+/// in its band. Returns the table and its carries.
+pub(crate) fn banded_table<T>(w: usize, h: usize, row: impl Fn(usize, &mut [T]) + Sync) -> (Vec<T>, Vec<T>)
+where
+    T: Copy + Default + Send + Sync + std::ops::Add<Output = T>,
+{
+    let stride = w + 1;
+    let mut sat = crate::probe::read::zeroed(T::default(), (h + 1) * stride);
+    let chunks = sat[stride..].par_chunks_mut(BAND_ROWS * stride);
+    let bands = chunks.len();
+    chunks.enumerate().for_each(|(k, band)| {
+        for i in 0..band.len() / stride {
+            let (above, rest) = band.split_at_mut(i * stride);
+            let out = &mut rest[..stride];
+            row(k * BAND_ROWS + i, out);
+            if i > 0 {
+                let above = &above[(i - 1) * stride..];
+                out[1..].iter_mut().zip(&above[1..]).for_each(|(o, &a)| *o = *o + a);
+            }
+        }
+    });
+    let carry = band_carries(&sat, stride, bands);
+    (sat, carry)
 }
 
 /// Which cells of the grid have no energy.

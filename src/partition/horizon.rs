@@ -9,7 +9,7 @@
 //! straddles it: every light of the upper part is above the horizon (the mean of
 //! directions with `y > 0` has `y > 0`), every light of the lower part below.
 
-use super::{CellBox, EnergyGrid, Method, Partition, Shortfall, partition_box, split_most_energetic};
+use super::{CellBox, Cutter, EnergyGrid, Method, Partition, Shortfall, partition_box, split_most_energetic};
 
 /// The grid row where the upper hemisphere ends: lat-long row `y` spans polar
 /// angles `[pi y / h, pi (y + 1) / h]`, so rows `[0, h / 2)` lie above `y = 0`
@@ -18,10 +18,21 @@ pub fn horizon_row(grid: &EnergyGrid) -> usize {
     grid.height / 2
 }
 
+/// How the budget is shared between the two parts: in proportion to `E^(2/3)`.
+///
+/// A part of energy `E` cut into `k` regions has regions about `1 / sqrt(k)` of
+/// its size across (the sphere is two-dimensional), and its lights' error grows
+/// with their regions' size: about `E / sqrt(k)`. The total `sum_i E_i k_i^(-1/2)`
+/// under `sum_i k_i = n` is least for `k_i` proportional to `E_i^(2/3)` (a
+/// Lagrange multiplier: `E_i k_i^(-3/2)` equal for all parts). In proportion to
+/// `E` itself, a probe whose light is mostly below the horizon (grace: a fifth
+/// above) leaves three of 16 lights for everything a scene on the ground sees.
+const SHARE_EXPONENT: f64 = 2.0 / 3.0;
+
 /// [`super::partition`] with the sphere cut at the horizon first: the upper and
-/// lower parts are partitioned separately, the budget shared in proportion to
-/// their energy (at least one light each when both have some), and whatever a
-/// part cannot use is spent by the greedy rule on the whole list.
+/// lower parts are partitioned separately, the budget shared by
+/// [`SHARE_EXPONENT`] (at least one light each when both have some), and whatever
+/// a part cannot use is spent by the greedy rule on the whole list.
 pub fn partition_at_horizon(grid: &EnergyGrid, n: usize, method: Method) -> Partition {
     assert!(n >= 1, "a partition needs n >= 1");
     let whole = CellBox { x0: 0, y0: 0, x1: grid.width, y1: grid.height };
@@ -33,12 +44,13 @@ pub fn partition_at_horizon(grid: &EnergyGrid, n: usize, method: Method) -> Part
         return super::partition(grid, n, method);
     }
     let energy: Vec<f64> = lit.iter().map(|b| grid.box_energy(b)).collect();
-    let total = energy[0] + energy[1];
-    let upper = ((n as f64 * energy[0] / total).round() as usize).clamp(1, n - 1);
-    let mut regions = partition_box(grid, lit[0], upper, method);
-    regions.extend(partition_box(grid, lit[1], n - upper, method));
+    let (a, b) = (energy[0].powf(SHARE_EXPONENT), energy[1].powf(SHARE_EXPONENT));
+    let upper = ((n as f64 * a / (a + b)).round() as usize).clamp(1, n - 1);
+    let cutter = Cutter::new(grid, method);
+    let mut regions = partition_box(&cutter, lit[0], upper);
+    regions.extend(partition_box(&cutter, lit[1], n - upper));
     if regions.len() < n {
-        regions = split_most_energetic(grid, regions, n, method);
+        regions = split_most_energetic(&cutter, regions, n);
     }
     let shortfall = (regions.len() < n).then_some(Shortfall::TooFewNonZeroCells(regions.len()));
     Partition { method, regions, requested: n, shortfall }

@@ -93,20 +93,36 @@ pub fn partition(grid: &EnergyGrid, n: usize, method: Method) -> Partition {
     if grid.nonzero_cells(&whole) == 0 {
         return Partition { method, regions: Vec::new(), requested: n, shortfall: Some(Shortfall::NoEnergy) };
     }
-    let regions = partition_box(grid, whole, n, method);
+    let regions = partition_box(&Cutter::new(grid, method), whole, n);
     let shortfall = (regions.len() < n).then_some(Shortfall::TooFewNonZeroCells(regions.len()));
     Partition { method, regions, requested: n, shortfall }
 }
 
-/// The regions of `root` (holding at least one non-zero cell) cut into `n` by
-/// `method`: full binary passes, then greedy splits.
-fn partition_box(grid: &EnergyGrid, root: CellBox, n: usize, method: Method) -> Vec<CellBox> {
+/// A cut method on its grid, with the tables the method needs.
+struct Cutter<'g, 'p> {
+    grid: &'g EnergyGrid<'p>,
+    method: Method,
+    /// The variance method's table of `sum E w` (built once per partition).
+    moments: Option<variance::MomentTable>,
+}
+
+impl<'g, 'p> Cutter<'g, 'p> {
+    fn new(grid: &'g EnergyGrid<'p>, method: Method) -> Self {
+        let moments = (method == Method::Variance).then(|| variance::MomentTable::new(grid));
+        Cutter { grid, method, moments }
+    }
+}
+
+/// The regions of `root` (holding at least one non-zero cell) cut into `n`: full
+/// binary passes, then greedy splits.
+fn partition_box(cutter: &Cutter, root: CellBox, n: usize) -> Vec<CellBox> {
+    let grid = cutter.grid;
     let mut regions = vec![tighten(grid, root)];
 
     // Full binary passes while a whole pass fits the budget; the regions of a pass
     // split independently, so in parallel (collected in order: deterministic).
     while regions.len() * 2 <= n {
-        let halves: Vec<Option<(CellBox, CellBox)>> = regions.par_iter().map(|r| split(grid, r, method)).collect();
+        let halves: Vec<Option<(CellBox, CellBox)>> = regions.par_iter().map(|r| split(cutter, r)).collect();
         if halves.iter().all(Option::is_none) {
             break;
         }
@@ -122,14 +138,15 @@ fn partition_box(grid: &EnergyGrid, root: CellBox, n: usize, method: Method) -> 
 
     // The rest of the budget: always split the most energetic splittable region.
     if regions.len() < n {
-        regions = split_most_energetic(grid, regions, n, method);
+        regions = split_most_energetic(cutter, regions, n);
     }
     regions
 }
 
 /// Greedy splitting until `n` regions or none can be split. Ties go to the region
 /// made first, so the result does not depend on anything but the map.
-fn split_most_energetic(grid: &EnergyGrid, regions: Vec<CellBox>, n: usize, method: Method) -> Vec<CellBox> {
+fn split_most_energetic(cutter: &Cutter, regions: Vec<CellBox>, n: usize) -> Vec<CellBox> {
+    let grid = cutter.grid;
     // Heap entries: (energy bits, Reverse(slot)). Non-negative f64s order like their
     // bits; slots are numbered in creation order, so ties go to the older region.
     let mut slots: Vec<Option<CellBox>> = Vec::with_capacity(n);
@@ -147,7 +164,7 @@ fn split_most_energetic(grid: &EnergyGrid, regions: Vec<CellBox>, n: usize, meth
     while live < n {
         let Some((_, Reverse(slot))) = heap.pop() else { break };
         let r = slots[slot].take().expect("a region is split once");
-        let (a, b) = split(grid, &r, method).expect("regions in the heap are splittable");
+        let (a, b) = split(cutter, &r).expect("regions in the heap are splittable");
         push(&mut slots, &mut heap, a);
         push(&mut slots, &mut heap, b);
         live += 1;
@@ -164,17 +181,19 @@ pub(crate) enum Axis {
     Y,
 }
 
-/// Split `r` in two by `method`; `None` for a single non-empty cell.
-fn split(grid: &EnergyGrid, r: &CellBox, method: Method) -> Option<(CellBox, CellBox)> {
+/// Split `r` in two by the cutter's method; `None` for a single non-empty cell.
+fn split(cutter: &Cutter, r: &CellBox) -> Option<(CellBox, CellBox)> {
+    let grid = cutter.grid;
     if grid.nonzero_cells(r) < 2 {
         return None;
     }
-    let (axis, cut) = match method {
-        Method::MedianCut => {
+    let (axis, cut) = match (cutter.method, &cutter.moments) {
+        (Method::Variance, Some(table)) => variance::best_cut(grid, table, r),
+        (Method::Variance, None) => variance::scan_cut(grid, r),
+        (Method::MedianCut, _) => {
             let axis = longest_axis(grid, r);
             (axis, balanced_cut(grid, r, axis))
         }
-        Method::Variance => variance::best_cut(grid, r),
     };
     let (a, b) = match axis {
         Axis::X => (CellBox { x1: cut, ..*r }, CellBox { x0: cut, ..*r }),

@@ -4,16 +4,79 @@
 //! The variance of a region is measured on the sphere: with energies `E_p` and
 //! unit directions `w_p`, `sum E_p |w_p - c|^2` is least for `c = M / E` (`M =
 //! sum E_p w_p`, `E = sum E_p`), where it equals `E - |M|^2 / E` because
-//! `|w_p| = 1`. Prefix sums of `E` and `M` along an axis therefore give the
-//! variance of both halves of every cut in O(1); building them costs one pass
-//! over the region.
+//! `|w_p| = 1`. A summed-area table of `M` beside the grid's table of `E` gives
+//! both for any box in O(1), so each candidate cut costs O(1) and a region's
+//! best cut O(width + height) (issue 12, item 4).
+//!
+//! Where the tables' rounding could matter (a region darker than
+//! [`EnergyGrid::needs_direct_sums`] allows, beside a bright sun), the cut is
+//! found from the region's own column and row sums instead, in one pass over it.
 
+use super::grid::{banded_at, banded_table};
 use super::{Axis, CellBox, EnergyGrid};
 use glam::DVec3;
 
+/// Band-local summed-area table of `M = sum E w` over the grid's cells, built
+/// like the energy table (`grid::banded_table`), so the same on any thread count.
+pub(super) struct MomentTable {
+    stride: usize,
+    sat: Vec<DVec3>,
+    carry: Vec<DVec3>,
+}
+
+impl MomentTable {
+    /// One pass over the cells: `E` times the cell centre's direction, as the
+    /// column and row sums of [`scan_cut`] take them.
+    pub(super) fn new(grid: &EnergyGrid) -> Self {
+        let (sat, carry) = banded_table(grid.width, grid.height, |y, out: &mut [DVec3]| {
+            let mut m = DVec3::ZERO;
+            for (x, o) in out[1..].iter_mut().enumerate() {
+                let e = grid.cell_energy(x, y);
+                if e > 0.0 {
+                    m += e * grid.cell_centre_direction(x, y);
+                }
+                *o = m;
+            }
+        });
+        MomentTable { stride: grid.width + 1, sat, carry }
+    }
+
+    /// `M` over box `b`.
+    #[inline]
+    fn moment(&self, b: &CellBox) -> DVec3 {
+        let s = |x: usize, y: usize| banded_at(&self.sat, &self.carry, self.stride, x, y);
+        (s(b.x1, b.y1) - s(b.x0, b.y1)) - (s(b.x1, b.y0) - s(b.x0, b.y0))
+    }
+}
+
 /// The cut (axis and position strictly inside `r`) minimising the larger of the
 /// two halves' variances. `r` is tight, so both halves keep some energy.
-pub(super) fn best_cut(grid: &EnergyGrid, r: &CellBox) -> (Axis, usize) {
+pub(super) fn best_cut(grid: &EnergyGrid, table: &MomentTable, r: &CellBox) -> (Axis, usize) {
+    if grid.needs_direct_sums(r) {
+        return scan_cut(grid, r);
+    }
+    let halves = |b: CellBox| variance(grid.sat_energy(&b), table.moment(&b));
+    let mut best: Option<(f64, Axis, usize)> = None;
+    for (axis, lo, hi) in [(Axis::X, r.x0, r.x1), (Axis::Y, r.y0, r.y1)] {
+        for c in lo + 1..hi {
+            let (a, b) = match axis {
+                Axis::X => (CellBox { x1: c, ..*r }, CellBox { x0: c, ..*r }),
+                Axis::Y => (CellBox { y1: c, ..*r }, CellBox { y0: c, ..*r }),
+            };
+            let worst = halves(a).max(halves(b));
+            if best.is_none_or(|(b, _, _)| better(worst, b)) {
+                best = Some((worst, axis, c));
+            }
+        }
+    }
+    let (_, axis, cut) = best.expect("a tight region of two or more cells has a cut");
+    (axis, cut)
+}
+
+/// [`best_cut`] from the region's own column and row sums (one pass over the
+/// region): exact where the tables are too coarse, and the reference the table
+/// path is tested against.
+pub(super) fn scan_cut(grid: &EnergyGrid, r: &CellBox) -> (Axis, usize) {
     let (columns, rows) = marginals(grid, r);
     let mut best: Option<(f64, Axis, usize)> = None;
     for (axis, marginal, lo) in [(Axis::X, &columns, r.x0), (Axis::Y, &rows, r.y0)] {
@@ -26,14 +89,25 @@ pub(super) fn best_cut(grid: &EnergyGrid, r: &CellBox) -> (Axis, usize) {
             e += de;
             m += *dm;
             let worst = variance(e, m).max(variance(total_e - e, total_m - m));
-            // Strictly better only: ties keep the first axis (X) and the first position.
-            if best.is_none_or(|(b, _, _)| worst < b) {
+            if best.is_none_or(|(b, _, _)| better(worst, b)) {
                 best = Some((worst, axis, lo + i + 1));
             }
         }
     }
     let (_, axis, cut) = best.expect("a tight region of two or more cells has a cut");
     (axis, cut)
+}
+
+/// Relative margin under which two cuts' variances are a tie.
+const TIE: f64 = 1e-9;
+
+/// Whether a cut of variance `v` beats the best so far, `best`, by more than a
+/// tie: ties keep the first axis (X) and the first position. (Rounding differs
+/// between the table and the scan; on maps with exact ties in exact arithmetic,
+/// such as a uniform sky, a strict `<` would let it choose.)
+#[inline]
+fn better(v: f64, best: f64) -> bool {
+    v < best - TIE * best
 }
 
 /// `E - |M|^2 / E`, the least energy-weighted squared spread of directions.
@@ -70,6 +144,50 @@ mod tests {
     use crate::partition::Domain;
     use crate::probe::{Layout, Probe};
 
+    /// The regions the partition makes with the tables equal the regions made by
+    /// scanning every region (the method before the tables), on the shipped
+    /// probes (both layouts) and the stability suite's extreme maps.
+    /// (`PROBECUT_VARIANCE_ORACLE=DIR` adds every probe in DIR.)
+    #[test]
+    fn table_cuts_make_the_scans_regions() {
+        use crate::partition::{Cutter, Method, partition_box};
+        use crate::probe::read::{LayoutChoice, read_probe};
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut probes: Vec<(String, Probe)> = ["quarry_01_latlong.hdr", "quarry_01_angular_derived.hdr"]
+            .iter()
+            .map(|n| (n.to_string(), read_probe(&root.join("probes").join(n), LayoutChoice::Auto).unwrap().0))
+            .collect();
+        if let Some(dir) = std::env::var_os("PROBECUT_VARIANCE_ORACLE") {
+            for e in std::fs::read_dir(dir).unwrap().flatten() {
+                if let Ok((p, _)) = read_probe(&e.path(), LayoutChoice::Auto) {
+                    probes.push((e.file_name().to_string_lossy().into_owned(), p));
+                }
+            }
+        }
+        // The stability suite's maps whose regions are not decided by rounding: a
+        // uniform sky beside a sun has cuts of equal variance in exact arithmetic,
+        // which the two summation orders break differently (docs/fidelity.md).
+        let decided = ["sun-1e30", "two-equal-suns", "constant", "one-pixel-ring", "one-pixel-meridian", "angular-sun"];
+        probes.extend(
+            crate::synthetic::stability_cases()
+                .into_iter()
+                .filter(|c| decided.contains(&c.name))
+                .map(|c| (c.name.to_string(), c.probe)),
+        );
+        for (name, probe) in &probes {
+            let grid = EnergyGrid::new(probe, Domain::Sphere);
+            let whole = CellBox { x0: 0, y0: 0, x1: grid.width, y1: grid.height };
+            if grid.nonzero_cells(&whole) == 0 {
+                continue;
+            }
+            let scan = Cutter { grid: &grid, method: Method::Variance, moments: None };
+            for n in [7, 64, 256] {
+                let fast = partition_box(&Cutter::new(&grid, Method::Variance), whole, n);
+                assert_eq!(fast, partition_box(&scan, whole, n), "{name} at {n}");
+            }
+        }
+    }
+
     /// Brute force: the chosen cut's worse half has the least variance of all cuts,
     /// with variances computed from scratch as `sum E |w - M/E|^2`.
     #[test]
@@ -97,7 +215,9 @@ mod tests {
             Axis::X => spread(CellBox { x1: cut, ..r }).max(spread(CellBox { x0: cut, ..r })),
             Axis::Y => spread(CellBox { y1: cut, ..r }).max(spread(CellBox { y0: cut, ..r })),
         };
-        let (axis, cut) = best_cut(&grid, &r);
+        let table = MomentTable::new(&grid);
+        let (axis, cut) = best_cut(&grid, &table, &r);
+        assert_eq!((axis, cut), scan_cut(&grid, &r));
         let chosen = worst(axis, cut);
         for c in r.x0 + 1..r.x1 {
             assert!(chosen <= worst(Axis::X, c) * (1.0 + 1e-9));
