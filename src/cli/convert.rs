@@ -6,8 +6,8 @@ use anyhow::{Context, bail};
 use glam::DVec3;
 use probecut::cull;
 use probecut::emit::{self, Document, GridInfo, Settings, SourceInfo};
+use probecut::lights::Conversion;
 use probecut::lights::Intensity;
-use probecut::lights::{self, Conversion};
 use probecut::partition::{Domain, EnergyGrid};
 use probecut::probe::read::Decoded;
 use probecut::probe::{Probe, luminance};
@@ -65,6 +65,22 @@ pub struct ConvertArgs {
     /// With --min-energy: fold each dropped light's energy into its nearest kept light.
     #[arg(long, requires = "min_energy")]
     pub fold: bool,
+    /// Cut the sphere at the horizon (y = 0, probe frame) first, so that no light sits on the
+    /// other side of it from its energy; the budget is shared by energy^(2/3).
+    #[arg(long)]
+    pub horizon: bool,
+    /// Partition a lat-long map rolled so that its seam falls on its darkest column.
+    #[arg(long)]
+    pub seam: bool,
+    /// After the cut, K Lloyd iterations: each pixel joins its nearest light, each light moves
+    /// to its cell's energy-weighted mean direction (Kollig & Keller 2003).
+    #[arg(long, value_name = "K", num_args = 0..=1, default_missing_value = "16",
+          value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub lloyd: Option<u32>,
+    /// Choose the count: the fewest lights (up to -n) whose noise-free irradiance error on the
+    /// check's 300 normals is below E (a fraction, e.g. 0.01).
+    #[arg(long, value_name = "E", value_parser = parse_max_error)]
+    pub max_error: Option<f64>,
     #[command(flatten)]
     pub overlay: super::overlay::OverlayArgs,
     #[command(flatten)]
@@ -90,7 +106,23 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     let t1 = Instant::now();
     let domain = args.hemisphere.map_or(Domain::Sphere, Domain::Hemisphere);
     let grid = lit_grid(&probe, domain, &args.probe)?;
-    let mut conversion = lights::convert_with(&grid, args.n as usize, args.intensity.into(), args.method.into());
+    let options = partition_options(&args);
+    let mut conversion = match args.max_error {
+        None => probecut::partition::convert(&grid, args.n as usize, args.intensity.into(), &options),
+        Some(bound) => {
+            use probecut::partition::budget::{CHECK_NORMALS, fewest_lights};
+            let chosen = fewest_lights(&grid, args.n as usize, args.intensity.into(), &options, bound, CHECK_NORMALS);
+            notes.push(format!(
+                "--max-error {bound}: {} light{} give an irradiance error of {:.4}%{} ({} conversions tried)",
+                chosen.n,
+                plural(chosen.n),
+                100.0 * chosen.error.rel_rms,
+                if chosen.met { "" } else { ", over the bound: -n is not enough" },
+                chosen.tried
+            ));
+            chosen.conversion
+        }
+    };
     if let Some(normal) = args.cull_below {
         cull::cull_below(&mut conversion, normal);
     }
@@ -107,7 +139,11 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     }
     let t_cut = t1.elapsed();
     if let Some(s) = conversion.partition.shortfall {
-        notes.push(format!("made {} lights, not {}: {s}", conversion.partition.regions.len(), args.n));
+        notes.push(format!(
+            "made {} lights, not {}: {s}",
+            conversion.partition.regions.len(),
+            conversion.partition.requested
+        ));
     }
     let probe_energy = luminance(conversion.probe_power);
     for l in &conversion.left_out {
@@ -141,6 +177,24 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     // Lights made for a hemisphere are checked against the light that hemisphere receives.
     let check_domain = args.hemisphere.or(args.cull_below).map_or(Domain::Sphere, Domain::Hemisphere);
     super::check::run(check, &probe, &conversion.lights, check_domain, &args.out_dir, &name)
+}
+
+/// The partition options the flags ask for.
+fn partition_options(args: &ConvertArgs) -> probecut::partition::Options {
+    probecut::partition::Options {
+        method: args.method.into(),
+        horizon: args.horizon,
+        seam: args.seam,
+        lloyd: args.lloyd.unwrap_or(0),
+    }
+}
+
+/// A relative error bound in (0, 1].
+fn parse_max_error(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(e) if e > 0.0 && e <= 1.0 => Ok(e),
+        _ => Err(format!("--max-error takes a relative error in (0, 1], e.g. 0.01, not {s}")),
+    }
 }
 
 /// A share of the energy in [0, 1).
@@ -183,6 +237,9 @@ fn document<'a>(
             min_energy: args.min_energy,
             fold: args.fold,
             pbrt_transform: args.pbrt_transform.clone(),
+            horizon: args.horizon,
+            seam: args.seam,
+            lloyd: args.lloyd.unwrap_or(0),
         },
         notes,
     }
@@ -242,6 +299,18 @@ fn output_stem(args: &ConvertArgs) -> String {
     let mut stem = format!("{probe}-{}", args.n);
     if let super::MethodArg::Variance = args.method {
         stem.push_str("-variance");
+    }
+    if args.horizon {
+        stem.push_str("-horizon-cut");
+    }
+    if args.seam {
+        stem.push_str("-seam");
+    }
+    if let Some(k) = args.lloyd {
+        stem.push_str(&format!("-lloyd{k}"));
+    }
+    if args.max_error.is_some() {
+        stem.push_str("-max-error");
     }
     if let super::IntensityArg::Moment = args.intensity {
         stem.push_str("-moment");

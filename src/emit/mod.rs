@@ -57,6 +57,17 @@ pub struct Settings {
     pub min_energy: Option<f64>,
     pub fold: bool,
     pub pbrt_transform: Option<String>,
+    /// `--horizon`, `--seam`, `--lloyd K` (`partition::Options`); left out of the JSON when off.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub horizon: bool,
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub seam: bool,
+    #[serde(skip_serializing_if = "is_zero")]
+    pub lloyd: u32,
+}
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
 }
 
 impl Settings {
@@ -69,6 +80,15 @@ impl Settings {
         flags.extend(self.min_energy.map(|f| format!("--min-energy {f}")));
         if self.fold {
             flags.push("--fold".into());
+        }
+        if self.horizon {
+            flags.push("--horizon".into());
+        }
+        if self.seam {
+            flags.push("--seam".into());
+        }
+        if self.lloyd > 0 {
+            flags.push(format!("--lloyd {}", self.lloyd));
         }
         flags.join(" ")
     }

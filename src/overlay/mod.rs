@@ -200,8 +200,13 @@ pub fn render_overlay(probe: &Probe, grid: &EnergyGrid, conversion: &Conversion,
     let mut canvas = Canvas::new(image, layout == Layout::Angular);
     let style = Style::new(w, h, conversion.lights.len());
     let mapping = Mapping { layout, w, h, gw: grid.width, gh: grid.height };
-    let lines: Vec<Vec<(f64, f64)>> =
-        conversion.partition.regions.iter().flat_map(|r| mapping.box_outline(r)).collect();
+    let lines: Vec<Vec<(f64, f64)>> = conversion
+        .partition
+        .regions
+        .iter()
+        .flat_map(|r| r.wrapped_parts(grid.width))
+        .flat_map(|r| mapping.box_outline(&r))
+        .collect();
     // All halos before all cores, so that no halo cuts through a neighbour's line.
     for (radius, colour) in [(style.line_radius + style.halo, DARK), (style.line_radius, LINE)] {
         for line in &lines {

@@ -16,6 +16,7 @@
 //! non-zero cell. Fewer than `n` lights therefore means the map has fewer than `n`
 //! non-zero cells, and [`Partition::shortfall`] says so.
 
+pub mod budget;
 pub mod grid;
 pub mod horizon;
 mod options;

@@ -24,15 +24,21 @@ pub fn darkest_column(grid: &EnergyGrid) -> Option<usize> {
     if grid.is_resampled() || grid.width < 2 {
         return None;
     }
-    let column = |x: usize| grid.box_energy(&CellBox { x0: x, x1: x + 1, y0: 0, y1: grid.height });
-    let mut best = (0, column(0));
-    for x in 1..grid.width {
-        let e = column(x);
-        if e < best.1 {
-            best = (x, e);
+    // Summed cell by cell, top to bottom: columns holding the same values give the
+    // same sums (the table's differences would break such ties by rounding).
+    let mut columns = vec![0f64; grid.width];
+    for y in 0..grid.height {
+        for (x, c) in columns.iter_mut().enumerate() {
+            *c += grid.cell_energy(x, y);
         }
     }
-    Some(best.0)
+    let mut best = 0;
+    for (x, &e) in columns.iter().enumerate() {
+        if e < columns[best] {
+            best = x;
+        }
+    }
+    Some(best)
 }
 
 /// `probe` rolled left by `k` columns: column `x` of the result is column

@@ -125,9 +125,35 @@ pub fn irradiance_error(probe: &Probe, lights: &[Light], normals: usize) -> Irra
 /// `--cull-below` lights aim to reproduce.
 pub fn irradiance_error_in(probe: &Probe, lights: &[Light], normals: usize, domain: Domain) -> IrradianceError {
     let t0 = std::time::Instant::now();
-    let dirs = fibonacci_sphere(normals);
-    let map_irradiance = MapIrradiance::new(probe, domain);
-    let map: Vec<f64> = dirs.par_iter().map(|n| map_irradiance.at(*n)).collect();
+    let mut e = IrradianceTarget::new(probe, normals, domain).error(lights);
+    e.seconds = t0.elapsed().as_secs_f64();
+    e
+}
+
+/// The map's irradiance on `normals` Fibonacci directions, computed once, to
+/// measure many sets of lights against (`partition::budget` searches counts).
+pub struct IrradianceTarget {
+    dirs: Vec<DVec3>,
+    map: Vec<f64>,
+}
+
+impl IrradianceTarget {
+    pub fn new(probe: &Probe, normals: usize, domain: Domain) -> Self {
+        let dirs = fibonacci_sphere(normals);
+        let map_irradiance = MapIrradiance::new(probe, domain);
+        let map = dirs.par_iter().map(|n| map_irradiance.at(*n)).collect();
+        IrradianceTarget { dirs, map }
+    }
+
+    /// The lights' irradiance error against the map's (`seconds`: this comparison's).
+    pub fn error(&self, lights: &[Light]) -> IrradianceError {
+        irradiance_error_against(&self.dirs, &self.map, lights)
+    }
+}
+
+fn irradiance_error_against(dirs: &[DVec3], map: &[f64], lights: &[Light]) -> IrradianceError {
+    let t0 = std::time::Instant::now();
+    let normals = dirs.len();
     let lit: Vec<f64> =
         dirs.iter().map(|n| lights.iter().map(|l| luminance(l.rgb) * n.dot(l.direction).max(0.0)).sum()).collect();
     let mean = map.iter().sum::<f64>() / normals.max(1) as f64;
