@@ -4,7 +4,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use probecut::lights::{self, Intensity};
-use probecut::partition::{Domain, EnergyGrid};
+use probecut::partition::{Domain, EnergyGrid, Method, Options};
 use probecut::probe::read::{LayoutChoice, read_probe};
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -33,6 +33,21 @@ fn bench(c: &mut Criterion) {
                     black_box(lights::convert(&grid, n, Intensity::Sum))
                 })
             });
+            // The partition options of issue 12 (docs/fidelity.md).
+            for (label, options) in [
+                ("variance", Options { method: Method::Variance, ..Options::MEDIAN_CUT }),
+                (
+                    "variance_horizon_lloyd16",
+                    Options { method: Method::Variance, horizon: true, seam: false, lloyd: 16 },
+                ),
+            ] {
+                group.bench_function(format!("cut_{n}_{label}"), |b| {
+                    b.iter(|| {
+                        let grid = EnergyGrid::new(&probe, Domain::Sphere);
+                        black_box(probecut::partition::convert(&grid, n, Intensity::Sum, &options))
+                    })
+                });
+            }
             group.bench_function(format!("decode_and_cut_{n}"), |b| {
                 b.iter(|| {
                     let (p, _) = read_probe(&path, LayoutChoice::Auto).unwrap();

@@ -445,16 +445,20 @@ pub(crate) fn band_carries<T: Copy + Default + std::ops::Add<Output = T>>(
     carry
 }
 
-/// Build a band-local summed-area table (see [`banded_at`]) of a `w x h` grid:
-/// `row(y, out)` writes row `y`'s own prefix sums into `out[1..=w]`; bands of
-/// [`BAND_ROWS`] rows run in parallel, each row then gaining the row above it
-/// in its band. Returns the table and its carries.
-pub(crate) fn banded_table<T>(w: usize, h: usize, row: impl Fn(usize, &mut [T]) + Sync) -> (Vec<T>, Vec<T>)
-where
-    T: Copy + Default + Send + Sync + std::ops::Add<Output = T>,
-{
-    let stride = w + 1;
-    let mut sat = crate::probe::read::zeroed(T::default(), (h + 1) * stride);
+/// Build a band-local summed-area table (see [`banded_at`]) of `lanes` sums per
+/// cell (entry `(x, y)` lane `c` at `(y * (w + 1) + x) * lanes + c`) over a
+/// `w x h` grid: `row(y, out)` writes row `y`'s own prefix sums into
+/// `out[lanes..]`; bands of [`BAND_ROWS`] rows run in parallel, each row then
+/// gaining the row above it in its band. Returns the table and its carries.
+/// (Plain f64 so that the zeroed table is fresh pages, not a fill.)
+pub(crate) fn banded_table(
+    w: usize,
+    h: usize,
+    lanes: usize,
+    row: impl Fn(usize, &mut [f64]) + Sync,
+) -> (Vec<f64>, Vec<f64>) {
+    let stride = (w + 1) * lanes;
+    let mut sat = crate::probe::read::zeroed(0f64, (h + 1) * stride);
     let chunks = sat[stride..].par_chunks_mut(BAND_ROWS * stride);
     let bands = chunks.len();
     chunks.enumerate().for_each(|(k, band)| {
@@ -464,7 +468,7 @@ where
             row(k * BAND_ROWS + i, out);
             if i > 0 {
                 let above = &above[(i - 1) * stride..];
-                out[1..].iter_mut().zip(&above[1..]).for_each(|(o, &a)| *o = *o + a);
+                out[lanes..].iter_mut().zip(&above[lanes..]).for_each(|(o, &a)| *o += a);
             }
         }
     });

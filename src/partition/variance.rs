@@ -16,36 +16,63 @@ use super::grid::{banded_at, banded_table};
 use super::{Axis, CellBox, EnergyGrid};
 use glam::DVec3;
 
-/// Band-local summed-area table of `M = sum E w` over the grid's cells, built
-/// like the energy table (`grid::banded_table`), so the same on any thread count.
+/// Band-local summed-area table of `M = sum E w` over the grid's cells (three
+/// lanes a cell), built like the energy table (`grid::banded_table`), so the
+/// same on any thread count.
 pub(super) struct MomentTable {
+    /// Entries a table row: `3 (w + 1)`.
     stride: usize,
-    sat: Vec<DVec3>,
-    carry: Vec<DVec3>,
+    sat: Vec<f64>,
+    carry: Vec<f64>,
 }
 
 impl MomentTable {
     /// One pass over the cells: `E` times the cell centre's direction, as the
     /// column and row sums of [`scan_cut`] take them.
     pub(super) fn new(grid: &EnergyGrid) -> Self {
-        let (sat, carry) = banded_table(grid.width, grid.height, |y, out: &mut [DVec3]| {
+        let (probe, geometry) = grid.probe();
+        let plain = grid.is_plain_latlong();
+        let (sat, carry) = banded_table(grid.width, grid.height, 3, |y, out: &mut [f64]| {
+            let cells = out[3..].chunks_exact_mut(3);
+            if plain {
+                // Lat-long over the whole sphere: with w = (sin t sin p, cos t, -sin t cos p)
+                // and dw constant along the row, the running sums of Y, Y sin p and
+                // Y cos p give M (as `lights::fold_row` does for the region sums).
+                let (st, ct, dw) = geometry.latlong_row(y);
+                let row = &probe.pixels[y * grid.width..(y + 1) * grid.width];
+                let (mut s, mut s_sin, mut s_cos) = (0f64, 0f64, 0f64);
+                for ((o, p), &(sp, cp)) in cells.zip(row).zip(geometry.latlong_columns()) {
+                    let l = crate::probe::pixel_luminance(*p);
+                    s += l;
+                    s_sin += l * sp;
+                    s_cos += l * cp;
+                    o.copy_from_slice(&[dw * (st * s_sin), dw * (ct * s), dw * (-st * s_cos)]);
+                }
+                return;
+            }
             let mut m = DVec3::ZERO;
-            for (x, o) in out[1..].iter_mut().enumerate() {
+            for (x, o) in cells.enumerate() {
                 let e = grid.cell_energy(x, y);
                 if e > 0.0 {
                     m += e * grid.cell_centre_direction(x, y);
                 }
-                *o = m;
+                o.copy_from_slice(&m.to_array());
             }
         });
-        MomentTable { stride: grid.width + 1, sat, carry }
+        MomentTable { stride: 3 * (grid.width + 1), sat, carry }
+    }
+
+    /// `M` over cells `[0, x) x [0, y)`.
+    #[inline]
+    fn at(&self, x: usize, y: usize) -> DVec3 {
+        let lane = |c: usize| banded_at(&self.sat, &self.carry, self.stride, 3 * x + c, y);
+        DVec3::new(lane(0), lane(1), lane(2))
     }
 
     /// `M` over box `b`.
     #[inline]
     fn moment(&self, b: &CellBox) -> DVec3 {
-        let s = |x: usize, y: usize| banded_at(&self.sat, &self.carry, self.stride, x, y);
-        (s(b.x1, b.y1) - s(b.x0, b.y1)) - (s(b.x1, b.y0) - s(b.x0, b.y0))
+        (self.at(b.x1, b.y1) - self.at(b.x0, b.y1)) - (self.at(b.x1, b.y0) - self.at(b.x0, b.y0))
     }
 }
 
