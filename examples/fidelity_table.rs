@@ -6,7 +6,7 @@
 //!
 //! `cargo run --release --example fidelity_table -- [WIDTH HEIGHT SPP]`
 //! `cargo run --release --example fidelity_table -- cells PROBE N OUT.png`: a
-//! picture of the probe's cells at N lights, median cut above, after Lloyd below.
+//! picture of the probe's cells at N lights, before Lloyd above, after it below.
 
 use probecut::lights::Intensity;
 use probecut::partition::{self, Domain, EnergyGrid, Method, Options};
@@ -97,15 +97,19 @@ fn main() {
     }
 }
 
-/// The probe tone-mapped in grey, each pixel's cell boundary drawn over it:
-/// median cut's regions (top) and the cells after Lloyd (bottom).
+/// The recommended options of docs/fidelity.md.
+const BEST: Options = Options { method: Method::Variance, horizon: true, seam: false, lloyd: 16 };
+
+/// The probe tone-mapped in grey, each cell's boundary drawn over it and each
+/// light a red dot: the recommended options' regions before Lloyd (top) and
+/// their cells after it (bottom).
 fn cells_picture(path: &Path, n: usize, out: &Path) {
     let (probe, _) = read_probe(path, LayoutChoice::Auto).unwrap();
     assert_eq!(probe.layout, probecut::probe::Layout::LatLong, "a lat-long probe");
     let grid = EnergyGrid::new(&probe, Domain::Sphere);
     let (w, h) = (probe.width, probe.height);
-    let cut = partition::convert(&grid, n, Intensity::Sum, &Options::MEDIAN_CUT);
-    let refined = partition::convert(&grid, n, Intensity::Sum, &Options { lloyd: 8, ..Options::MEDIAN_CUT });
+    let cut = partition::convert(&grid, n, Intensity::Sum, &Options { lloyd: 0, ..BEST });
+    let refined = partition::convert(&grid, n, Intensity::Sum, &BEST);
     // The cut's cells are its boxes; the refined cells are nearest-light cells.
     let mut boxes = vec![u32::MAX; w * h];
     for (i, r) in cut.partition.regions.iter().enumerate() {
@@ -114,7 +118,9 @@ fn cells_picture(path: &Path, n: usize, out: &Path) {
         }
     }
     let directions: Vec<_> = refined.lights.iter().map(|l| l.direction).collect();
-    let cells = partition::refine::cell_of_pixels(&grid, &directions, None);
+    let row = partition::horizon::horizon_row(&grid);
+    let upper: Vec<bool> = refined.lights.iter().map(|l| l.region.y1 <= row).collect();
+    let cells = partition::refine::cell_of_pixels(&grid, &directions, Some(&upper));
     // Grey from the luminance, log-scaled between the 1st and 99.9th percentiles.
     let mut logs: Vec<f64> = probe.pixels.iter().map(|p| probecut::probe::pixel_luminance(*p).max(1e-9).ln()).collect();
     let mut sorted = logs.clone();
@@ -156,9 +162,11 @@ fn cells_picture(path: &Path, n: usize, out: &Path) {
     let staged = probecut::emit::stage_png(out, w as u32, (2 * h + 4) as u32, &rgb).unwrap();
     staged.commit().unwrap();
     eprintln!(
-        "{}: {} median-cut regions above, {} Lloyd cells below",
+        "{}: {} regions of {} above, {} cells of {} below",
         out.display(),
         cut.lights.len(),
-        refined.lights.len()
+        Options { lloyd: 0, ..BEST }.label(),
+        refined.lights.len(),
+        BEST.label()
     );
 }

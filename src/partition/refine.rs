@@ -194,17 +194,14 @@ fn for_pixels(grid: &EnergyGrid, t: &Tile, split: bool, mut f: impl FnMut(usize,
 /// One pass over the pixels: each joins its nearest allowed light, and `add`
 /// accumulates it (with its energy `Y dw`) into that light's `T`. Tile rows run in
 /// parallel into sparse per-tile sums, folded in tile order.
-fn sweep<T: Clone + Send + Sync>(
+fn sweep<T: Clone + Send + Sync + Merge>(
     grid: &EnergyGrid,
     tiles: &[Vec<Tile>],
     centres: &[DVec3],
     sides: &Sides,
     zero: T,
     add: impl Fn(&mut T, &Pixel, f64) + Sync,
-) -> Vec<T>
-where
-    T: Merge,
-{
+) -> Vec<T> {
     let partial: Vec<Vec<(usize, T)>> = tiles
         .par_iter()
         .map(|row| {
@@ -327,9 +324,8 @@ mod tests {
                     }
                 }
                 let power = r.sums.iter().fold([0.0; 3], |a, s| crate::lights::add_rgb(a, s.power));
-                for c in 0..3 {
-                    let want = grid.domain_power()[c];
-                    assert!((power[c] - want).abs() <= 1e-12 * want, "{layout:?} {c}: {} vs {want}", power[c]);
+                for (got, want) in power.iter().zip(grid.domain_power()) {
+                    assert!((got - want).abs() <= 1e-12 * want, "{layout:?}: {got} vs {want}");
                 }
             }
         }
