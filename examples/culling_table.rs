@@ -3,6 +3,9 @@
 //! culled below the horizon, and 64 lights partitioned over the upper hemisphere.
 //! `cargo run --release --example culling_table -- [WIDTH HEIGHT SPP]`
 
+#[path = "common/mod.rs"]
+mod common;
+
 use glam::DVec3;
 use probecut::cull;
 use probecut::lights::{self, Intensity};
@@ -17,13 +20,8 @@ fn main() {
         [w, h, spp] => (w, h, spp as u32),
         _ => (64, 48, 256),
     };
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/probes");
-    let mut names: Vec<String> = std::fs::read_dir(&dir)
-        .expect("../shared/probes")
-        .filter_map(|e| e.ok()?.file_name().into_string().ok())
-        .filter(|n| !n.ends_with(".md"))
-        .collect();
-    names.sort();
+    let dir = common::probes_dir();
+    let names = common::probe_names(&dir);
     let mut scene = Scene::preset("sphere-on-plane").unwrap();
     (scene.camera.width, scene.camera.height) = (w, h);
     println!("sphere-on-plane {w}x{h}, reference {spp} spp; relative RMSE of the lights render (64 lights)\n");

@@ -8,12 +8,15 @@
 //! `cargo run --release --example fidelity_table -- cells PROBE N OUT.png`: a
 //! picture of the probe's cells at N lights, before Lloyd above, after it below.
 
+#[path = "common/mod.rs"]
+mod common;
+
 use probecut::lights::Intensity;
 use probecut::partition::{self, Domain, EnergyGrid, Method, Options};
 use probecut::probe::read::{LayoutChoice, read_probe};
 use probecut::render::check::{compare, default_cache_dir, reference};
 use probecut::render::{Progress, scene::Scene};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The options compared, in the tables' column order.
 fn options() -> Vec<Options> {
@@ -31,12 +34,6 @@ fn options() -> Vec<Options> {
     ]
 }
 
-fn probes_dir() -> PathBuf {
-    std::env::var_os("PROBECUT_SHARED_PROBES")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/probes"))
-}
-
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     if args.first().map(String::as_str) == Some("cells") {
@@ -48,13 +45,8 @@ fn main() {
         [w, h, spp] => (w, h, spp as u32),
         _ => (160, 120, 1024),
     };
-    let dir = probes_dir();
-    let mut names: Vec<String> = std::fs::read_dir(&dir)
-        .expect("the shared probes")
-        .filter_map(|e| e.ok()?.file_name().into_string().ok())
-        .filter(|n| !n.ends_with(".md"))
-        .collect();
-    names.sort();
+    let dir = common::probes_dir();
+    let names = common::probe_names(&dir);
     let mut scene = Scene::preset("sphere-on-plane").unwrap();
     (scene.camera.width, scene.camera.height) = (w, h);
     let all = options();

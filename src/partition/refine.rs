@@ -101,10 +101,8 @@ pub fn cell_of_pixels(grid: &EnergyGrid, centres: &[DVec3], upper: Option<&[bool
             let mut v = Vec::new();
             for t in row {
                 let candidates = sides.candidates(t, centres);
-                for_pixels(grid, t, sides.split, |x, y, p| {
-                    if let Some(i) = nearest(&candidates[p.side], centres, p.w) {
-                        v.push((y * probe.width + x, i as u32));
-                    }
+                for_nearest(grid, t, centres, sides.split, &candidates, |x, y, p, slot| {
+                    v.push((y * probe.width + x, candidates[p.side][slot] as u32));
                 });
             }
             v
@@ -150,17 +148,36 @@ impl Sides {
     }
 }
 
-/// The candidate with the largest `c . w` (the first on ties), if any.
+/// The position in `candidates` of the light with the largest `c . w` (the
+/// first on ties), if any.
 #[inline]
 fn nearest(candidates: &[usize], centres: &[DVec3], w: DVec3) -> Option<usize> {
     let mut best: Option<(usize, f64)> = None;
-    for &i in candidates {
+    for (slot, &i) in candidates.iter().enumerate() {
         let d = centres[i].dot(w);
         if best.is_none_or(|(_, b)| d > b) {
-            best = Some((i, d));
+            best = Some((slot, d));
         }
     }
-    best.map(|(i, _)| i)
+    best.map(|(slot, _)| slot)
+}
+
+/// Call `f(x, y, pixel, slot)` for every pixel of tile `t` in the domain, `slot`
+/// being the position of its nearest light in `candidates[pixel.side]`.
+#[inline]
+fn for_nearest(
+    grid: &EnergyGrid,
+    t: &Tile,
+    centres: &[DVec3],
+    split: bool,
+    candidates: &[Vec<usize>; 2],
+    mut f: impl FnMut(usize, usize, &Pixel, usize),
+) {
+    for_pixels(grid, t, split, |x, y, p| {
+        if let Some(slot) = nearest(&candidates[p.side], centres, p.w) {
+            f(x, y, p, slot);
+        }
+    });
 }
 
 /// One pixel of the domain as the relaxation sees it.
@@ -211,12 +228,8 @@ fn sweep<T: Clone + Send + Sync + Merge>(
                 // Local sums for this tile's candidates, indexed by position in the list.
                 let mut local: [Vec<T>; 2] =
                     [vec![zero.clone(); candidates[0].len()], vec![zero.clone(); candidates[1].len()]];
-                for_pixels(grid, t, sides.split, |_, _, p| {
-                    let list = &candidates[p.side];
-                    if let Some(i) = nearest(list, centres, p.w) {
-                        let slot = list.iter().position(|&j| j == i).expect("the nearest is a candidate");
-                        add(&mut local[p.side][slot], p, pixel_luminance(p.radiance) * p.dw);
-                    }
+                for_nearest(grid, t, centres, sides.split, &candidates, |_, _, p, slot| {
+                    add(&mut local[p.side][slot], p, pixel_luminance(p.radiance) * p.dw);
                 });
                 for (list, sums) in candidates.iter().zip(local) {
                     out.extend(list.iter().copied().zip(sums));
