@@ -59,6 +59,9 @@ struct Tile {
     axis: DVec3,
     /// The cone's half-angle (radians).
     radius: f64,
+    /// The sums of the tile's pixels above the horizon and below it: a tile whose
+    /// pixels can only join one light adds these whole, without visiting them.
+    sums: [RegionSums; 2],
 }
 
 /// Relax the lights starting at `start` over `grid`'s probe pixels for at most
@@ -70,7 +73,8 @@ pub fn relax(grid: &EnergyGrid, start: &[DVec3], upper: Option<&[bool]>, iterati
     let mut centres = start.to_vec();
     let mut ran = 0;
     for _ in 0..iterations {
-        let moments = sweep(grid, &tiles, &centres, &sides, DVec3::ZERO, |m, p, e| *m += e * p.w);
+        let moments =
+            sweep(grid, &tiles, &centres, &sides, |m: &mut DVec3, p, e| *m += e * p.w, |s| s.luminance_moment());
         let mut moved = 0f64;
         for (c, m) in centres.iter_mut().zip(&moments) {
             if m.length_squared() > 0.0 {
@@ -84,7 +88,7 @@ pub fn relax(grid: &EnergyGrid, start: &[DVec3], upper: Option<&[bool]>, iterati
             break;
         }
     }
-    let sums = sweep(grid, &tiles, &centres, &sides, RegionSums::default(), |s, p, _| s.add(p.radiance, p.dw, p.w));
+    let sums = sweep(grid, &tiles, &centres, &sides, |s: &mut RegionSums, p, _| s.add(p.radiance, p.dw, p.w), |s| *s);
     Relaxed { sums, directions: centres, iterations: ran }
 }
 
@@ -209,15 +213,16 @@ fn for_pixels(grid: &EnergyGrid, t: &Tile, split: bool, mut f: impl FnMut(usize,
 }
 
 /// One pass over the pixels: each joins its nearest allowed light, and `add`
-/// accumulates it (with its energy `Y dw`) into that light's `T`. Tile rows run in
-/// parallel into sparse per-tile sums, folded in tile order.
-fn sweep<T: Clone + Send + Sync + Merge>(
+/// accumulates it (with its energy `Y dw`) into that light's `T`; a tile side
+/// whose pixels can only join one light adds `whole` of its sums instead. Tile
+/// rows run in parallel into sparse per-tile sums, folded in tile order.
+fn sweep<T: Clone + Default + Send + Sync + Merge>(
     grid: &EnergyGrid,
     tiles: &[Vec<Tile>],
     centres: &[DVec3],
     sides: &Sides,
-    zero: T,
     add: impl Fn(&mut T, &Pixel, f64) + Sync,
+    whole: impl Fn(&RegionSums) -> T + Sync,
 ) -> Vec<T> {
     let partial: Vec<Vec<(usize, T)>> = tiles
         .par_iter()
@@ -225,20 +230,35 @@ fn sweep<T: Clone + Send + Sync + Merge>(
             let mut out = Vec::new();
             for t in row {
                 let candidates = sides.candidates(t, centres);
+                // Sides whose pixels all go to one light (without split, side 0 is every pixel).
+                let single = [candidates[0].len() == 1, sides.split && candidates[1].len() == 1];
+                for side in 0..2 {
+                    let light = if sides.split { side } else { 0 };
+                    if single[light] {
+                        out.push((candidates[light][0], whole(&t.sums[side])));
+                    }
+                }
+                if single[0] && (single[1] || !sides.split) {
+                    continue;
+                }
                 // Local sums for this tile's candidates, indexed by position in the list.
                 let mut local: [Vec<T>; 2] =
-                    [vec![zero.clone(); candidates[0].len()], vec![zero.clone(); candidates[1].len()]];
+                    [vec![T::default(); candidates[0].len()], vec![T::default(); candidates[1].len()]];
                 for_nearest(grid, t, centres, sides.split, &candidates, |_, _, p, slot| {
-                    add(&mut local[p.side][slot], p, pixel_luminance(p.radiance) * p.dw);
+                    if !single[p.side] {
+                        add(&mut local[p.side][slot], p, pixel_luminance(p.radiance) * p.dw);
+                    }
                 });
-                for (list, sums) in candidates.iter().zip(local) {
-                    out.extend(list.iter().copied().zip(sums));
+                for (side, (list, sums)) in candidates.iter().zip(local).enumerate() {
+                    if !single[side] {
+                        out.extend(list.iter().copied().zip(sums));
+                    }
                 }
             }
             out
         })
         .collect();
-    let mut total = vec![zero; centres.len()];
+    let mut total = vec![T::default(); centres.len()];
     for (i, s) in partial.into_iter().flatten() {
         total[i].merge(&s);
     }
@@ -284,7 +304,11 @@ fn tile_rows(grid: &EnergyGrid) -> Vec<Vec<Tile>> {
                     let sum: DVec3 = dirs.iter().copied().sum();
                     let axis = if sum.length_squared() > 0.0 { sum.normalize() } else { *dirs.first()? };
                     let cos_r = dirs.iter().map(|w| axis.dot(*w)).fold(1.0f64, f64::min).clamp(-1.0, 1.0);
-                    Some(Tile { x: xs, y: ys.clone(), axis, radius: cos_r.acos() })
+                    let mut tile = Tile { x: xs, y: ys.clone(), axis, radius: cos_r.acos(), sums: Default::default() };
+                    let mut sums: [RegionSums; 2] = Default::default();
+                    for_pixels(grid, &tile, true, |_, _, p| sums[p.side].add(p.radiance, p.dw, p.w));
+                    tile.sums = sums;
+                    Some(tile)
                 })
                 .collect()
         })
