@@ -248,3 +248,44 @@ fn recommended_options_render_no_worse_than_median_cut() {
         }
     }
 }
+
+/// The flags: `--method variance --horizon --lloyd K --max-error E` make the
+/// lights, name the outputs, record the settings and say what count was chosen;
+/// without them the settings carry none of the new fields.
+#[test]
+fn convert_flags_reach_the_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = shipped("quarry_01_latlong.hdr");
+    let run = |extra: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_probecut"))
+            .args(["convert", p.to_str().unwrap(), "--no-check", "-n", "64", "--out-dir"])
+            .arg(dir.path())
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let json = |stem: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join(format!("{stem}.json"))).unwrap()).unwrap()
+    };
+    let stderr = run(&["--method", "variance", "--horizon", "--lloyd", "8", "--max-error", "0.05"]);
+    assert!(stderr.contains("--max-error 0.05: "), "{stderr}");
+    let j = json("quarry_01_latlong-64-variance-horizon-cut-lloyd8-max-error");
+    assert_eq!(j["settings"]["horizon"], true);
+    assert_eq!(j["settings"]["lloyd"], 8);
+    assert!(j["settings"].get("seam").is_none());
+    let n = j["lights"].as_array().unwrap().len();
+    assert!((1..64).contains(&n), "{n} lights");
+    let pbrt =
+        std::fs::read_to_string(dir.path().join("quarry_01_latlong-64-variance-horizon-cut-lloyd8-max-error.pbrt"))
+            .unwrap();
+    assert!(pbrt.contains("# settings: --method variance --intensity sum --horizon --lloyd 8"), "{pbrt}");
+    run(&["--seam"]);
+    assert_eq!(json("quarry_01_latlong-64-seam")["settings"]["seam"], true);
+    run(&[]);
+    let plain = json("quarry_01_latlong-64");
+    for key in ["horizon", "seam", "lloyd"] {
+        assert!(plain["settings"].get(key).is_none(), "{key} in the default's settings");
+    }
+}

@@ -72,10 +72,9 @@ pub struct ConvertArgs {
     /// Partition a lat-long map rolled so that its seam falls on its darkest column.
     #[arg(long)]
     pub seam: bool,
-    /// After the cut, K Lloyd iterations: each pixel joins its nearest light, each light moves
-    /// to its cell's energy-weighted mean direction (Kollig & Keller 2003).
-    #[arg(long, value_name = "K", num_args = 0..=1, default_missing_value = "16",
-          value_parser = clap::value_parser!(u32).range(1..=1000))]
+    /// After the cut, K Lloyd iterations (16 in docs/fidelity.md): each pixel joins its nearest
+    /// light, each light moves to its cell's energy-weighted mean direction (Kollig & Keller 2003).
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub lloyd: Option<u32>,
     /// Choose the count: the fewest lights (up to -n) whose noise-free irradiance error on the
     /// check's 300 normals is below E (a fraction, e.g. 0.01).
