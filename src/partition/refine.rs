@@ -142,11 +142,17 @@ impl Sides {
 
     /// For each side, the lights that can be nearest to some direction of tile `t`.
     fn candidates(&self, t: &Tile, centres: &[DVec3]) -> [Vec<usize>; 2] {
+        // In cosines (one acos and one cos a tile, not one per light): a light is a
+        // candidate when its angle from the axis is at most `reach`.
         let pick = |group: &[usize]| -> Vec<usize> {
-            let angles: Vec<f64> = group.iter().map(|&i| t.axis.dot(centres[i]).clamp(-1.0, 1.0).acos()).collect();
-            let nearest = angles.iter().copied().fold(f64::INFINITY, f64::min);
+            let dots: Vec<f64> = group.iter().map(|&i| t.axis.dot(centres[i])).collect();
+            let nearest = dots.iter().copied().fold(f64::NEG_INFINITY, f64::max).clamp(-1.0, 1.0).acos();
             let reach = nearest + 2.0 * t.radius + BOUND_SLACK;
-            group.iter().zip(&angles).filter(|&(_, &a)| a <= reach).map(|(&i, _)| i).collect()
+            if reach >= std::f64::consts::PI {
+                return group.to_vec();
+            }
+            let floor = reach.cos();
+            group.iter().zip(&dots).filter(|&(_, &d)| d >= floor).map(|(&i, _)| i).collect()
         };
         [pick(&self.groups[0]), if self.split { pick(&self.groups[1]) } else { Vec::new() }]
     }
