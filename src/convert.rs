@@ -13,9 +13,11 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+use crate::budget::{CHECK_NORMALS, fewest_lights};
 use crate::color::luminance;
 use crate::cull;
-use crate::lights::{self, Conversion, Intensity};
+use crate::fit;
+use crate::lights::{Conversion, Intensity};
 use crate::partition::{Domain, EnergyGrid, Method};
 use crate::probe::read::{Decoded, LayoutChoice, ReadError, ReadOptions, read_probe_with};
 use crate::probe::{Layout, NEGLIGIBLE_NEGATIVE_SHARE, Probe};
@@ -37,6 +39,14 @@ pub struct Options {
     pub min_energy: Option<f64>,
     /// ...folding their energy into the nearest kept light instead of leaving it out.
     pub fold: bool,
+    /// Cut the sphere at the horizon first (`fit::Options::horizon`).
+    pub horizon: bool,
+    /// Partition with the lat-long seam rolled onto the darkest column (`fit::Options::seam`).
+    pub seam: bool,
+    /// Lloyd iterations after the cut, 0 for none (`fit::Options::lloyd`).
+    pub lloyd: u32,
+    /// Choose the count: the fewest lights up to `lights` whose irradiance error is below this.
+    pub max_error: Option<f64>,
 }
 
 impl Default for Options {
@@ -49,6 +59,10 @@ impl Default for Options {
             cull_below: None,
             min_energy: None,
             fold: false,
+            horizon: false,
+            seam: false,
+            lloyd: 0,
+            max_error: None,
         }
     }
 }
@@ -162,8 +176,23 @@ impl Options {
     /// Partition `probe`, make its lights, leave out what the options say, and keep the books.
     pub fn run<'a>(&self, probe: &'a Probe) -> Result<Outcome<'a>, ConvertError> {
         let grid = lit_grid(probe, self.domain())?;
-        let mut conversion = lights::convert_with(&grid, self.lights, self.intensity, self.method);
         let mut notes = Vec::new();
+        let fit = self.fit();
+        let mut conversion = match self.max_error {
+            None => fit::convert(&grid, self.lights, self.intensity, &fit),
+            Some(bound) => {
+                let chosen = fewest_lights(&grid, self.lights, self.intensity, &fit, bound, CHECK_NORMALS);
+                notes.push(format!(
+                    "--max-error {bound}: {} light{} give an irradiance error of {:.4}%{} ({} conversions tried)",
+                    chosen.n,
+                    plural(chosen.n),
+                    100.0 * chosen.error.rel_rms,
+                    if chosen.met { "" } else { ", over the bound: -n is not enough" },
+                    chosen.tried
+                ));
+                chosen.conversion
+            }
+        };
         if let Some(normal) = self.cull_below {
             cull::cull_below(&mut conversion, normal);
             if conversion.lights.is_empty() {
@@ -191,10 +220,19 @@ impl Options {
             }
         }
         if let Some(s) = conversion.partition.shortfall {
-            notes.push(format!("made {} lights, not {}: {s}", conversion.partition.regions.len(), self.lights));
+            notes.push(format!(
+                "made {} lights, not {}: {s}",
+                conversion.partition.regions.len(),
+                conversion.partition.requested
+            ));
         }
         notes.extend(left_out_notes(&conversion));
         Ok(Outcome { grid, conversion, notes })
+    }
+
+    /// What is done around the cut.
+    pub fn fit(&self) -> fit::Options {
+        fit::Options { method: self.method, horizon: self.horizon, seam: self.seam, lloyd: self.lloyd }
     }
 
     /// The part of the sphere that is partitioned.
@@ -214,6 +252,18 @@ impl Options {
         if self.method != Method::MedianCut {
             s.push('-');
             s.push_str(self.method.name());
+        }
+        if self.horizon {
+            s.push_str("-horizon-cut");
+        }
+        if self.seam {
+            s.push_str("-seam");
+        }
+        if self.lloyd > 0 {
+            s.push_str(&format!("-lloyd{}", self.lloyd));
+        }
+        if self.max_error.is_some() {
+            s.push_str("-max-error");
         }
         if self.intensity != Intensity::Sum {
             s.push('-');

@@ -7,10 +7,12 @@
 //! -> [`emit`] (pbrt, JSON, Mitsuba 3, Blender, USD and glTF files, written atomically).
 
 pub mod alloc;
+pub mod budget;
 pub mod color;
 pub mod convert;
 pub mod cull;
 pub mod emit;
+pub mod fit;
 pub mod frame;
 pub mod lights;
 pub mod output;

@@ -79,6 +79,21 @@ pub struct ConvertArgs {
     /// With --min-energy: fold each dropped light's energy into its nearest kept light.
     #[arg(long, requires = "min_energy")]
     pub fold: bool,
+    /// Cut the sphere at the horizon (y = 0, probe frame) first, so that no light sits on the
+    /// other side of it from its energy; the budget is shared by energy^(2/3).
+    #[arg(long)]
+    pub horizon: bool,
+    /// Partition a lat-long map rolled so that its seam falls on its darkest column.
+    #[arg(long)]
+    pub seam: bool,
+    /// After the cut, K Lloyd iterations (16 in docs/fidelity.md): each pixel joins its nearest
+    /// light, each light moves to its cell's energy-weighted mean direction (Kollig & Keller 2003).
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub lloyd: Option<u32>,
+    /// Choose the count: the fewest lights (up to -n) whose noise-free irradiance error on the
+    /// check's 300 normals is below E (a fraction, e.g. 0.01).
+    #[arg(long, value_name = "E", value_parser = parse_max_error)]
+    pub max_error: Option<f64>,
     #[command(flatten)]
     pub overlay: super::overlay::OverlayArgs,
     #[command(flatten)]
@@ -260,6 +275,10 @@ fn options(args: &ConvertArgs) -> Options {
         cull_below: args.cull_below,
         min_energy: args.min_energy,
         fold: args.fold,
+        horizon: args.horizon,
+        seam: args.seam,
+        lloyd: args.lloyd.unwrap_or(0),
+        max_error: args.max_error,
     }
 }
 
@@ -296,6 +315,14 @@ fn parse_lux(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
         _ => Err(format!("--illuminance takes lux > 0, not {s}")),
+    }
+}
+
+/// A relative error bound in (0, 1].
+fn parse_max_error(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(e) if e > 0.0 && e <= 1.0 => Ok(e),
+        _ => Err(format!("--max-error takes a relative error in (0, 1], e.g. 0.01, not {s}")),
     }
 }
 

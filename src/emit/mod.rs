@@ -81,6 +81,9 @@ impl<'a> Document<'a> {
                 min_energy: options.min_energy,
                 fold: options.fold,
                 pbrt_transform: style.pbrt_transform,
+                horizon: options.horizon,
+                seam: options.seam,
+                lloyd: options.lloyd,
             },
             notes,
             photometry: None,
@@ -111,6 +114,17 @@ pub struct Settings {
     pub min_energy: Option<f64>,
     pub fold: bool,
     pub pbrt_transform: Option<String>,
+    /// `--horizon`, `--seam`, `--lloyd K` (`fit::Options`); left out of the JSON when off.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub horizon: bool,
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub seam: bool,
+    #[serde(skip_serializing_if = "is_zero")]
+    pub lloyd: u32,
+}
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
 }
 
 impl Settings {
@@ -126,6 +140,15 @@ impl Settings {
         }
         if let Some(t) = &self.pbrt_transform {
             flags.push(format!("--pbrt-transform {:?}", t.split_whitespace().collect::<Vec<_>>().join(" ")));
+        }
+        if self.horizon {
+            flags.push("--horizon".into());
+        }
+        if self.seam {
+            flags.push("--seam".into());
+        }
+        if self.lloyd > 0 {
+            flags.push(format!("--lloyd {}", self.lloyd));
         }
         flags.join(" ")
     }
