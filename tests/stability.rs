@@ -145,8 +145,9 @@ fn tiny_maps() {
     let c = convert(&case("1x1"), 64);
     assert_eq!(c.lights.len(), 1);
     assert!(angle_deg(c.lights[0].direction, DVec3::NEG_Z) < 1e-9);
-    // The midpoint rule's solid angle of a 1x1 angular map: pi^2 (2/1)^2.
-    assert!(rel(c.lights[0].rgb[0], 4.0 * std::f64::consts::PI.powi(2)) < 1e-12);
+    // A 1x1 angular map's one pixel covers the whole sphere: 4 pi exactly (the
+    // midpoint rule gave it pi^2 (2/1)^2 = 39.5 sr).
+    assert!(rel(c.lights[0].rgb[0], 4.0 * std::f64::consts::PI) < 1e-12);
     let c = convert(&case("2x1"), 64);
     assert_eq!(c.lights.len(), 2);
     assert_eq!(c.partition.shortfall, Some(Shortfall::TooFewNonZeroCells(2)));

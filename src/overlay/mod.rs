@@ -190,7 +190,7 @@ pub fn render_overlay(probe: &Probe, grid: &EnergyGrid, conversion: &Conversion,
     let layout = view_layout(probe, options.view);
     let (w, h) = overlay_size(probe, grid, options);
     let hdr = resample::resample(probe, layout, w, h);
-    let carries_light = |i: usize| layout.pixel_solid_angle(i % w, i / w, w, h) > 0.0;
+    let carries_light = |i: usize| layout.carries_light(i % w, i / w, w, h);
     let exposure = Exposure::measure(&hdr.pixels, carries_light, options.exposure);
     let mut image = RgbImage::new(w as u32, h as u32);
     for (out, p) in image.pixels_mut().zip(&hdr.pixels) {

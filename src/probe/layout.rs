@@ -81,30 +81,27 @@ impl Layout {
         (x, clamp(py, h))
     }
 
-    /// Whether pixel `(x, y)`'s centre lies on the map (inside an angular map's circle).
+    /// Whether pixel `(x, y)` covers part of the map: always for lat-long; for an
+    /// angular map, where its square overlaps the circle (tested in exact integers).
     #[inline]
     pub fn carries_light(self, x: usize, y: usize, w: usize, h: usize) -> bool {
         match self {
             Layout::LatLong => true,
-            Layout::Angular => {
-                let (a, b) = angular_ab(x as f64 + 0.5, y as f64 + 0.5, w, h);
-                a * a + b * b <= 1.0
-            }
+            Layout::Angular => super::angular_solid_angle::overlaps_disc(x, y, square(w, h)),
         }
     }
 
     /// Solid angle (sr) of pixel `(x, y)`; 0 for pixels outside an angular map's circle.
     ///
-    /// Lat-long uses the exact per-row band area, so the rows sum to 4*pi exactly;
-    /// angular uses the midpoint rule of `CONVENTIONS.md` section 2.
+    /// Both are exact, so a map's pixels sum to 4*pi at every size: lat-long by the
+    /// per-row band area, angular by the area of the pixel's square on the circle
+    /// ([`super::angular_solid_angle`]; where the midpoint rule of `CONVENTIONS.md`
+    /// section 2 gave a 1x1 map 39.5 sr). The angular one integrates for each call:
+    /// loops over pixels use [`super::PixelGeometry`], which tabulates it.
     pub fn pixel_solid_angle(self, x: usize, y: usize, w: usize, h: usize) -> f64 {
         match self {
             Layout::LatLong => latlong_row_solid_angle(y, w, h),
-            Layout::Angular => {
-                let (a, b) = angular_ab(x as f64 + 0.5, y as f64 + 0.5, w, h);
-                let r = (a * a + b * b).sqrt();
-                if r > 1.0 { 0.0 } else { angular_jacobian(r) * (2.0 / w as f64) * (2.0 / h as f64) }
-            }
+            Layout::Angular => super::angular_solid_angle::pixel_solid_angle(x, y, square(w, h)),
         }
     }
 
@@ -141,6 +138,13 @@ pub fn latlong_row_solid_angle(y: usize, w: usize, h: usize) -> f64 {
     let t1 = PI * (y + 1) as f64 / h as f64;
     // cos t0 - cos t1 = 2 sin((t0+t1)/2) sin((t1-t0)/2): no cancellation near the poles.
     (2.0 * PI / w as f64) * 2.0 * ((t0 + t1) * 0.5).sin() * ((t1 - t0) * 0.5).sin()
+}
+
+/// The side of an angular map, which is square ([`super::read::resolve_layout`]
+/// refuses others).
+fn square(w: usize, h: usize) -> usize {
+    debug_assert_eq!(w, h, "angular maps are square");
+    w
 }
 
 /// Angular-map coordinates `a, b` in [-1, 1] (b up) of continuous image position `(px, py)`.
@@ -180,12 +184,11 @@ mod tests {
 
     #[test]
     fn angular_pixels_sum_to_four_pi() {
-        let n = 256;
-        let total: f64 = (0..n)
-            .flat_map(|y| (0..n).map(move |x| (x, y)))
-            .map(|(x, y)| Layout::Angular.pixel_solid_angle(x, y, n, n))
-            .sum();
-        assert!((total - 4.0 * PI).abs() < 1e-3, "{total}");
+        for n in [1, 2, 3, 256] {
+            let total: f64 =
+                (0..n).map(|y| (0..n).map(|x| Layout::Angular.pixel_solid_angle(x, y, n, n)).sum::<f64>()).sum();
+            assert!((total - 4.0 * PI).abs() < 1e-12, "{n}: {total}");
+        }
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! A light probe: a linear-radiance RGB image plus the layout that maps it onto
 //! the sphere. Reading files lives in [`read`]; the geometry in [`layout`].
 
+pub mod angular_solid_angle;
 pub mod layout;
 pub mod read;
 
@@ -80,7 +81,7 @@ impl Probe {
     /// Radiance seen looking along `d` (nearest pixel).
     pub fn radiance_towards(&self, d: DVec3) -> [f32; 3] {
         let (x, y) = self.layout.pixel_of(d, self.width, self.height);
-        if self.solid_angle(x, y) > 0.0 { self.pixel(x, y) } else { [0.0; 3] }
+        if self.layout.carries_light(x, y, self.width, self.height) { self.pixel(x, y) } else { [0.0; 3] }
     }
 
     /// NaN, Inf and negative channel values among the pixels that carry light.
@@ -154,14 +155,16 @@ impl Probe {
 
 /// Per-pixel solid angle and direction, with the trigonometry tabulated (the hot
 /// loops visit millions of pixels): per row and column for lat-long; for an
-/// angular map, `sin(pi r), cos(pi r)` over one quadrant folded on its diagonal.
+/// angular map, the exact solid angles ([`angular_solid_angle`]) and
+/// `sin(pi r), cos(pi r)` over one quadrant folded on its diagonal.
 ///
 /// The angular table rests on exact symmetries: `r = sqrt(a^2 + b^2)` is the same
 /// float for `(x, y)` and `(y, x)` (IEEE squares and sums are symmetric), and where
 /// the column coordinates are mirror images (`|a(N-1-x)| = |a(x)|`, exact for even
 /// N such as every power of two) so are the quadrants. The trigonometry then runs
 /// for an eighth of the pixels; every other step is the direct formula's, so
-/// [`PixelGeometry::at`] returns the same bits with or without the table.
+/// [`PixelGeometry::at`] returns the same bits with or without the table. The
+/// solid angles fold by the integer corners of the pixels, exact at every size.
 #[derive(Clone, Debug)]
 pub struct PixelGeometry {
     layout: Layout,
@@ -175,6 +178,8 @@ pub struct PixelGeometry {
     /// empty where the map is not square with mirror-exact coordinates.
     trig: Vec<(f64, f64)>,
     fold: usize,
+    /// Angular: the solid angle of folded pixel `(i, j)` at `j * ceil(N / 2) + i`.
+    solid: Vec<f64>,
 }
 
 impl PixelGeometry {
@@ -183,7 +188,9 @@ impl PixelGeometry {
         match probe.layout {
             Layout::LatLong => PixelGeometry::latlong(w, h),
             Layout::Angular => {
-                let (trig, fold) = angular_trig_table(w, h);
+                assert_eq!(w, h, "angular maps are square (read::resolve_layout)");
+                let ((trig, fold), solid) =
+                    rayon::join(|| angular_trig_table(w, h), || angular_solid_angle::folded_table(w));
                 PixelGeometry {
                     layout: Layout::Angular,
                     width: w,
@@ -192,6 +199,7 @@ impl PixelGeometry {
                     rows: Vec::new(),
                     trig,
                     fold,
+                    solid,
                 }
             }
         }
@@ -208,7 +216,16 @@ impl PixelGeometry {
                 (s, c, layout::latlong_row_solid_angle(y, w, h))
             })
             .collect();
-        PixelGeometry { layout: Layout::LatLong, width: w, height: h, cols, rows, trig: Vec::new(), fold: 0 }
+        PixelGeometry {
+            layout: Layout::LatLong,
+            width: w,
+            height: h,
+            cols,
+            rows,
+            trig: Vec::new(),
+            fold: 0,
+            solid: Vec::new(),
+        }
     }
 
     /// Lat-long: `(sin phi, cos phi)` of every column.
@@ -232,26 +249,31 @@ impl PixelGeometry {
                 Some((dw, DVec3::new(st * sp, ct, -st * cp)))
             }
             Layout::Angular => {
-                // CONVENTIONS sections 1 and 2 with one square root and one sin_cos.
-                let a = 2.0 * (x as f64 + 0.5) / self.width as f64 - 1.0;
-                let b = 1.0 - 2.0 * (y as f64 + 0.5) / self.height as f64;
-                let r = (a * a + b * b).sqrt();
-                if r > 1.0 {
+                let n = self.width;
+                let folded = |v: usize| v.min(n - 1 - v);
+                let dw = self.solid[folded(y) * n.div_ceil(2) + folded(x)];
+                if dw <= 0.0 {
                     return None;
                 }
+                // CONVENTIONS section 1 with one square root and one sin_cos.
+                let a = 2.0 * (x as f64 + 0.5) / n as f64 - 1.0;
+                let b = 1.0 - 2.0 * (y as f64 + 0.5) / n as f64;
+                let r = (a * a + b * b).sqrt();
+                if r > 1.0 {
+                    // A pixel whose centre is past the circle but whose corner is on
+                    // it: its sliver of the map lies at the rim, which looks at +Z.
+                    return Some((dw, DVec3::Z));
+                }
                 if r == 0.0 {
-                    // The centre pixel of an odd-sized map: the limits pi^2 and -Z.
-                    return Some((self.layout.pixel_solid_angle(x, y, self.width, self.height), DVec3::NEG_Z));
+                    // The centre pixel of an odd-sized map looks at -Z.
+                    return Some((dw, DVec3::NEG_Z));
                 }
                 let (sa, ca) = if self.trig.is_empty() {
                     (std::f64::consts::PI * r).sin_cos()
                 } else {
-                    let folded = |v: usize| v.min(self.width - 1 - v);
                     self.trig[folded(y) * self.fold + folded(x)]
                 };
-                let pixel_area = (2.0 / self.width as f64) * (2.0 / self.height as f64);
-                let dw = std::f64::consts::PI * sa / r * pixel_area;
-                (dw > 0.0).then(|| (dw, DVec3::new(a / r * sa, b / r * sa, -ca)))
+                Some((dw, DVec3::new(a / r * sa, b / r * sa, -ca)))
             }
         }
     }
@@ -310,24 +332,30 @@ mod tests {
         }
     }
 
-    /// The tabulated geometry is the layout's own formulas, pixel for pixel.
+    /// The tabulated geometry is the layout's own formulas, pixel for pixel (the
+    /// solid angles to the rounding of their corner differences; pixels past the
+    /// circle's edge with a corner on it look at the rim, +Z).
     #[test]
     fn pixel_geometry_matches_layout() {
         for (layout, w, h) in [(Layout::LatLong, 64, 32), (Layout::Angular, 33, 33), (Layout::Angular, 1, 1)] {
             let probe = Probe { width: w, height: h, layout, pixels: vec![[0.0; 3]; w * h] };
             let g = PixelGeometry::new(&probe);
+            let mut total = 0.0;
             for y in 0..h {
                 for x in 0..w {
                     let dw = probe.solid_angle(x, y);
                     match g.at(x, y) {
                         Some((gdw, d)) => {
-                            assert!((gdw - dw).abs() <= 1e-12 * dw, "{layout:?} ({x},{y})");
-                            assert!((d - probe.direction(x, y).unwrap()).length() < 1e-12);
+                            assert!((gdw - dw).abs() <= 1e-12 * dw.max(1e-3), "{layout:?} ({x},{y})");
+                            assert!((d - probe.direction(x, y).unwrap_or(DVec3::Z)).length() < 1e-12);
+                            assert!(probe.layout.carries_light(x, y, w, h));
+                            total += gdw;
                         }
                         None => assert_eq!(dw, 0.0),
                     }
                 }
             }
+            assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-12, "{layout:?} {w}x{h}: {total}");
         }
     }
 }
