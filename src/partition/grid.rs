@@ -9,6 +9,7 @@
 //! later summed over the original pixels, so their directions are exact too.
 
 use crate::lights::add_rgb;
+use crate::probe::latlong_cells::LatLongCells;
 use crate::probe::{Layout, PixelGeometry, Probe, pixel_luminance};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -494,6 +495,8 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
     let mut dws = vec![0f64; SPLAT_BAND_ROWS * pw];
     let mut energy = vec![0f64; gw * gh];
     let (mut domain_power, mut outside_power) = ([0.0; 3], [0.0; 3]);
+    // Layout::LatLong.pixel_of's cells, from tables instead of acos and atan2.
+    let lookup = LatLongCells::new(gw, gh);
     for (band, band_cells) in cells.chunks_mut(SPLAT_BAND_ROWS * pw).enumerate() {
         let dws = &mut dws[..band_cells.len()];
         // Pixels outside the domain keep the cell u32::MAX but their solid angle, so
@@ -505,7 +508,7 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
                 if let Some((dw, d)) = geometry.at(x, y) {
                     *dw_out = dw;
                     if domain.contains(d) {
-                        let (cx, cy) = Layout::LatLong.pixel_of(d, gw, gh);
+                        let (cx, cy) = lookup.cell(d);
                         *cell = (cy * gw + cx) as u32;
                     }
                 }

@@ -2,6 +2,7 @@
 //! the sphere. Reading files lives in [`read`]; the geometry in [`layout`].
 
 pub mod angular_solid_angle;
+pub mod latlong_cells;
 pub mod layout;
 pub mod read;
 
