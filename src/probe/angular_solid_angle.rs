@@ -82,15 +82,38 @@ fn edge_integral(c: f64, u0: f64, u1: f64, n: usize, max_piece: f64) -> f64 {
             .zip(w)
             .map(|(&xi, &wi)| {
                 let y = mid + 0.5 * h * xi;
-                let s = c * c + y * y;
-                // 1 - cos(t) = 2 sin^2(t / 2): no cancellation near the centre.
-                let half = (0.5 * PI * s.sqrt()).sin();
-                wi * 2.0 * half * half / s
+                wi * one_minus_cos_over_s(c * c + y * y)
             })
             .sum();
         total += 0.5 * h * piece;
     }
     c * total
+}
+
+/// Terms of the series `(1 - cos(pi sqrt(s))) / s = sum_k (-1)^(k+1) pi^(2k) s^(k-1) / (2k)!`
+/// kept: the first left out is below 3e-16 of the sum for `s <= 1` (inside the disc).
+const SERIES_TERMS: usize = 14;
+
+/// The series' coefficients, highest power first (for Horner's rule).
+const SERIES: [f64; SERIES_TERMS] = series();
+
+const fn series() -> [f64; SERIES_TERMS] {
+    let mut c = [0f64; SERIES_TERMS];
+    let mut term = 1.0; // (-1)^(k+1) pi^(2k) / (2k)!, from k = 1 on
+    let mut k = 1;
+    while k <= SERIES_TERMS {
+        term *= PI * PI / ((2 * k - 1) * (2 * k)) as f64;
+        c[SERIES_TERMS - k] = if k % 2 == 1 { term } else { -term };
+        k += 1;
+    }
+    c
+}
+
+/// `(1 - cos(pi sqrt(s))) / s` for `0 <= s <= 1`: a polynomial in `s` (no square
+/// root, no sine, no cancellation at the centre).
+#[inline]
+fn one_minus_cos_over_s(s: f64) -> f64 {
+    SERIES.iter().fold(0.0, |acc, &c| acc.mul_add(s, c))
 }
 
 /// Where the edge `x = c` (0 <= c < 1) leaves the unit disc: `sqrt(1 - c^2)`, from
@@ -214,6 +237,14 @@ mod tests {
         let m = n.div_ceil(2);
         let fold = move |v: usize| v.min(n - 1 - v);
         (0..n * n).map(move |p| table[fold(p / n) * m + fold(p % n)])
+    }
+
+    #[test]
+    fn series_is_one_minus_cosine() {
+        for s in [0.0, 1e-9, 0.01, 0.3, 0.77, 1.0] {
+            let direct = if s == 0.0 { PI * PI / 2.0 } else { 2.0 * (0.5 * PI * f64::sqrt(s)).sin().powi(2) / s };
+            assert!((one_minus_cos_over_s(s) - direct).abs() < 4e-16 * direct, "{s}");
+        }
     }
 
     #[test]

@@ -170,7 +170,6 @@ impl Probe {
 pub struct PixelGeometry {
     layout: Layout,
     width: usize,
-    height: usize,
     /// Lat-long: `(sin phi, cos phi)` per column.
     cols: Vec<(f64, f64)>,
     /// Lat-long: `(sin theta, cos theta, dw)` per row.
@@ -195,7 +194,6 @@ impl PixelGeometry {
                 PixelGeometry {
                     layout: Layout::Angular,
                     width: w,
-                    height: h,
                     cols: Vec::new(),
                     rows: Vec::new(),
                     trig,
@@ -217,16 +215,7 @@ impl PixelGeometry {
                 (s, c, layout::latlong_row_solid_angle(y, w, h))
             })
             .collect();
-        PixelGeometry {
-            layout: Layout::LatLong,
-            width: w,
-            height: h,
-            cols,
-            rows,
-            trig: Vec::new(),
-            fold: 0,
-            solid: Vec::new(),
-        }
+        PixelGeometry { layout: Layout::LatLong, width: w, cols, rows, trig: Vec::new(), fold: 0, solid: Vec::new() }
     }
 
     /// Lat-long: `(sin phi, cos phi)` of every column.

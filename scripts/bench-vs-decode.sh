@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# The whole conversion against decoding alone (issue 15's yardstick): for each probe,
+# `probecut convert PROBE -n N --no-check` and a decode-only single-threaded C
+# process (benches/rgbe_decode.c, built here with gcc -O2) on the same file,
+# interleaved, each a fresh (cold) process, RUNS times; prints both medians and
+# their ratio, and the load average before and after.
+#
+#   scripts/bench-vs-decode.sh [PROBES_DIR] [RUNS]
+#
+# PROBES_DIR defaults to ../shared/probes beside the checkout, RUNS to 11.
+# Respects CARGO_TARGET_DIR. Targets (issue 15): studio and newport <= 0.6x,
+# quarry <= 0.75x, the angular quarry <= 1.2x.
+set -euo pipefail
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+probes="${1:-$root/../shared/probes}"
+runs="${2:-11}"
+target="${CARGO_TARGET_DIR:-$root/target}"
+
+cargo build --release --quiet --manifest-path "$root/Cargo.toml" --bin probecut
+bin="$target/release/probecut"
+ref="$target/rgbe_decode"
+gcc -O2 -o "$ref" "$root/benches/rgbe_decode.c" -lm
+out="$(mktemp -d)"
+trap 'rm -rf "$out"' EXIT
+
+# Wall time of one command in milliseconds (bash's microsecond clock).
+time_ms() {
+    local start=$EPOCHREALTIME
+    "$@" >/dev/null 2>&1 || { echo "failed: $*" >&2; exit 1; }
+    local end=$EPOCHREALTIME
+    echo "$(( (${end/./} - ${start/./}) / 1000 )).$(( (${end/./} - ${start/./}) % 1000 / 100 ))"
+}
+
+median() { sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
+
+echo "load before: $(uptime | sed 's/.*load average/load average/')"
+printf '%-34s %4s %12s %12s %7s %7s\n' probe n "convert ms" "decode ms" ratio target
+while read -r label file n goal; do
+    path="$probes/$file"
+    [[ -f "$path" ]] || { echo "missing probe: $path" >&2; exit 1; }
+    ours=() theirs=()
+    for _ in $(seq "$runs"); do
+        theirs+=("$(time_ms "$ref" "$path")")
+        ours+=("$(time_ms "$bin" convert "$path" -n "$n" --no-check --out-dir "$out")")
+    done
+    a="$(printf '%s\n' "${ours[@]}" | median)"
+    b="$(printf '%s\n' "${theirs[@]}" | median)"
+    printf '%-34s %4s %12s %12s %6.2fx %6sx\n' "$label" "$n" "$a" "$b" "$(awk -v a="$a" -v b="$b" 'BEGIN { print a / b }')" "$goal"
+done <<'PROBES'
+studio_3000x1500 nv_default_studio_latlong.hdr 256 0.6
+newport_loft_1600x800 newport_loft_latlong.hdr 256 0.6
+quarry_1024x512 quarry_01_latlong.hdr 64 0.75
+quarry_angular_1024 quarry_01_angular_derived.hdr 64 1.2
+PROBES
+echo "load after: $(uptime | sed 's/.*load average/load average/')"
