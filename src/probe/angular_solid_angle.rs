@@ -26,8 +26,8 @@ use std::sync::OnceLock;
 const EDGE_NODES: usize = 10;
 /// Rule for each step between consecutive corners of the table, and the longest
 /// step it is used on (longer steps are cut into pieces).
-const STEP_NODES: usize = 4;
-const MAX_STEP: f64 = 1.0 / 32.0;
+const STEP_NODES: usize = 3;
+const MAX_STEP: f64 = 1.0 / 128.0;
 
 /// Nodes and weights of the `n`-point Gauss-Legendre rule on [-1, 1], by Newton's
 /// iteration on the Legendre recurrence (Numerical Recipes' `gauleg`, written anew).
@@ -113,7 +113,8 @@ const fn series() -> [f64; SERIES_TERMS] {
 /// root, no sine, no cancellation at the centre).
 #[inline]
 fn one_minus_cos_over_s(s: f64) -> f64 {
-    SERIES.iter().fold(0.0, |acc, &c| acc.mul_add(s, c))
+    // Plain multiply-adds: `mul_add` is a library call on targets built without FMA.
+    SERIES.iter().fold(0.0, |acc, &c| acc * s + c)
 }
 
 /// Where the edge `x = c` (0 <= c < 1) leaves the unit disc: `sqrt(1 - c^2)`, from
@@ -180,9 +181,10 @@ pub fn pixel_solid_angle(x: usize, y: usize, n: usize) -> f64 {
 /// the same as `(n-1-i, j)`, `(i, n-1-j)` and `(j, i)`.
 ///
 /// The corners are tabulated first: along each edge `x = c` the triangle integral
-/// grows step by step from one corner to the next (a short step, so a 4-point rule
-/// is exact to rounding), and each corner value is then shared by the four pixels
-/// around it.
+/// grows step by step from one corner to the next (a short step, so a 3-point rule
+/// is exact to rounding: its error is `O(h^7)` of the integrand's sixth derivative),
+/// and each corner value is then shared by the four pixels around it. Only the
+/// corners of pixels that meet the disc are computed.
 pub(crate) fn folded_table(n: usize) -> Vec<f64> {
     use rayon::prelude::*;
     // Corner coordinates m = n % 2, n % 2 + 2, ..., n: index t = m / 2.
@@ -194,6 +196,12 @@ pub(crate) fn folded_table(n: usize) -> Vec<f64> {
         let (mc, c) = (m_of(ci), m_of(ci) as f64 / n as f64);
         let (mut g, mut at) = (0.0, 0.0);
         for (ui, slot) in row.iter_mut().enumerate() {
+            // A corner of a pixel that meets the disc is at most one pixel (2 in m)
+            // beyond that pixel's nearest point, inside the disc.
+            let near = |m: usize| m.saturating_sub(2);
+            if near(mc).pow(2) + near(m_of(ui)).pow(2) >= n * n {
+                break;
+            }
             let u = m_of(ui) as f64 / n as f64;
             *slot = triangle(mc, n, u, |end| {
                 // Steps run corner to corner; past the rim every corner asks for the
