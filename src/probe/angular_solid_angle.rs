@@ -218,11 +218,18 @@ pub(crate) fn folded_table(n: usize) -> Vec<f64> {
     };
     let m = n.div_ceil(2);
     let mut table = vec![0f64; m * m];
+    // Pixels (i <= j), then their mirror images: F is symmetric in its arguments,
+    // so pixel (j, i) is the same four corners (taken in another order).
     table.par_chunks_mut(m).enumerate().for_each(|(j, row)| {
-        for (i, slot) in row.iter_mut().enumerate() {
+        for (i, slot) in row.iter_mut().enumerate().take(j + 1) {
             *slot = combine(i, j, n, corner);
         }
     });
+    for j in 0..m {
+        for i in j + 1..m {
+            table[j * m + i] = table[i * m + j];
+        }
+    }
     table
 }
 

@@ -128,7 +128,7 @@ mod tests {
     fn same_cells_as_pixel_of() {
         for (w, h) in [(2, 1), (64, 32), (1024, 512), (7, 3)] {
             let cells = LatLongCells::new(w, h);
-            let mut check = |d: DVec3| {
+            let check = |d: DVec3| {
                 let d = d.normalize();
                 assert_eq!(cells.cell(d), Layout::LatLong.pixel_of(d, w, h), "{w}x{h} {d:?}");
             };

@@ -263,7 +263,8 @@ impl PixelGeometry {
                 } else {
                     self.trig[folded(y) * self.fold + folded(x)]
                 };
-                Some((dw, DVec3::new(a / r * sa, b / r * sa, -ca)))
+                let k = sa / r;
+                Some((dw, DVec3::new(a * k, b * k, -ca)))
             }
         }
     }

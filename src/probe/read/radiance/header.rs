@@ -106,7 +106,7 @@ pub(super) fn parse(bytes: &[u8]) -> Result<Header, DecodeError> {
     let (major, minor) = parse_resolution(resolution)?;
     let exposure = match exposure {
         None => None,
-        Some((e, e64)) if e64 == 0.0 => {
+        Some((e, 0.0)) => {
             // Seen in a FreeImage-written file: zero means "unset".
             notes.push(format!("EXPOSURE={e} in the header is not a usable exposure; treated as 1"));
             None
