@@ -8,7 +8,8 @@
 #   scripts/bench-vs-decode.sh [PROBES_DIR] [RUNS]
 #
 # PROBES_DIR defaults to ../shared/probes beside the checkout, RUNS to 11.
-# Respects CARGO_TARGET_DIR. Targets (issue 15): studio and newport <= 0.6x,
+# Respects CARGO_TARGET_DIR; PROBECUT_BIN names another probecut binary to time
+# (another tree's build, say) instead of building this one. Targets (issue 15): studio and newport <= 0.6x,
 # quarry <= 0.75x, the angular quarry <= 1.2x.
 set -euo pipefail
 
@@ -17,8 +18,11 @@ probes="${1:-$root/../shared/probes}"
 runs="${2:-11}"
 target="${CARGO_TARGET_DIR:-$root/target}"
 
-cargo build --release --quiet --manifest-path "$root/Cargo.toml" --bin probecut
-bin="$target/release/probecut"
+bin="${PROBECUT_BIN:-$target/release/probecut}"
+if [[ -z "${PROBECUT_BIN:-}" ]]; then
+    cargo build --release --quiet --manifest-path "$root/Cargo.toml" --bin probecut
+fi
+mkdir -p "$target"
 ref="$target/rgbe_decode"
 gcc -O2 -o "$ref" "$root/benches/rgbe_decode.c" -lm
 out="$(mktemp -d)"
