@@ -2,96 +2,128 @@
 //! trigonometry for nearly every direction, and with exactly the answer of
 //! [`Layout::pixel_of`] (its `acos` and `atan2`) for every one.
 //!
-//! The row depends on `d.y` alone and the column on the azimuth alone, through
-//! monotone functions. Each is cut into many small buckets of a cheap monotone
-//! coordinate (`d.y` itself; for the azimuth the "diamond angle" `0..4` of
-//! `(-d.z, d.x)`, one unit a quadrant); a bucket that lies, with a margin far
-//! wider than the rounding of either computation, inside one cell answers for
-//! its directions. The few directions in buckets that meet a cell edge take
+//! The column depends on the azimuth alone and the row on the polar angle alone.
+//! Each is measured by a cheap coordinate that grows with it, the "diamond angle"
+//! (one unit a quadrant, a division instead of an arctangent): of `(-d.z, d.x)` for
+//! the azimuth (0 to 4), of `(d.y, sqrt(d.x^2 + d.z^2))` for the polar angle (0 to
+//! 2). The cell edges are placed on that scale once per grid, and the scale is cut
+//! into buckets narrower than the space between two edges, so a bucket holds at most
+//! one edge: a direction is on one side of it or the other, unless it lies within
+//! a margin far wider than the rounding of either computation, where it takes
 //! [`Layout::pixel_of`] itself.
 
 use super::Layout;
 use glam::DVec3;
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::PI;
 
-/// Buckets per grid cell along each axis: the share of directions that fall
-/// back to `pixel_of` is about the inverse.
-const BUCKETS_PER_CELL: usize = 32;
+/// Buckets per grid cell along each axis. Edges are at least `pi / 2` cells of the
+/// diamond scale apart (its slope per radian is between 1/2 and 1), so at 4 buckets a
+/// cell no bucket holds two.
+const BUCKETS_PER_CELL: usize = 4;
 
-/// The margin (radians) kept between a bucket and a cell edge: far above the
-/// rounding of `pixel_of` (~1e-15) and of the bucket coordinates.
+/// The margin kept around each edge on the diamond scale (about radians): far above
+/// the rounding of `pixel_of` (~1e-15) and of the diamond angle.
 const MARGIN: f64 = 1e-9;
 
-/// Marks a bucket that meets a cell edge.
-const MIXED: u32 = u32::MAX;
+/// One bucket: the cell below and above its edge (the same cell when it has none,
+/// with the edge at -inf; a NaN edge sends every direction to `pixel_of`).
+#[derive(Clone, Copy, Debug)]
+struct Bucket {
+    edge: f64,
+    below: u32,
+    above: u32,
+}
+
+/// One axis: buckets over `[0, span]` of a diamond scale.
+#[derive(Clone, Debug)]
+struct Axis {
+    buckets: Vec<Bucket>,
+    per_unit: f64,
+}
+
+impl Axis {
+    /// `edges` ascending on the scale, `cells[i]` the cell below edge `i` and
+    /// `cells[edges.len()]` the one above the last.
+    fn new(span: f64, count: usize, edges: &[f64], cells: &[u32]) -> Self {
+        let per_unit = count as f64 / span;
+        let buckets = (0..count)
+            .map(|b| {
+                let (lo, hi) = (b as f64 / per_unit - MARGIN, (b + 1) as f64 / per_unit + MARGIN);
+                let first = edges.partition_point(|&e| e < lo);
+                let last = edges.partition_point(|&e| e <= hi);
+                match last - first {
+                    0 => Bucket { edge: f64::NEG_INFINITY, below: cells[first], above: cells[first] },
+                    1 => Bucket { edge: edges[first], below: cells[first], above: cells[first + 1] },
+                    _ => Bucket { edge: f64::NAN, below: 0, above: 0 },
+                }
+            })
+            .collect();
+        Axis { buckets, per_unit }
+    }
+
+    /// The cell at scale value `t`, or `None` within the margin of an edge (or for NaN).
+    #[inline]
+    fn cell(&self, t: f64) -> Option<u32> {
+        let i = ((t * self.per_unit) as usize).min(self.buckets.len() - 1);
+        let b = self.buckets[i];
+        if t > b.edge + MARGIN {
+            Some(b.above)
+        } else if t < b.edge - MARGIN {
+            Some(b.below)
+        } else {
+            None
+        }
+    }
+}
 
 /// Tables for one `w x h` lat-long grid.
 #[derive(Clone, Debug)]
 pub struct LatLongCells {
     w: usize,
     h: usize,
-    /// Cell column per diamond-angle bucket, or [`MIXED`].
-    cols: Vec<u32>,
-    /// Cell row per `d.y` bucket, or [`MIXED`].
-    rows: Vec<u32>,
+    cols: Axis,
+    rows: Axis,
 }
 
 impl LatLongCells {
     pub fn new(w: usize, h: usize) -> Self {
-        let (nc, nr) = (BUCKETS_PER_CELL * w, BUCKETS_PER_CELL * h);
-        // Column of unwrapped azimuth psi in [0, 2 pi] as pixel_of computes it
-        // from atan2 in (-pi, pi]: the same u, one turn later, wraps the same way.
-        let col = |psi: f64| column(psi / (2.0 * PI) + 0.5, w);
-        let col_edges: Vec<(u32, u32)> = (0..=nc)
-            .map(|e| {
-                let psi = diamond_to_azimuth(4.0 * e as f64 / nc as f64);
-                (col(psi - MARGIN), col(psi + MARGIN))
+        // Columns. pixel_of takes u = atan2(d.x, -d.z) / (2 pi) + 0.5 and the column
+        // floor(u w) mod w; on the azimuth psi in [0, 2 pi) that is floor(v) mod w with
+        // v = (psi / (2 pi) + 0.5) w, in [w/2, 3w/2]: an edge at every integer v.
+        let (first, last) = (w.div_ceil(2), (3 * w) / 2);
+        let col_edges: Vec<f64> = (first..=last)
+            .map(|j| {
+                let (s, c) = (2.0 * PI * (j as f64 / w as f64 - 0.5)).sin_cos();
+                diamond(c, s).unwrap_or(0.0)
             })
             .collect();
-        let cols = (0..nc).map(|b| pure(col_edges[b].0, col_edges[b + 1].1)).collect();
-        // Row of polar angle theta; bucket e of d.y covers [-1 + 2e/nr, -1 + 2(e+1)/nr],
-        // where theta falls from acos of its low edge to acos of its high edge.
-        let row = |theta: f64| row(theta / PI * h as f64, h);
-        let row_edges: Vec<(u32, u32)> = (0..=nr)
-            .map(|e| {
-                let theta = (-1.0 + 2.0 * e as f64 / nr as f64).clamp(-1.0, 1.0).acos();
-                (row(theta - MARGIN), row(theta + MARGIN))
+        let col_cells: Vec<u32> = (first - 1..=last).map(|j| (j % w) as u32).collect();
+        // Rows: theta in [0, pi], row floor(theta h / pi) clamped; edges at k = 1..h-1.
+        let row_edges: Vec<f64> = (1..h)
+            .map(|k| {
+                let (s, c) = (PI * k as f64 / h as f64).sin_cos();
+                diamond(c, s).unwrap_or(0.0)
             })
             .collect();
-        let rows = (0..nr).map(|b| pure(row_edges[b + 1].0, row_edges[b].1)).collect();
-        LatLongCells { w, h, cols, rows }
+        let row_cells: Vec<u32> = (0..h as u32).collect();
+        LatLongCells {
+            w,
+            h,
+            cols: Axis::new(4.0, BUCKETS_PER_CELL * w, &col_edges, &col_cells),
+            rows: Axis::new(2.0, BUCKETS_PER_CELL * h, &row_edges, &row_cells),
+        }
     }
 
     /// `Layout::LatLong.pixel_of(d, w, h)`, the same cell for every `d`.
     #[inline]
     pub fn cell(&self, d: DVec3) -> (usize, usize) {
-        let (x, y) = (-d.z, d.x);
-        let col = match diamond(x, y) {
-            Some(p) => self.cols[((p * 0.25 * self.cols.len() as f64) as usize).min(self.cols.len() - 1)],
-            None => MIXED,
-        };
-        let t = (d.y + 1.0) * 0.5 * self.rows.len() as f64;
-        let row = if t >= 0.0 { self.rows[(t as usize).min(self.rows.len() - 1)] } else { MIXED };
-        if col == MIXED || row == MIXED {
-            return Layout::LatLong.pixel_of(d, self.w, self.h);
+        let col = diamond(-d.z, d.x).and_then(|p| self.cols.cell(p));
+        let row = diamond(d.y, (d.x * d.x + d.z * d.z).sqrt()).and_then(|p| self.rows.cell(p));
+        match (col, row) {
+            (Some(c), Some(r)) => (c as usize, r as usize),
+            _ => Layout::LatLong.pixel_of(d, self.w, self.h),
         }
-        (col as usize, row as usize)
     }
-}
-
-/// The bucket's cell if both of its (margin-widened) ends are in it.
-fn pure(lo: u32, hi: u32) -> u32 {
-    if lo == hi { lo } else { MIXED }
-}
-
-/// `pixel_of`'s column for `u = phi / (2 pi) + 0.5`.
-fn column(u: f64, w: usize) -> u32 {
-    ((u * w as f64).floor().rem_euclid(w as f64) as usize).min(w - 1) as u32
-}
-
-/// `pixel_of`'s row for `py = theta / pi * h`.
-fn row(py: f64, h: usize) -> u32 {
-    (py.floor().max(0.0) as usize).min(h - 1) as u32
 }
 
 /// Diamond angle of `(x, y)` in `[0, 4]`, increasing with `atan2(y, x)` taken in
@@ -111,13 +143,6 @@ fn diamond(x: f64, y: f64) -> Option<f64> {
     })
 }
 
-/// The azimuth in `[0, 2 pi]` of diamond angle `p`: `tan(alpha) = f / (1 - f)`.
-fn diamond_to_azimuth(p: f64) -> f64 {
-    let q = p.floor().min(3.0);
-    let f = p - q;
-    q * FRAC_PI_2 + f.atan2(1.0 - f)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -126,7 +151,7 @@ mod tests {
     /// land where `pixel_of` puts them.
     #[test]
     fn same_cells_as_pixel_of() {
-        for (w, h) in [(2, 1), (64, 32), (1024, 512), (7, 3)] {
+        for (w, h) in [(2, 1), (64, 32), (1024, 512), (7, 3), (1, 1)] {
             let cells = LatLongCells::new(w, h);
             let check = |d: DVec3| {
                 let d = d.normalize();
@@ -165,7 +190,6 @@ mod tests {
             let psi = 2.0 * PI * i as f64 / 10_000.0;
             let p = diamond(psi.cos(), psi.sin()).unwrap();
             assert!(p > last, "{psi}");
-            assert!((diamond_to_azimuth(p) - psi).abs() < 1e-12, "{psi}");
             last = p;
         }
         assert_eq!(diamond(0.0, 0.0), None);
