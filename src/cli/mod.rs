@@ -2,16 +2,12 @@
 
 mod check;
 mod convert;
-mod load;
 mod overlay;
 mod render;
+#[cfg(feature = "report")]
 mod report;
 
-use clap::{Parser, Subcommand, ValueEnum};
-use probecut::frame::Frame;
-use probecut::lights::Intensity;
-use probecut::probe::Layout;
-use probecut::probe::read::LayoutChoice;
+use clap::{Parser, Subcommand};
 
 #[derive(Parser, Debug)]
 #[command(name = "probecut", version, about = "Turn an HDR light probe into directional lights (median cut)")]
@@ -29,81 +25,51 @@ enum Command {
     /// Render a scene under the probe (reference) or under its N lights.
     Render(render::RenderArgs),
     /// Error against run time: sweep light counts and samples per pixel against one reference.
+    #[cfg(feature = "report")]
     Report(report::ReportArgs),
 }
 
-/// Probe layout on the command line.
-#[derive(Clone, Copy, Debug, Default, ValueEnum)]
-pub enum LayoutArg {
-    /// 2:1 is lat-long, 1:1 is angular, anything else is an error.
-    #[default]
-    Auto,
-    Latlong,
-    Angular,
+/// An error and its causes in one line, as every failure is reported.
+pub fn one_line(e: &anyhow::Error) -> String {
+    let mut line = format!("probecut: error: {e}");
+    for cause in e.chain().skip(1) {
+        line.push_str(&format!(": {cause}"));
+    }
+    line.replace('\n', " ")
 }
 
-impl From<LayoutArg> for LayoutChoice {
-    fn from(l: LayoutArg) -> Self {
-        match l {
-            LayoutArg::Auto => LayoutChoice::Auto,
-            LayoutArg::Latlong => LayoutChoice::Fixed(Layout::LatLong),
-            LayoutArg::Angular => LayoutChoice::Fixed(Layout::Angular),
-        }
+/// The library's [`probecut::convert::load_with`], its errors naming the file.
+pub fn load(
+    path: &std::path::Path,
+    layout: probecut::probe::read::LayoutChoice,
+    sanitize: bool,
+    read: ReadArgs,
+) -> anyhow::Result<probecut::convert::Loaded> {
+    probecut::convert::load_with(path, layout, sanitize, &read.options()).map_err(|e| convert::at(path, e))
+}
+
+/// What a subcommand agrees to read.
+#[derive(clap::Args, Clone, Copy, Debug)]
+pub struct ReadArgs {
+    /// Refuse probes with more pixels than this (a decoded pixel takes 12 bytes), before decoding.
+    #[arg(long, value_name = "PIXELS", default_value_t = probecut::probe::read::MAX_PIXELS,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+    pub max_pixels: usize,
+}
+
+impl ReadArgs {
+    pub fn options(&self) -> probecut::probe::read::ReadOptions {
+        probecut::probe::read::ReadOptions { max_pixels: self.max_pixels }
     }
 }
 
-#[derive(Clone, Copy, Debug, Default, ValueEnum)]
-pub enum FrameArg {
-    #[default]
-    Pbrt,
-    Mitsuba,
-    Probe,
-}
-
-impl From<FrameArg> for Frame {
-    fn from(f: FrameArg) -> Self {
-        match f {
-            FrameArg::Pbrt => Frame::Pbrt,
-            FrameArg::Mitsuba => Frame::Mitsuba,
-            FrameArg::Probe => Frame::Probe,
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, Default, PartialEq, ValueEnum)]
-pub enum IntensityArg {
-    /// sum L dw over the region (keeps the probe's energy).
-    #[default]
-    Sum,
-    /// |sum L dw w| per channel (keeps the first moment).
-    Moment,
-}
-
-impl From<IntensityArg> for Intensity {
-    fn from(i: IntensityArg) -> Self {
-        match i {
-            IntensityArg::Sum => Intensity::Sum,
-            IntensityArg::Moment => Intensity::Moment,
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, Default, ValueEnum)]
-pub enum MethodArg {
-    /// Split the longest side at half the energy (Debevec 2005).
-    #[default]
-    MedianCut,
-    /// Split where the larger half's variance of direction is least (Viriyothai & Debevec 2009).
-    Variance,
-}
-
-impl From<MethodArg> for probecut::partition::Method {
-    fn from(m: MethodArg) -> Self {
-        match m {
-            MethodArg::MedianCut => probecut::partition::Method::MedianCut,
-            MethodArg::Variance => probecut::partition::Method::Variance,
-        }
-    }
+/// The library's [`probecut::convert::lit_grid`], its errors naming the file.
+pub fn lit_grid<'a>(
+    probe: &'a probecut::probe::Probe,
+    domain: probecut::partition::Domain,
+    path: &std::path::Path,
+) -> anyhow::Result<probecut::partition::EnergyGrid<'a>> {
+    probecut::convert::lit_grid(probe, domain).map_err(|e| convert::at(path, e))
 }
 
 /// An axis or normal: `+y`, `-x`, `z`, three numbers `x,y,z` (normalised), or
@@ -156,15 +122,19 @@ pub fn run() -> anyhow::Result<()> {
         Command::Convert(args) => convert::run(args),
         Command::Overlay(args) => overlay::run(args),
         Command::Render(args) => render::run(args),
+        #[cfg(feature = "report")]
         Command::Report(args) => report::run(args),
     }
 }
 
-/// Ctrl-C for every subcommand: remove the temporary files being written (an
-/// interrupt skips destructors) and exit with 130. A command that can stop cleanly
-/// by itself (`report`) asks to [`interrupts::cooperate`] instead: the first Ctrl-C
-/// only raises its flag, a second one exits.
+/// SIGINT (Ctrl-C), SIGTERM and SIGHUP for every subcommand: remove the temporary
+/// files being written (a signal skips destructors; a set being put in place is
+/// finished first) and exit with 128 + the signal's number, as a shell reports a
+/// process killed by it. A command that can stop cleanly by itself (`report`) asks
+/// to [`interrupts::cooperate`] instead: the first signal only raises its flag, a
+/// second one exits.
 pub mod interrupts {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     use std::sync::atomic::{AtomicBool, Ordering};
 
     static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -172,21 +142,25 @@ pub mod interrupts {
 
     pub fn install() {
         // Failing to install (no signal support) leaves the default behaviour.
-        let _ = ctrlc::set_handler(|| {
-            let again = INTERRUPTED.swap(true, Ordering::SeqCst);
-            if COOPERATIVE.load(Ordering::SeqCst) && !again {
-                eprintln!(
-                    "interrupted: stopping after the current render (Ctrl-C again to stop now); nothing is written"
-                );
-                return;
+        let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else { return };
+        std::thread::spawn(move || {
+            for signal in signals.forever() {
+                let again = INTERRUPTED.swap(true, Ordering::SeqCst);
+                if COOPERATIVE.load(Ordering::SeqCst) && !again {
+                    eprintln!(
+                        "interrupted: stopping after the current render (once more to stop now); nothing is written"
+                    );
+                    continue;
+                }
+                probecut::output::remove_temporary_files();
+                eprintln!("probecut: interrupted");
+                std::process::exit(128 + signal);
             }
-            probecut::emit::remove_temporary_files();
-            eprintln!("probecut: interrupted");
-            std::process::exit(130);
         });
     }
 
     /// The flag a cooperative command polls.
+    #[cfg_attr(not(feature = "report"), allow(dead_code))]
     pub fn cooperate() -> &'static AtomicBool {
         COOPERATIVE.store(true, Ordering::SeqCst);
         &INTERRUPTED

@@ -1,15 +1,17 @@
 //! Writing conversions out: one small module per format behind [`Emitter`]
-//! (after hyperfine's `export/`), and [`write_atomic`] so that no reader ever
-//! sees a half-written file.
+//! (after hyperfine's `export/`), written through [`crate::output`]'s staging.
 
 pub mod json;
 pub mod pbrt;
 
+use crate::convert::{Options, Outcome};
 use crate::frame::Frame;
 use crate::lights::{Conversion, Intensity};
+use crate::output::{self, Format, Staged};
 use crate::probe::Layout;
-use std::io::{self, Write};
-use std::path::{Path, PathBuf};
+pub use pbrt::PbrtVersion;
+use std::io;
+use std::path::Path;
 
 /// Where the lights came from.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -37,12 +39,55 @@ pub struct Document<'a> {
     pub source: SourceInfo,
     pub grid: GridInfo,
     pub conversion: &'a Conversion,
+    /// The axes of the formats that let the user choose them (the JSON's `--frame`);
+    /// the others write in their own renderer's axes ([`Emitter::frame`]).
     pub frame: Frame,
     pub intensity: Intensity,
+    pub pbrt_version: PbrtVersion,
     /// The options that shaped the lights, so that a result can be reproduced.
     pub settings: Settings,
     /// One-line remarks that belong in the file header (sanitised pixels, shortfall...).
     pub notes: Vec<String>,
+}
+
+impl<'a> Document<'a> {
+    /// The document of a finished conversion of `source` made with `options`.
+    pub fn new(source: SourceInfo, outcome: &'a Outcome, options: &Options, style: Style, notes: Vec<String>) -> Self {
+        let grid = &outcome.grid;
+        Document {
+            source,
+            grid: GridInfo {
+                image: if grid.is_resampled() { "latlong-resampled" } else { "probe" },
+                width: grid.width,
+                height: grid.height,
+            },
+            conversion: &outcome.conversion,
+            frame: style.frame,
+            intensity: options.intensity,
+            pbrt_version: style.pbrt_version,
+            settings: Settings {
+                method: options.method.name(),
+                intensity: options.intensity.name(),
+                hemisphere: options.hemisphere.map(|v| v.to_array()),
+                cull_below: options.cull_below.map(|v| v.to_array()),
+                min_energy: options.min_energy,
+                fold: options.fold,
+                pbrt_transform: style.pbrt_transform,
+            },
+            notes,
+        }
+    }
+}
+
+/// How the outputs are written, beyond what the lights are.
+#[derive(Clone, Debug, Default)]
+pub struct Style {
+    /// Axes of the JSON list.
+    pub frame: Frame,
+    pub pbrt_version: PbrtVersion,
+    /// pbrt transform statements (e.g. `Rotate -90 1 0 0`), as the user has them on
+    /// their `LightSource "infinite"`, copied into the pbrt snippet's block.
+    pub pbrt_transform: Option<String>,
 }
 
 /// The conversion options beyond the count, as written into the outputs.
@@ -70,162 +115,38 @@ impl Settings {
         if self.fold {
             flags.push("--fold".into());
         }
+        if let Some(t) = &self.pbrt_transform {
+            flags.push(format!("--pbrt-transform {:?}", t.split_whitespace().collect::<Vec<_>>().join(" ")));
+        }
         flags.join(" ")
     }
 }
 
-/// An output format.
-pub trait Emitter {
-    /// Write `doc` to `out`.
-    fn write(&self, doc: &Document, out: &mut dyn Write) -> io::Result<()>;
-}
-
-/// Write to `path` through a temporary file in the same directory, renamed into
-/// place only once complete; `-` writes to standard output. See [`stage`].
-pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
-    stage(path, fill)?.commit()
-}
-
-/// An output written in full but not yet in place: [`Staged::commit`] puts it
-/// there (a rename), dropping it leaves no trace. Staging every output of a command
-/// first and committing them last means a failure part way writes nothing at all.
-pub struct Staged {
-    target: PathBuf,
-    kind: StagedKind,
-}
-
-enum StagedKind {
-    /// A temporary file beside the target, renamed over it on commit.
-    File(TempGuard),
-    /// Bytes for standard output, or for a target that exists and is not a regular
-    /// file (`/dev/null`, a named pipe): renaming over it would replace the device.
-    Bytes(Vec<u8>),
-}
-
-/// Write everything `fill` writes for `path` into a [`Staged`] output.
-pub fn stage(path: &Path, fill: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<Staged> {
-    // Write through a symbolic link to its target, keeping the link.
-    let target = match std::fs::symlink_metadata(path) {
-        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()),
-        _ => path.to_path_buf(),
-    };
-    let special = target.as_os_str() == "-" || std::fs::metadata(&target).is_ok_and(|m| !m.is_file());
-    if std::fs::metadata(&target).is_ok_and(|m| m.is_dir()) {
-        return Err(io::Error::other("it is a directory"));
-    }
-    if special {
-        let mut bytes = Vec::new();
-        fill(&mut bytes)?;
-        return Ok(Staged { target, kind: StagedKind::Bytes(bytes) });
-    }
-    let dir = match target.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        return Err(io::Error::new(io::ErrorKind::NotFound, format!("there is no directory {}", dir.display())));
-    }
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(".probecut-").suffix(".tmp");
-    // A temporary file is private (0600); the output should be readable like any file.
-    #[cfg(unix)]
-    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644));
-    // tempfile's own error names the random temporary path; the user asked for `path`.
-    let mut tmp = builder.tempfile_in(dir).map_err(|e| io::Error::new(e.kind(), e.kind().to_string()))?;
-    in_flight::register(tmp.path());
-    let written = (|| {
-        let mut buffered = io::BufWriter::new(tmp.as_file_mut());
-        fill(&mut buffered)?;
-        buffered.flush()
-    })();
-    if let Err(e) = written {
-        in_flight::unregister(tmp.path());
-        return Err(e);
-    }
-    Ok(Staged { target, kind: StagedKind::File(TempGuard(Some(tmp))) })
-}
-
-/// A temporary file that leaves the interrupt registry when it goes (the file
-/// itself is removed by `tempfile` unless it was persisted).
-struct TempGuard(Option<tempfile::NamedTempFile>);
-
-impl Drop for TempGuard {
-    fn drop(&mut self) {
-        if let Some(tmp) = &self.0 {
-            in_flight::unregister(tmp.path());
-        }
+/// A light format: a [`Format`] of [`Document`]s that also says in which axes its
+/// directions are and what its intensity numbers mean.
+pub trait Emitter: for<'a> Format<Document<'a>> {
+    /// The axes the written directions are in.
+    fn frame(&self, doc: &Document) -> Frame;
+    /// What the written intensity numbers mean, in a few words (for headers and `--help`).
+    fn units(&self) -> &'static str;
+    /// Whether `convert` writes this format when no format is named.
+    fn by_default(&self) -> bool {
+        false
     }
 }
 
-impl Staged {
-    /// Put the output in place.
-    pub fn commit(self) -> io::Result<()> {
-        match self.kind {
-            StagedKind::File(mut guard) => {
-                let tmp = guard.0.take().expect("a staged file is committed once");
-                let temp_path = tmp.path().to_path_buf();
-                let result = tmp.persist(&self.target).map(drop).map_err(|e| e.error);
-                in_flight::unregister(&temp_path);
-                result
-            }
-            StagedKind::Bytes(bytes) if self.target.as_os_str() == "-" => {
-                let mut out = io::stdout().lock();
-                out.write_all(&bytes)?;
-                out.flush()
-            }
-            StagedKind::Bytes(bytes) => {
-                let mut out = std::fs::OpenOptions::new().write(true).open(&self.target)?;
-                out.write_all(&bytes)?;
-                out.flush()
-            }
-        }
-    }
+/// Every light format, in the order `--help` lists them. A new format is a module
+/// of this folder and one entry here; the command line and default names follow.
+pub static FORMATS: &[&dyn Emitter] = &[&pbrt::Pbrt, &json::Json];
+
+/// The format named `name`.
+pub fn find(name: &str) -> Option<&'static dyn Emitter> {
+    FORMATS.iter().copied().find(|f| f.name() == name)
 }
 
-/// The temporary files being written right now, so that an interrupt (Ctrl-C),
-/// which skips destructors, can still remove them: see [`remove_temporary_files`].
-mod in_flight {
-    use std::path::{Path, PathBuf};
-    use std::sync::Mutex;
-
-    static PATHS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
-
-    pub(super) fn register(p: &Path) {
-        PATHS.lock().unwrap_or_else(|e| e.into_inner()).push(p.to_path_buf());
-    }
-
-    pub(super) fn unregister(p: &Path) {
-        PATHS.lock().unwrap_or_else(|e| e.into_inner()).retain(|q| q != p);
-    }
-
-    pub(super) fn remove_all() {
-        for p in PATHS.lock().unwrap_or_else(|e| e.into_inner()).drain(..) {
-            let _ = std::fs::remove_file(p);
-        }
-    }
-}
-
-/// Delete every temporary file still being written (for an interrupt handler,
-/// just before the process exits).
-pub fn remove_temporary_files() {
-    in_flight::remove_all();
-}
-
-/// Stage an 8-bit RGB image (`width x height`, rows top first) as a PNG for `path`:
-/// the one PNG writer of the overlays, the check pictures and the report's plots.
-pub fn stage_png(path: &Path, width: u32, height: u32, rgb8: &[u8]) -> io::Result<Staged> {
-    use image::ImageEncoder;
-    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-    stage(path, |out| {
-        PngEncoder::new_with_quality(out, CompressionType::Default, FilterType::Adaptive)
-            .write_image(rgb8, width, height, image::ExtendedColorType::Rgb8)
-            .map_err(io::Error::other)
-    })
-}
-
-/// Stage `doc` written by `emitter` for `path` (see [`stage`]).
+/// Stage `doc` written by `emitter` for `path` (see [`crate::output::stage`]).
 pub fn stage_document(emitter: &dyn Emitter, doc: &Document, path: &Path) -> io::Result<Staged> {
-    stage(path, |out| emitter.write(doc, out))
+    output::stage(path, |out| emitter.write(doc, out))
 }
 
 /// A number as pbrt and people both read it: plain for ordinary magnitudes,

@@ -10,7 +10,8 @@ use super::sampling::{sample_cosine_hemisphere, sample_uniform_disk_polar};
 use glam::DVec3;
 use std::f64::consts::{FRAC_1_PI, PI};
 
-pub type Rgb = [f64; 3];
+pub use crate::color::Rgb;
+use crate::color::scale;
 
 /// A material as the scene file names it.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -40,13 +41,17 @@ pub enum FresnelKind {
 }
 
 impl Material {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), super::Invalid> {
         let unit = |c: &Rgb| c.iter().all(|v| (0.0..=1.0).contains(v));
         match self {
-            Material::Diffuse { albedo } if !unit(albedo) => Err(format!("diffuse albedo {albedo:?} is not in [0, 1]")),
-            Material::Glossy { f0, .. } if !unit(f0) => Err(format!("glossy f0 {f0:?} is not in [0, 1]")),
+            Material::Diffuse { albedo } if !unit(albedo) => {
+                Err(super::Invalid(format!("diffuse albedo {albedo:?} is not in [0, 1]")))
+            }
+            Material::Glossy { f0, .. } if !unit(f0) => {
+                Err(super::Invalid(format!("glossy f0 {f0:?} is not in [0, 1]")))
+            }
             Material::Glossy { alpha, .. } if !(1e-3..=1.0).contains(alpha) => {
-                Err(format!("glossy alpha {alpha} is not in [0.001, 1]"))
+                Err(super::Invalid(format!("glossy alpha {alpha} is not in [0.001, 1]")))
             }
             _ => Ok(()),
         }
@@ -150,11 +155,6 @@ fn fresnel_eval(kind: FresnelKind, f0: Rgb, cos: f64) -> Rgb {
 #[inline]
 pub fn reflect(wo: DVec3, n: DVec3) -> DVec3 {
     -wo + 2.0 * wo.dot(n) * n
-}
-
-#[inline]
-fn scale(c: Rgb, k: f64) -> Rgb {
-    [c[0] * k, c[1] * k, c[2] * k]
 }
 
 /// Isotropic Trowbridge-Reitz (GGX) microfacet distribution with Smith's

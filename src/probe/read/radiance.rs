@@ -41,8 +41,9 @@ const XYZ_TO_REC709: [[f64; 3]; 3] =
 pub(super) fn decode(bytes: &[u8]) -> Result<Decoded, DecodeError> {
     let header = header::parse(bytes)?;
     let (width, height) = (header.width(), header.height());
-    check_dimensions(width, height)?;
+    // A file too short for its header is refused as such, before the pixel limit.
     check_claim(bytes.len() - header.data_start, &header)?;
+    check_dimensions(width, height)?;
     let (pixels, end) = match locate_rle(bytes, &header)? {
         Some((starts, end)) => (decode_parallel(bytes, &header, &starts)?, end),
         None => decode_serial(bytes, &header)?,

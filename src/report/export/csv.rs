@@ -1,7 +1,7 @@
 //! CSV: one row per sweep point with its settings, error and times; the report's
 //! settings repeated on every row so that files from many runs can be concatenated.
 
-use super::Exporter;
+use super::Format;
 use crate::report::Report;
 use std::io::{self, Write};
 
@@ -36,7 +36,11 @@ fn field(s: &str) -> String {
     if s.contains([',', '"', '\n']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
 }
 
-impl Exporter for Csv {
+impl Format<Report> for Csv {
+    fn name(&self) -> &'static str {
+        "csv"
+    }
+
     fn extension(&self) -> &'static str {
         "csv"
     }
@@ -45,17 +49,13 @@ impl Exporter for Csv {
         writeln!(out, "{}", COLUMNS.join(","))?;
         let opt = |v: Option<String>| v.unwrap_or_default();
         for p in &report.points {
-            let estimator = match p.estimator {
-                crate::report::EstimatorKind::Lights => "lights",
-                crate::report::EstimatorKind::Probe => "probe",
-            };
             let row = [
                 field(&report.probe),
                 field(&report.scene),
                 report.width.to_string(),
                 report.height.to_string(),
                 p.curve(),
-                estimator.to_string(),
+                p.estimator.name().to_string(),
                 opt(p.method.map(|m| m.name().to_string())),
                 opt(p.intensity.map(|i| i.name().to_string())),
                 opt(p.lights_asked.map(|n| n.to_string())),

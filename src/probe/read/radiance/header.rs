@@ -187,6 +187,7 @@ mod tests {
     fn message(r: Result<Header, DecodeError>) -> String {
         match r {
             Err(DecodeError::Corrupt(m) | DecodeError::Unsupported(m)) => m,
+            Err(e) => panic!("{e:?}"),
             Ok(h) => panic!("accepted: {h:?}"),
         }
     }
