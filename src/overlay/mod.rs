@@ -190,7 +190,7 @@ pub fn render_overlay(probe: &Probe, grid: &EnergyGrid, conversion: &Conversion,
     let layout = view_layout(probe, options.view);
     let (w, h) = overlay_size(probe, grid, options);
     let hdr = resample::resample(probe, layout, w, h);
-    let carries_light = |i: usize| layout.pixel_solid_angle(i % w, i / w, w, h) > 0.0;
+    let carries_light = |i: usize| layout.carries_light(i % w, i / w, w, h);
     let exposure = Exposure::measure(&hdr.data, carries_light, options.exposure);
     let image = Picture { width: w, height: h, data: hdr.data.iter().map(|&p| exposure.apply(p)).collect() };
 
