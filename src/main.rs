@@ -19,7 +19,21 @@ fn main() -> ExitCode {
             for cause in e.chain().skip(1) {
                 line.push_str(&format!(": {cause}"));
             }
-            eprintln!("{}", line.replace('\n', " "));
+            // Causes joined on one line; a control byte a reader's message let through
+            // (the image crate quotes header text) is escaped, never sent to the terminal.
+            let line: String = line
+                .chars()
+                .map(|c| {
+                    if c == '\n' {
+                        " ".into()
+                    } else if c.is_control() {
+                        c.escape_default().to_string()
+                    } else {
+                        c.into()
+                    }
+                })
+                .collect();
+            eprintln!("{line}");
             ExitCode::FAILURE
         }
     }
