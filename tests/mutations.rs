@@ -609,7 +609,13 @@ fn error_kind(stderr: &str, name: &str) -> String {
     let rest = stderr.trim_end().split_once(name).map(|(_, r)| r).unwrap_or(stderr);
     let reason = rest.trim_start_matches([':', ' ']);
     let head: String = reason.split([':', '(', ';', ',']).next().unwrap_or("").chars().take(60).collect();
-    head.chars().map(|c| if c.is_ascii_digit() { '#' } else { c }).collect::<String>().trim().to_string()
+    let mut kind = String::new();
+    for c in head.trim().chars().map(|c| if c.is_ascii_digit() { '#' } else { c }) {
+        if !(c == '#' && kind.ends_with('#')) {
+            kind.push(c);
+        }
+    }
+    kind
 }
 
 fn finite_array(v: &Value, n: usize, what: &str) -> Result<Vec<f64>, String> {
