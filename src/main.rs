@@ -13,6 +13,10 @@ fn main() -> ExitCode {
         // A closed pipe (`probecut ... --json - | head`) ends the command quietly, as
         // it ends other Unix tools: with the status of a process killed by SIGPIPE.
         Err(e) if e.chain().any(is_broken_pipe) => ExitCode::from(141),
+        Err(e) if e.is::<cli::interrupts::Stopped>() => {
+            eprintln!("probecut: {e}");
+            ExitCode::from(e.downcast_ref::<cli::interrupts::Stopped>().map_or(1, |s| s.status()))
+        }
         Err(e) => {
             // One line: the error and its causes, joined.
             let mut line = format!("probecut: error: {e}");

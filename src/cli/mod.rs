@@ -126,9 +126,11 @@ pub fn run() -> anyhow::Result<()> {
 /// second one exits.
 pub mod interrupts {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 
     static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+    /// The signal that raised the flag, for the exit status of a cooperative stop.
+    static SIGNAL: AtomicI32 = AtomicI32::new(0);
     static COOPERATIVE: AtomicBool = AtomicBool::new(false);
 
     pub fn install() {
@@ -136,6 +138,7 @@ pub mod interrupts {
         let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else { return };
         std::thread::spawn(move || {
             for signal in signals.forever() {
+                SIGNAL.store(signal, Ordering::SeqCst);
                 let again = INTERRUPTED.swap(true, Ordering::SeqCst);
                 if COOPERATIVE.load(Ordering::SeqCst) && !again {
                     eprintln!(
@@ -148,6 +151,18 @@ pub mod interrupts {
                 std::process::exit(128 + signal);
             }
         });
+    }
+
+    /// A cooperative command that stopped on its flag: `main` exits with 128 + the signal,
+    /// the status of a command stopped at once.
+    #[derive(Debug, thiserror::Error)]
+    #[error("interrupted: {0}")]
+    pub struct Stopped(pub &'static str);
+
+    impl Stopped {
+        pub fn status(&self) -> u8 {
+            (128 + SIGNAL.load(Ordering::SeqCst)).clamp(1, 255) as u8
+        }
     }
 
     /// The flag a cooperative command polls.

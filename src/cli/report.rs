@@ -112,7 +112,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
         cancel,
     );
     progress.finish();
-    let Ok(report) = sweep else { bail!("interrupted: no report written") };
+    let Ok(report) = sweep else { return Err(super::interrupts::Stopped("no report written").into()) };
 
     print!("{}", export::to_string(&Table, &report));
     let stem = format!("{probe_name}-{scene_name}");
