@@ -30,15 +30,12 @@ impl<'a> EnvironmentLight<'a> {
     pub fn new(probe: &'a Probe) -> Self {
         let geometry = PixelGeometry::new(probe);
         let (w, h) = (probe.width, probe.height);
-        let mut func = vec![0.0; w * h];
-        for y in 0..h {
-            for x in 0..w {
-                if let Some((dw, _)) = geometry.at(x, y) {
-                    func[y * w + x] = pixel_luminance(probe.pixel(x, y)) * dw;
-                }
-            }
-        }
-        EnvironmentLight { probe, distribution: PiecewiseConstant2D::new(&func, w, h) }
+        // Row by row: the whole map's luminance x solid angle in f64 would be a second
+        // full-resolution image beside the distribution's rows (issue 10, item 9).
+        let row = |y: usize| -> Vec<f64> {
+            (0..w).map(|x| geometry.at(x, y).map_or(0.0, |(dw, _)| pixel_luminance(probe.pixel(x, y)) * dw)).collect()
+        };
+        EnvironmentLight { probe, distribution: PiecewiseConstant2D::from_rows(h, row) }
     }
 
     /// Radiance arriving from direction `wi` (the nearest pixel, as

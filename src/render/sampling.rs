@@ -172,7 +172,13 @@ impl PiecewiseConstant2D {
     /// `func[v * nu + u]`, row-major like an image.
     pub fn new(func: &[f64], nu: usize, nv: usize) -> Self {
         assert_eq!(func.len(), nu * nv);
-        let conditional_v: Vec<_> = func.chunks_exact(nu).map(|row| PiecewiseConstant1D::new(row.to_vec())).collect();
+        Self::from_rows(nv, |v| func[v * nu..(v + 1) * nu].to_vec())
+    }
+
+    /// The density of `nv` rows, row `v` given by `row(v)`: built row by row, so that a
+    /// large image's function is never held whole beside the rows' own copies.
+    pub fn from_rows(nv: usize, row: impl FnMut(usize) -> Vec<f64>) -> Self {
+        let conditional_v: Vec<_> = (0..nv).map(row).map(PiecewiseConstant1D::new).collect();
         let marginal = PiecewiseConstant1D::new(conditional_v.iter().map(|c| c.integral()).collect());
         PiecewiseConstant2D { conditional_v, marginal }
     }
