@@ -18,26 +18,7 @@ fn main() -> ExitCode {
             ExitCode::from(e.downcast_ref::<cli::interrupts::Stopped>().map_or(1, |s| s.status()))
         }
         Err(e) => {
-            // One line: the error and its causes, joined.
-            let mut line = format!("probecut: error: {e}");
-            for cause in e.chain().skip(1) {
-                line.push_str(&format!(": {cause}"));
-            }
-            // Causes joined on one line; a control byte a reader's message let through
-            // (the image crate quotes header text) is escaped, never sent to the terminal.
-            let line: String = line
-                .chars()
-                .map(|c| {
-                    if c == '\n' {
-                        " ".into()
-                    } else if c.is_control() {
-                        c.escape_default().to_string()
-                    } else {
-                        c.into()
-                    }
-                })
-                .collect();
-            eprintln!("{line}");
+            eprintln!("{}", cli::one_line(&e));
             ExitCode::FAILURE
         }
     }

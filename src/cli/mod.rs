@@ -29,6 +29,23 @@ enum Command {
     Report(report::ReportArgs),
 }
 
+/// An error and its causes in one line, as every failure is reported. A control byte
+/// a reader's message let through (the image crate quotes Radiance header text) is
+/// escaped, never sent to the terminal.
+pub fn one_line(e: &anyhow::Error) -> String {
+    let mut line = format!("probecut: error: {e}");
+    for cause in e.chain().skip(1) {
+        line.push_str(&format!(": {cause}"));
+    }
+    line.chars()
+        .map(|c| match c {
+            '\n' => " ".into(),
+            c if c.is_control() => c.escape_default().to_string(),
+            c => c.into(),
+        })
+        .collect()
+}
+
 /// The library's [`probecut::convert::load_with`], its errors naming the file.
 pub fn load(
     path: &std::path::Path,

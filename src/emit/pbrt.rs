@@ -8,7 +8,6 @@
 use super::{Document, Emitter, format_number};
 use crate::frame::Frame;
 use crate::output::Format;
-use crate::probe::luminance;
 use std::io::{self, Write};
 
 /// Which pbrt's syntax to write.
@@ -53,48 +52,9 @@ impl Format<Document<'_>> for Pbrt {
             PbrtVersion::V3 => ("pbrt-v3", "point"),
             PbrtVersion::V4 => ("pbrt-v4", "point3"),
         };
-        writeln!(out, "# probecut {}: {} distant lights for {v}", env!("CARGO_PKG_VERSION"), c.lights.len())?;
-        writeln!(
-            out,
-            "# probe: {} ({} {} {}x{})",
-            doc.source.path.replace('\n', " "),
-            doc.source.format,
-            doc.source.layout.name(),
-            doc.source.width,
-            doc.source.height
-        )?;
-        writeln!(
-            out,
-            "# {}: {} regions asked, {} lights made; intensity {}",
-            c.partition.method.name(),
-            c.partition.requested,
-            c.lights.len(),
-            doc.intensity.name()
-        )?;
-        writeln!(out, "# settings: {}", doc.settings.as_flags())?;
         // pbrt reads pbrt's axes whatever --frame says (that option is for the JSON).
-        writeln!(out, "# frame: {}", self.frame(doc).description())?;
-        let rgb = |v: [f64; 3]| v.map(format_number).join(" ");
-        let moment = doc.intensity != crate::lights::Intensity::Sum;
-        let regions = if moment { "lights' regions" } else { "lights" };
-        writeln!(
-            out,
-            "# energy (sum L dw, RGB): probe [{}], {regions} [{}]; luminance ratio {:.9}",
-            rgb(c.probe_power),
-            rgb(c.lights_power),
-            ratio(luminance(c.lights_power), luminance(c.probe_power)),
-        )?;
-        if moment {
-            writeln!(
-                out,
-                "# intensities written (--intensity {}): sum of L [{}]; luminance ratio to the probe {:.9}",
-                doc.intensity.name(),
-                rgb(c.intensities()),
-                ratio(luminance(c.intensities()), luminance(c.probe_power)),
-            )?;
-        }
-        for note in &doc.notes {
-            writeln!(out, "# note: {}", note.replace('\n', " "))?;
+        for line in super::header::lines(doc, self, &format!("distant lights for {v}")) {
+            writeln!(out, "# {line}")?;
         }
         match doc.pbrt_version {
             PbrtVersion::V4 => writeln!(
@@ -113,6 +73,7 @@ impl Format<Document<'_>> for Pbrt {
                 }
             }
         }
+        super::refuse_beyond_f32(doc, 1.0, "pbrt")?;
         writeln!(out, "AttributeBegin")?;
         if let Some(t) = &doc.settings.pbrt_transform {
             // One statement per line: a pbrt-v3 reader has been seen to take only the
@@ -121,12 +82,7 @@ impl Format<Document<'_>> for Pbrt {
                 writeln!(out, "  {statement}")?;
             }
         }
-        for (i, l) in c.lights.iter().enumerate() {
-            if let Some(v) = l.rgb.iter().find(|v| !(**v as f32).is_finite()) {
-                return Err(io::Error::other(format!(
-                    "light {i}'s intensity {v:e} does not fit pbrt's 32-bit floats (largest 3.4e38): scale the probe down"
-                )));
-            }
+        for l in &c.lights {
             let d = self.frame(doc).from_probe(l.direction);
             writeln!(
                 out,
@@ -163,10 +119,6 @@ pub fn statements(text: &str) -> Vec<String> {
         token_start = ch.is_whitespace() || ch == ']' || ch == '[';
     }
     out.into_iter().map(|s| s.split_whitespace().collect::<Vec<_>>().join(" ")).filter(|s| !s.is_empty()).collect()
-}
-
-fn ratio(a: f64, b: f64) -> f64 {
-    if b > 0.0 { a / b } else { 0.0 }
 }
 
 #[cfg(test)]
