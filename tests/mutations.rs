@@ -746,6 +746,8 @@ fn seeded_mutations_convert_cleanly_or_are_refused_in_one_line() {
     let results = results.into_inner().unwrap();
     let (mut converted, mut kinds, mut failures) = (0, BTreeMap::<String, usize>::new(), Vec::new());
     let keep = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mutations");
+    // Only this run's failing inputs: an earlier run's would pass for today's.
+    let _ = std::fs::remove_dir_all(&keep);
     for (label, outcome, bytes) in results {
         match outcome {
             Outcome::Converted => converted += 1,
