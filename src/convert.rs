@@ -13,8 +13,10 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+use crate::budget::{CHECK_NORMALS, fewest_lights};
 use crate::color::{self, luminance};
 use crate::cull;
+use crate::fit;
 use crate::lights::{self, Conversion, Intensity, LeftOut, Light};
 use crate::partition::{CellBox, Domain, EnergyGrid, Method};
 use crate::probe::read::{Decoded, LayoutChoice, ReadError, ReadOptions, read_probe_with};
@@ -39,6 +41,14 @@ pub struct Options {
     pub min_energy: Option<f64>,
     /// ...folding their energy into the nearest kept light instead of leaving it out.
     pub fold: bool,
+    /// Cut the sphere at the horizon first (`fit::Options::horizon`).
+    pub horizon: bool,
+    /// Partition with the lat-long seam rolled onto the darkest column (`fit::Options::seam`).
+    pub seam: bool,
+    /// Lloyd iterations after the cut, 0 for none (`fit::Options::lloyd`).
+    pub lloyd: u32,
+    /// Choose the count: the fewest lights up to `lights` whose irradiance error is below this.
+    pub max_error: Option<f64>,
     /// Cut the compact sources (the sun, lamps) out first, each as one light, and
     /// give the rest of the sky as [`SourcesOptions::residual`] says.
     pub sources: Option<SourcesOptions>,
@@ -102,6 +112,10 @@ impl Default for Options {
             cull_below: None,
             min_energy: None,
             fold: false,
+            horizon: false,
+            seam: false,
+            lloyd: 0,
+            max_error: None,
             sources: None,
         }
     }
@@ -220,8 +234,30 @@ impl Options {
     /// With [`Options::sources`], call [`SourcesOptions::split`] and [`Options::run_split`] instead.
     pub fn run<'a>(&self, probe: &'a Probe) -> Result<Outcome<'a>, ConvertError> {
         let grid = lit_grid(probe, self.domain())?;
-        let conversion = lights::convert_with(&grid, self.lights, self.intensity, self.method);
-        self.finish(grid, conversion, Vec::new())
+        let mut notes = Vec::new();
+        let conversion = self.cut(&grid, self.lights, &mut notes);
+        self.finish(grid, conversion, notes)
+    }
+
+    /// The lights of `grid`: `n` of them, or with `max_error` the fewest up to `n`
+    /// that meet it (noted), cut as the fit options say.
+    fn cut(&self, grid: &EnergyGrid, n: usize, notes: &mut Vec<String>) -> Conversion {
+        let fit = self.fit();
+        match self.max_error {
+            None => fit::convert(grid, n, self.intensity, &fit),
+            Some(bound) => {
+                let chosen = fewest_lights(grid, n, self.intensity, &fit, bound, CHECK_NORMALS);
+                notes.push(format!(
+                    "--max-error {bound}: {} light{} give an irradiance error of {:.4}%{} ({} conversions tried)",
+                    chosen.n,
+                    plural(chosen.n),
+                    100.0 * chosen.error.rel_rms,
+                    if chosen.met { "" } else { ", over the bound: -n is not enough" },
+                    chosen.tried
+                ));
+                chosen.conversion
+            }
+        }
     }
 
     /// The conversion of a split probe: its sources first (one light each), then the
@@ -247,7 +283,7 @@ impl Options {
                         x.sources.len()
                     ));
                 }
-                let c = lights::convert_with(&grid, n, self.intensity, self.method);
+                let c = self.cut(&grid, n, &mut notes);
                 (grid, c)
             }
             Residual::Map => {
@@ -331,6 +367,11 @@ impl Options {
         Ok(Outcome { grid, conversion, notes })
     }
 
+    /// What is done around the cut.
+    pub fn fit(&self) -> fit::Options {
+        fit::Options { method: self.method, horizon: self.horizon, seam: self.seam, lloyd: self.lloyd }
+    }
+
     /// The part of the sphere that is partitioned.
     pub fn domain(&self) -> Domain {
         self.hemisphere.map_or(Domain::Sphere, Domain::Hemisphere)
@@ -348,6 +389,18 @@ impl Options {
         if self.method != Method::MedianCut {
             s.push('-');
             s.push_str(self.method.name());
+        }
+        if self.horizon {
+            s.push_str("-horizon-cut");
+        }
+        if self.seam {
+            s.push_str("-seam");
+        }
+        if self.lloyd > 0 {
+            s.push_str(&format!("-lloyd{}", self.lloyd));
+        }
+        if self.max_error.is_some() {
+            s.push_str("-max-error");
         }
         if self.intensity != Intensity::Sum {
             s.push('-');

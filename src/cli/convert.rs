@@ -4,6 +4,7 @@
 use anyhow::{Context, bail};
 use glam::DVec3;
 use probecut::convert::{ConvertError, Loaded, Options, Residual, load_with};
+use probecut::emit::photometry::Photometry;
 use probecut::emit::{self, Document, Emitter, PbrtVersion, SourceInfo, Style};
 use probecut::frame::Frame;
 use probecut::lights::Intensity;
@@ -11,6 +12,7 @@ use probecut::output;
 use probecut::partition::Method;
 use probecut::probe::Probe;
 use probecut::probe::read::{Decoded, LayoutChoice};
+use probecut::render::check::map_irradiance;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -47,9 +49,13 @@ pub struct ConvertArgs {
     /// JSON light list to write (`-` for stdout). Default: OUT_DIR/<probe>-<n>.json
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Also write format NAME, to OUT_DIR/<probe>-<n>.<ext> or to FILE (`-` for stdout). Repeatable.
-    #[arg(long = "format", value_name = "NAME[=FILE]", value_parser = parse_format)]
+    // The help names the formats of the table.
+    #[arg(long = "format", value_name = "NAME[=FILE]", value_parser = parse_format, help = format_help())]
     pub formats: Vec<FormatRequest>,
+    /// Scale the photometric formats (gltf, usd) so that the probe's illuminance on an
+    /// upward plane (probe frame +Y) is LUX; without it the probe's values are read as cd/m^2.
+    #[arg(long, value_name = "LUX", value_parser = parse_lux)]
+    pub illuminance: Option<f64>,
     /// Directory for the outputs not named explicitly.
     #[arg(long, default_value = "probecut-out")]
     pub out_dir: PathBuf,
@@ -73,6 +79,21 @@ pub struct ConvertArgs {
     /// With --min-energy: fold each dropped light's energy into its nearest kept light.
     #[arg(long, requires = "min_energy")]
     pub fold: bool,
+    /// Cut the sphere at the horizon (y = 0, probe frame) first, so that no light sits on the
+    /// other side of it from its energy; the budget is shared by energy^(2/3).
+    #[arg(long)]
+    pub horizon: bool,
+    /// Partition a lat-long map rolled so that its seam falls on its darkest column.
+    #[arg(long)]
+    pub seam: bool,
+    /// After the cut, K Lloyd iterations (16 in docs/fidelity.md): each pixel joins its nearest
+    /// light, each light moves to its cell's energy-weighted mean direction (Kollig & Keller 2003).
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub lloyd: Option<u32>,
+    /// Choose the count: the fewest lights (up to -n) whose noise-free irradiance error on the
+    /// check's 300 normals is below E (a fraction, e.g. 0.01).
+    #[arg(long, value_name = "E", value_parser = parse_max_error)]
+    pub max_error: Option<f64>,
     #[command(flatten)]
     pub sun: super::sun::SunArgs,
     #[command(flatten)]
@@ -184,6 +205,7 @@ fn convert_one(args: &ConvertArgs, path: &Path, show_progress: bool) -> anyhow::
         super::sun::ResidualFiles::new(split, residual, disc, &beside_outputs(args), &name, snippet)
     });
     doc.residual = residual.as_ref().map(|r| r.info.clone());
+    doc.photometry = photometry(args.illuminance, &probe)?;
     let conversion = &outcome.conversion;
     // The check renders before anything is written, so that its pictures join the
     // same all-or-none set as the lights.
@@ -276,6 +298,10 @@ fn options(args: &ConvertArgs) -> Options {
         cull_below: args.cull_below,
         min_energy: args.min_energy,
         fold: args.fold,
+        horizon: args.horizon,
+        seam: args.seam,
+        lloyd: args.lloyd.unwrap_or(0),
+        max_error: args.max_error,
         sources: args.sun.options(),
     }
 }
@@ -295,6 +321,32 @@ fn source_info(path: &Path, probe: &Probe, decoded: &Decoded) -> SourceInfo {
         layout: probe.layout,
         width: probe.width,
         height: probe.height,
+    }
+}
+
+/// `--illuminance`'s scale, refused when the probe casts no light on an upward plane.
+fn photometry(lux: Option<f64>, probe: &Probe) -> anyhow::Result<Option<Photometry>> {
+    let Some(lux) = lux else { return Ok(None) };
+    let upward = map_irradiance(probe, DVec3::Y);
+    match Photometry::new(lux, upward) {
+        Some(p) => Ok(Some(p)),
+        None => bail!("--illuminance: the probe casts no light on an upward plane (+y), so there is nothing to scale"),
+    }
+}
+
+/// Lux: finite and > 0.
+fn parse_lux(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("--illuminance takes lux > 0, not {s}")),
+    }
+}
+
+/// A relative error bound in (0, 1].
+fn parse_max_error(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(e) if e > 0.0 && e <= 1.0 => Ok(e),
+        _ => Err(format!("--max-error takes a relative error in (0, 1], e.g. 0.01, not {s}")),
     }
 }
 
@@ -319,15 +371,25 @@ impl std::fmt::Debug for FormatRequest {
     }
 }
 
+/// The names of the formats of the table, for messages.
+fn format_names() -> String {
+    emit::FORMATS.iter().map(|f| f.name()).collect::<Vec<_>>().join(", ")
+}
+
+/// `--format`'s help.
+fn format_help() -> String {
+    format!(
+        "Also write format NAME ({}), to OUT_DIR/<probe>-<n>.<ext> or to FILE (`-` for stdout). Repeatable.",
+        format_names()
+    )
+}
+
 fn parse_format(s: &str) -> Result<FormatRequest, String> {
     let (name, path) = match s.split_once('=') {
         Some((name, path)) => (name, Some(PathBuf::from(path))),
         None => (s, None),
     };
-    let format = emit::find(name).ok_or_else(|| {
-        let names: Vec<&str> = emit::FORMATS.iter().map(|f| f.name()).collect();
-        format!("unknown format {name:?}: choose from {}", names.join(", "))
-    })?;
+    let format = emit::find(name).ok_or_else(|| format!("unknown format {name:?}: choose from {}", format_names()))?;
     Ok(FormatRequest { format, path })
 }
 

@@ -1,9 +1,15 @@
 //! Writing conversions out: one small module per format behind [`Emitter`]
 //! (after hyperfine's `export/`), written through [`crate::output`]'s staging.
 
+pub mod blender;
+pub mod gltf;
+mod header;
 pub mod json;
+pub mod mitsuba;
 pub mod pbrt;
+pub mod photometry;
 pub mod residual;
+pub mod usd;
 
 use crate::convert::{Options, Outcome};
 use crate::frame::Frame;
@@ -51,6 +57,8 @@ pub struct Document<'a> {
     pub notes: Vec<String>,
     /// The residual sky of a conversion with compact sources (set by the caller that wrote it).
     pub residual: Option<residual::ResidualInfo>,
+    /// `--illuminance`: how the photometric formats (glTF, USD) put the probe's units into lux.
+    pub photometry: Option<photometry::Photometry>,
 }
 
 impl<'a> Document<'a> {
@@ -76,11 +84,15 @@ impl<'a> Document<'a> {
                 min_energy: options.min_energy,
                 fold: options.fold,
                 pbrt_transform: style.pbrt_transform,
+                horizon: options.horizon,
+                seam: options.seam,
+                lloyd: options.lloyd,
                 sun_threshold: options.sources.as_ref().map(|s| s.find.threshold),
                 residual: options.sources.as_ref().map(|s| s.residual.name()),
             },
             notes,
             residual: None,
+            photometry: None,
         }
     }
 }
@@ -114,6 +126,17 @@ pub struct Settings {
     /// ...and what the residual sky became (`map` or `lights`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub residual: Option<&'static str>,
+    /// `--horizon`, `--seam`, `--lloyd K` (`fit::Options`); left out of the JSON when off.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub horizon: bool,
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub seam: bool,
+    #[serde(skip_serializing_if = "is_zero")]
+    pub lloyd: u32,
+}
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
 }
 
 impl Settings {
@@ -132,6 +155,15 @@ impl Settings {
         }
         if let Some(t) = &self.pbrt_transform {
             flags.push(format!("--pbrt-transform {:?}", t.split_whitespace().collect::<Vec<_>>().join(" ")));
+        }
+        if self.horizon {
+            flags.push("--horizon".into());
+        }
+        if self.seam {
+            flags.push("--seam".into());
+        }
+        if self.lloyd > 0 {
+            flags.push(format!("--lloyd {}", self.lloyd));
         }
         flags.join(" ")
     }
@@ -152,7 +184,15 @@ pub trait Emitter: for<'a> Format<Document<'a>> {
 
 /// Every light format, in the order `--help` lists them. A new format is a module
 /// of this folder and one entry here; the command line and default names follow.
-pub static FORMATS: &[&dyn Emitter] = &[&pbrt::Pbrt, &json::Json];
+pub static FORMATS: &[&dyn Emitter] = &[
+    &pbrt::Pbrt,
+    &json::Json,
+    &mitsuba::MitsubaXml,
+    &mitsuba::MitsubaPython,
+    &blender::Blender,
+    &usd::Usd,
+    &gltf::Gltf,
+];
 
 /// The format named `name`.
 pub fn find(name: &str) -> Option<&'static dyn Emitter> {
@@ -175,4 +215,28 @@ pub fn format_number(v: f64) -> String {
     } else {
         format!("{f:e}")
     }
+}
+
+/// A number with every digit an f64 holds (the shortest that reads back the same),
+/// in a form Python, XML attributes and USD all parse (`1.0`, `2.5e-7`).
+pub fn format_exact(v: f64) -> String {
+    format!("{v:?}")
+}
+
+/// `s` as a quoted string literal that JSON, Python and USD read alike.
+pub fn quoted(s: &str) -> String {
+    serde_json::to_string(s).expect("a string always serialises")
+}
+
+/// Refuse a light whose written intensity (`rgb` times `scale`) does not fit in an
+/// f32, which every renderer written for reads it into (an infinite light).
+pub fn refuse_beyond_f32(doc: &Document, scale: f64, reader: &str) -> io::Result<()> {
+    for (i, l) in doc.conversion.lights.iter().enumerate() {
+        if let Some(v) = l.rgb.iter().map(|v| v * scale).find(|v| !(*v as f32).is_finite()) {
+            return Err(io::Error::other(format!(
+                "light {i}'s intensity {v:e} does not fit {reader}'s 32-bit floats (largest 3.4e38): scale the probe down"
+            )));
+        }
+    }
+    Ok(())
 }

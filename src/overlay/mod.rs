@@ -193,15 +193,20 @@ pub fn render_overlay(probe: &Probe, grid: &EnergyGrid, conversion: &Conversion,
     let layout = view_layout(probe, options.view);
     let (w, h) = overlay_size(probe, grid, options);
     let hdr = resample::resample(probe, layout, w, h);
-    let carries_light = |i: usize| layout.pixel_solid_angle(i % w, i / w, w, h) > 0.0;
+    let carries_light = |i: usize| layout.carries_light(i % w, i / w, w, h);
     let exposure = Exposure::measure(&hdr.data, carries_light, options.exposure);
     let image = Picture { width: w, height: h, data: hdr.data.iter().map(|&p| exposure.apply(p)).collect() };
 
     let mut canvas = Canvas::new(image, layout == Layout::Angular);
     let style = Style::new(w, h, conversion.lights.len());
     let mapping = Mapping { layout, w, h, gw: grid.width, gh: grid.height };
-    let lines: Vec<Vec<(f64, f64)>> =
-        conversion.partition.regions.iter().flat_map(|r| mapping.box_outline(r)).collect();
+    let lines: Vec<Vec<(f64, f64)>> = conversion
+        .partition
+        .regions
+        .iter()
+        .flat_map(|r| r.wrapped_parts(grid.width))
+        .flat_map(|r| mapping.box_outline(&r))
+        .collect();
     // All halos before all cores, so that no halo cuts through a neighbour's line.
     for (radius, colour) in [(style.line_radius + style.halo, DARK), (style.line_radius, LINE)] {
         for line in &lines {

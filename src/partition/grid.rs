@@ -9,6 +9,7 @@
 //! later summed over the original pixels, so their directions are exact too.
 
 use crate::color;
+use crate::probe::latlong_cells::LatLongCells;
 use crate::probe::{Layout, PixelGeometry, Probe, pixel_luminance};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -41,6 +42,16 @@ impl CellBox {
     }
     pub fn height(&self) -> usize {
         self.y1 - self.y0
+    }
+
+    /// The box as pieces inside a grid `width` wide: itself, or, for a box that
+    /// wraps over the lat-long seam (`x1 > width`, made by `fit::seam`), its
+    /// part up to the seam and its part after it.
+    pub fn wrapped_parts(&self, width: usize) -> Vec<CellBox> {
+        if self.x1 <= width {
+            return vec![*self];
+        }
+        vec![CellBox { x1: width, ..*self }, CellBox { x0: 0, x1: self.x1 - width, ..*self }]
     }
 }
 
@@ -194,7 +205,9 @@ impl<'a> EnergyGrid<'a> {
         if fast < self.total * SAT_RELATIVE_FLOOR { self.direct_energy(b) } else { fast }
     }
 
-    fn sat_energy(&self, b: &CellBox) -> f64 {
+    /// Energy of box `b` from the summed-area table alone (O(1); its absolute error
+    /// is about 1e-16 x total, see [`EnergyGrid::needs_direct_sums`]).
+    pub(crate) fn sat_energy(&self, b: &CellBox) -> f64 {
         let s = |x: usize, y: usize| self.sat_at(x, y);
         ((s(b.x1, b.y1) - s(b.x0, b.y1)) - (s(b.x1, b.y0) - s(b.x0, b.y0))).max(0.0)
     }
@@ -204,9 +217,7 @@ impl<'a> EnergyGrid<'a> {
     /// that pass over the whole table.)
     #[inline]
     fn sat_at(&self, x: usize, y: usize) -> f64 {
-        let stride = self.width + 1;
-        let band = y.saturating_sub(1) / BAND_ROWS;
-        self.sat[y * stride + x] + self.carry[band * stride + x]
+        banded_at(&self.sat, &self.carry, self.width + 1, x, y)
     }
 
     fn direct_energy(&self, b: &CellBox) -> f64 {
@@ -267,13 +278,7 @@ impl<'a> EnergyGrid<'a> {
                 (rows, empty)
             })
             .collect();
-        let mut carry = vec![0f64; bands.len() * stride];
-        for k in 1..bands.len() {
-            let last = &sat[k * BAND_ROWS * stride..][..stride];
-            let (done, next) = carry.split_at_mut(k * stride);
-            let prev = &done[(k - 1) * stride..];
-            next[..stride].iter_mut().zip(prev.iter().zip(last)).for_each(|(c, (&p, &l))| *c = l + p);
-        }
+        let carry = band_carries(&sat, stride, bands.len());
         self.sat = sat;
         self.carry = carry;
         self.total = self.sat_at(w, h);
@@ -407,6 +412,71 @@ impl<'a> EnergyGrid<'a> {
     }
 }
 
+/// Entry `(x, y)` of a band-local summed-area table (rows of `stride` entries, row
+/// 0 zero, bands of [`BAND_ROWS`] rows) with its band's carry: the sum over
+/// `[0, x) x [0, y)`. (The same sum a final "add the carry to every row" pass
+/// would store, without that pass over the whole table.)
+#[inline]
+pub(crate) fn banded_at<T: Copy + std::ops::Add<Output = T>>(
+    sat: &[T],
+    carry: &[T],
+    stride: usize,
+    x: usize,
+    y: usize,
+) -> T {
+    let band = y.saturating_sub(1) / BAND_ROWS;
+    sat[y * stride + x] + carry[band * stride + x]
+}
+
+/// The carries of a band-local table of `bands` bands: `carry[k * stride + x]` is
+/// the sum over `[0, x) x [0, k * BAND_ROWS)`, made sequentially from the bands'
+/// last rows (so the same on any number of threads).
+pub(crate) fn band_carries<T: Copy + Default + std::ops::Add<Output = T>>(
+    sat: &[T],
+    stride: usize,
+    bands: usize,
+) -> Vec<T> {
+    let mut carry = vec![T::default(); bands * stride];
+    for k in 1..bands {
+        let last = &sat[k * BAND_ROWS * stride..][..stride];
+        let (done, next) = carry.split_at_mut(k * stride);
+        let prev = &done[(k - 1) * stride..];
+        next[..stride].iter_mut().zip(prev.iter().zip(last)).for_each(|(c, (&p, &l))| *c = l + p);
+    }
+    carry
+}
+
+/// Build a band-local summed-area table (see [`banded_at`]) of `lanes` sums per
+/// cell (entry `(x, y)` lane `c` at `(y * (w + 1) + x) * lanes + c`) over a
+/// `w x h` grid: `row(y, out)` writes row `y`'s own prefix sums into
+/// `out[lanes..]`; bands of [`BAND_ROWS`] rows run in parallel, each row then
+/// gaining the row above it in its band. Returns the table and its carries.
+/// (Plain f64 so that the zeroed table is fresh pages, not a fill.)
+pub(crate) fn banded_table(
+    w: usize,
+    h: usize,
+    lanes: usize,
+    row: impl Fn(usize, &mut [f64]) + Sync,
+) -> (Vec<f64>, Vec<f64>) {
+    let stride = (w + 1) * lanes;
+    let mut sat = crate::alloc::zeroed(0f64, (h + 1) * stride);
+    let chunks = sat[stride..].par_chunks_mut(BAND_ROWS * stride);
+    let bands = chunks.len();
+    chunks.enumerate().for_each(|(k, band)| {
+        for i in 0..band.len() / stride {
+            let (above, rest) = band.split_at_mut(i * stride);
+            let out = &mut rest[..stride];
+            row(k * BAND_ROWS + i, out);
+            if i > 0 {
+                let above = &above[(i - 1) * stride..];
+                out[lanes..].iter_mut().zip(&above[lanes..]).for_each(|(o, &a)| *o += a);
+            }
+        }
+    });
+    let carry = band_carries(&sat, stride, bands);
+    (sat, carry)
+}
+
 /// Which cells of the grid have no energy.
 #[derive(Debug)]
 enum Occupancy {
@@ -494,6 +564,8 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
     let mut dws = vec![0f64; SPLAT_BAND_ROWS * pw];
     let mut energy = vec![0f64; gw * gh];
     let (mut domain_power, mut outside_power) = ([0.0; 3], [0.0; 3]);
+    // Layout::LatLong.pixel_of's cells, from tables instead of acos and atan2.
+    let lookup = LatLongCells::new(gw, gh);
     for (band, band_cells) in cells.chunks_mut(SPLAT_BAND_ROWS * pw).enumerate() {
         let dws = &mut dws[..band_cells.len()];
         // Pixels outside the domain keep the cell u32::MAX but their solid angle, so
@@ -505,7 +577,7 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
                 if let Some((dw, d)) = geometry.at(x, y) {
                     *dw_out = dw;
                     if domain.contains(d) {
-                        let (cx, cy) = Layout::LatLong.pixel_of(d, gw, gh);
+                        let (cx, cy) = lookup.cell(d);
                         *cell = (cy * gw + cx) as u32;
                     }
                 }

@@ -106,6 +106,17 @@ pub struct IrradianceError {
 
 pub use crate::frame::fibonacci_sphere;
 
+/// The map's luminance irradiance on a plane with normal `n`, `sum_p Y_p dw_p max(0, n . w_p)`
+/// (`--illuminance` scales the probe so that this, with `n` = +Y, is the lux given).
+pub fn map_irradiance(probe: &Probe, n: DVec3) -> f64 {
+    MapIrradiance::new(probe, Domain::Sphere).at(n.normalize())
+}
+
+/// The lights' luminance irradiance on a plane with normal `n`, `sum_i Y_i max(0, n . w_i)`.
+pub fn lights_irradiance(lights: &[Light], n: DVec3) -> f64 {
+    lights.iter().map(|l| luminance(l.rgb) * n.dot(l.direction).max(0.0)).sum()
+}
+
 pub fn irradiance_error(probe: &Probe, lights: &[Light], normals: usize) -> IrradianceError {
     irradiance_error_in(probe, lights, normals, Domain::Sphere)
 }
@@ -114,12 +125,37 @@ pub fn irradiance_error(probe: &Probe, lights: &[Light], normals: usize) -> Irra
 /// a scene on a ground plane can receive, which is what `--hemisphere` and
 /// `--cull-below` lights aim to reproduce.
 pub fn irradiance_error_in(probe: &Probe, lights: &[Light], normals: usize, domain: Domain) -> IrradianceError {
-    irradiance_error_of(probe, normals, domain, |n| lights_irradiance(lights, n))
+    let t0 = std::time::Instant::now();
+    let mut e = IrradianceTarget::new(probe, normals, domain).error(lights);
+    e.seconds = t0.elapsed().as_secs_f64();
+    e
 }
 
-/// Luminance irradiance of directional lights at normal `n`.
-fn lights_irradiance(lights: &[Light], n: DVec3) -> f64 {
-    lights.iter().map(|l| luminance(l.rgb) * n.dot(l.direction).max(0.0)).sum()
+/// The map's irradiance on `normals` Fibonacci directions, computed once, to
+/// measure many sets of lights against (`budget` searches counts).
+pub struct IrradianceTarget {
+    dirs: Vec<DVec3>,
+    map: Vec<f64>,
+}
+
+impl IrradianceTarget {
+    pub fn new(probe: &Probe, normals: usize, domain: Domain) -> Self {
+        let dirs = fibonacci_sphere(normals);
+        let map_irradiance = MapIrradiance::new(probe, domain);
+        let map = dirs.par_iter().map(|n| map_irradiance.at(*n)).collect();
+        IrradianceTarget { dirs, map }
+    }
+
+    /// The lights' irradiance error against the map's (`seconds`: this comparison's).
+    pub fn error(&self, lights: &[Light]) -> IrradianceError {
+        irradiance_error_against(&self.dirs, &self.map, lights)
+    }
+}
+
+fn irradiance_error_against(dirs: &[DVec3], map: &[f64], lights: &[Light]) -> IrradianceError {
+    let t0 = std::time::Instant::now();
+    let lit: Vec<f64> = dirs.iter().map(|n| lights_irradiance(lights, *n)).collect();
+    IrradianceError { seconds: t0.elapsed().as_secs_f64(), ..irradiance_error_of(dirs, map, &lit) }
 }
 
 /// [`irradiance_error_in`] for compact sources and the residual sky together: the
@@ -131,22 +167,16 @@ pub fn irradiance_error_with_residual(
     normals: usize,
     domain: Domain,
 ) -> IrradianceError {
+    let t0 = std::time::Instant::now();
+    let target = IrradianceTarget::new(probe, normals, domain);
     let sky = MapIrradiance::new(residual, domain);
-    irradiance_error_of(probe, normals, domain, |n| lights_irradiance(sources, n) + sky.at(n))
+    let lit: Vec<f64> = target.dirs.par_iter().map(|n| lights_irradiance(sources, *n) + sky.at(*n)).collect();
+    IrradianceError { seconds: t0.elapsed().as_secs_f64(), ..irradiance_error_of(&target.dirs, &target.map, &lit) }
 }
 
-/// The irradiance `lit(n)` against the map's (inside `domain`) on `normals` directions.
-fn irradiance_error_of(
-    probe: &Probe,
-    normals: usize,
-    domain: Domain,
-    lit: impl Fn(DVec3) -> f64 + Sync,
-) -> IrradianceError {
-    let t0 = std::time::Instant::now();
-    let dirs = fibonacci_sphere(normals);
-    let map_irradiance = MapIrradiance::new(probe, domain);
-    let map: Vec<f64> = dirs.par_iter().map(|n| map_irradiance.at(*n)).collect();
-    let lit: Vec<f64> = dirs.par_iter().map(|n| lit(*n)).collect();
+/// The irradiance `lit` against the map's `map` on the normals `dirs`.
+fn irradiance_error_of(dirs: &[DVec3], map: &[f64], lit: &[f64]) -> IrradianceError {
+    let normals = dirs.len();
     let mean = map.iter().sum::<f64>() / normals.max(1) as f64;
     let floor = (0.01 * mean).max(f64::MIN_POSITIVE);
     let (mut d2, mut m2, mut max_rel, mut max_at) = (0.0, 0.0, 0.0, DVec3::Y);
@@ -159,13 +189,7 @@ fn irradiance_error_of(
             max_at = dirs[i];
         }
     }
-    IrradianceError {
-        normals,
-        rel_rms: if m2 > 0.0 { (d2 / m2).sqrt() } else { 0.0 },
-        max_rel,
-        max_at,
-        seconds: t0.elapsed().as_secs_f64(),
-    }
+    IrradianceError { normals, rel_rms: if m2 > 0.0 { (d2 / m2).sqrt() } else { 0.0 }, max_rel, max_at, seconds: 0.0 }
 }
 
 const LANES: usize = 8;
