@@ -324,3 +324,13 @@ fn a_clipped_sun_is_restored_on_request() {
     let added = rel(rgb(&doc["probe"]["energy_rgb"])[1], naive_power(&probe)[1]);
     assert!(added > 0.5, "the probe's books include the restored power");
 }
+
+/// Mitsuba's XML gets the residual as an envmap of the lat-long file beside the sources.
+#[test]
+fn mitsuba_takes_the_residual_as_an_envmap() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, _) = convert(dir.path(), &["--format", "mitsuba"]);
+    let xml = std::fs::read_to_string(out.join("sun-64-sun.xml")).unwrap();
+    assert!(xml.contains("<string name=\"filename\" value=\"sun-64-sun-residual-latlong.exr\"/>"), "{xml}");
+    assert_eq!(xml.matches("<emitter type=\"directional\"").count(), 1);
+}

@@ -77,6 +77,14 @@ impl Format<Document<'_>> for MitsubaXml {
         }
         writeln!(out, "-->")?;
         writeln!(out, "<scene version=\"3.0.0\">")?;
+        if let Some(r) = doc.residual.as_ref().filter(|r| r.given_as == "map") {
+            // The residual sky beside the sources (`convert --sun`): Mitsuba's envmap takes
+            // the lat-long file in its own axes, the frame the directions are written in
+            // (CONVENTIONS section 4), named as for the pbrt snippet beside this file.
+            writeln!(out, "    <emitter type=\"envmap\" id=\"probecut_residual_sky\">")?;
+            writeln!(out, "        <string name=\"filename\" value=\"{}\"/>", xml_attribute(&r.latlong_file))?;
+            writeln!(out, "    </emitter>")?;
+        }
         for e in directionals(doc) {
             let [x, y, z] = e.travel.map(format_exact);
             writeln!(out, "    <emitter type=\"directional\" id=\"{}\">", e.id)?;
@@ -90,6 +98,11 @@ impl Format<Document<'_>> for MitsubaXml {
 
 /// `s` as the text of an XML comment, which may not hold `--` (the settings' flags
 /// do) and must not end in `-`; `&` and `<` are plain text there.
+/// `s` inside a double-quoted XML attribute.
+fn xml_attribute(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('"', "&quot;")
+}
+
 fn xml_comment_text(s: &str) -> String {
     let mut t = s.to_string();
     while t.contains("--") {
