@@ -420,6 +420,9 @@ impl Options {
                 Residual::Map => "-sun",
                 Residual::Lights => "-sun-lights",
             });
+            if src.restore.is_some() {
+                s.push_str("-restored");
+            }
         }
         s
     }

@@ -316,7 +316,7 @@ fn a_clipped_sun_is_restored_on_request() {
     assert!(plain.contains("clipped"), "{plain}");
     let restored = run(&["--sun-illuminance", "1000"]);
     assert!(restored.contains("restored the clipped sun"), "{restored}");
-    let doc = json(&out.join("clipped-64-sun.json"));
+    let doc = json(&out.join("clipped-64-sun-restored.json"));
     let sun = rgb(&doc["lights"][0]["rgb"]);
     let energy = probecut::probe::luminance(sun);
     assert!(rel(energy, 1000.0) < 1e-9, "{energy}");
