@@ -334,3 +334,18 @@ fn mitsuba_takes_the_residual_as_an_envmap() {
     assert!(xml.contains("<string name=\"filename\" value=\"sun-64-sun-residual-latlong.exr\"/>"), "{xml}");
     assert_eq!(xml.matches("<emitter type=\"directional\"").count(), 1);
 }
+
+/// USD gets the source's angle (its diameter, degrees) and the residual as a DomeLight.
+#[test]
+fn usd_takes_the_source_angle_and_the_residual_dome() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, _) = convert(dir.path(), &["--format", "usd"]);
+    let usda = std::fs::read_to_string(out.join("sun-64-sun.usda")).unwrap();
+    let doc = json(&out.join("sun-64-sun.json"));
+    let degrees = doc["lights"][0]["angular_diameter"].as_f64().unwrap().to_degrees();
+    let angle: f64 =
+        usda.lines().find_map(|l| l.trim().strip_prefix("float inputs:angle = ")).unwrap().parse().unwrap();
+    assert!(rel(angle, degrees) < 1e-6, "{angle} vs {degrees}");
+    assert!(usda.contains("asset inputs:texture:file = @sun-64-sun-residual-latlong.exr@"), "{usda}");
+    assert!(usda.contains("def DomeLight"));
+}

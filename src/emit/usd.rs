@@ -5,8 +5,9 @@
 //! transposing here). Its light is `intensity * 2^exposure * color`, which with
 //! `normalize` on (and with `angle` 0, a point-like light) is the illuminance: here
 //! E in lux (see [`super::photometry`]), `color` = E over its largest channel.
-//! A `DomeLight` of a residual sky would be one more child of the same Xform, with
-//! `xformOp:rotateY = 180` to put USD's lat-long texture in the probe's axes.
+//! With `convert --sun` a source's `angle` is its angular diameter (degrees), and the
+//! residual sky is a `DomeLight` child of the same Xform, with `xformOp:rotateY = 180`
+//! to put USD's lat-long texture in the probe's axes.
 
 use super::photometry::{self, max_channel_split};
 use super::{Document, Emitter, format_exact, header, quoted};
@@ -67,13 +68,25 @@ impl Format<Document<'_>> for Usd {
             let (intensity, colour) = max_channel_split(scale(l.rgb, k));
             let q = light_rotation(self.frame(doc).from_probe(l.direction));
             writeln!(out, "    def DistantLight \"Light_{i}\"\n    {{")?;
-            writeln!(out, "        float inputs:angle = 0")?;
+            // A compact source's full angular diameter (degrees); normalize keeps E whatever it is.
+            writeln!(out, "        float inputs:angle = {}", format_exact(l.angular_diameter.to_degrees()))?;
             writeln!(out, "        color3f inputs:color = ({})", colour.map(format_exact).join(", "))?;
             writeln!(out, "        float inputs:exposure = 0")?;
             writeln!(out, "        float inputs:intensity = {}", format_exact(intensity))?;
             writeln!(out, "        bool inputs:normalize = 1")?;
             writeln!(out, "        quatd xformOp:orient = ({})", [q.w, q.x, q.y, q.z].map(format_exact).join(", "))?;
             writeln!(out, "        uniform token[] xformOpOrder = [\"xformOp:orient\"]")?;
+            writeln!(out, "    }}")?;
+        }
+        if let Some(r) = doc.residual.as_ref().filter(|r| r.given_as == "map") {
+            // The residual sky (`convert --sun`): its lat-long file, turned into the probe's
+            // axes (module header), its radiance in the lights' photometric scale.
+            writeln!(out, "    def DomeLight \"ResidualSky\"\n    {{")?;
+            writeln!(out, "        float inputs:intensity = {}", format_exact(k))?;
+            writeln!(out, "        asset inputs:texture:file = @{}@", r.latlong_file.replace('@', "_"))?;
+            writeln!(out, "        token inputs:texture:format = \"latlong\"")?;
+            writeln!(out, "        float xformOp:rotateY = 180")?;
+            writeln!(out, "        uniform token[] xformOpOrder = [\"xformOp:rotateY\"]")?;
             writeln!(out, "    }}")?;
         }
         writeln!(out, "}}")
