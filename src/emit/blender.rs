@@ -62,17 +62,19 @@ impl Format<Document<'_>> for Blender {
         writeln!(out, "import bpy")?;
         writeln!(out, "from mathutils import Vector\n")?;
         writeln!(out, "COLLECTION = {}", quoted(COLLECTION))?;
-        writeln!(out, "# (name, world direction towards the light, energy in W/m^2, color)")?;
+        writeln!(out, "# (name, world direction towards the light, energy in W/m^2, color, angle in radians)")?;
         writeln!(out, "LIGHTS = [")?;
         for (i, l) in doc.conversion.lights.iter().enumerate() {
             let w = self.frame(doc).from_probe(l.direction).to_array();
             let (energy, colour) = strength_and_colour(l.rgb);
+            // A sun's angle is its full angular diameter: a compact source's (`--sun`), else 0.
             writeln!(
                 out,
-                "    (\"probecut sun {i}\", ({}), {}, ({})),",
+                "    (\"probecut sun {i}\", ({}), {}, ({}), {}),",
                 w.map(format_exact).join(", "),
                 format_exact(energy),
-                colour.map(format_exact).join(", ")
+                colour.map(format_exact).join(", "),
+                format_exact(l.angular_diameter)
             )?;
         }
         writeln!(out, "]\n")?;
@@ -101,11 +103,11 @@ def build(scene=None):
     remove_rig()
     rig = bpy.data.collections.new(COLLECTION)
     scene.collection.children.link(rig)
-    for name, toward, energy, color in LIGHTS:
+    for name, toward, energy, color, angle in LIGHTS:
         lamp = bpy.data.lights.new(name, type="SUN")
         lamp.energy = energy
         lamp.color = color
-        lamp.angle = 0.0
+        lamp.angle = angle
         obj = bpy.data.objects.new(name, lamp)
         obj.rotation_mode = "QUATERNION"
         obj.rotation_quaternion = Vector(toward).to_track_quat("Z", "Y")
