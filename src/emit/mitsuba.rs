@@ -154,6 +154,14 @@ impl Format<Document<'_>> for MitsubaPython {
         writeln!(out, "def emitters():")?;
         writeln!(out, "    \"\"\"The lights, keyed by id, as load_dict takes them.\"\"\"")?;
         writeln!(out, "    return {{")?;
+        if let Some(r) = doc.residual.as_ref().filter(|r| r.given_as == "map") {
+            // The residual sky (`convert --sun`), as in the XML; a relative name is
+            // resolved by Mitsuba's file resolver (the working directory by default).
+            writeln!(out, "        \"probecut_residual_sky\": {{")?;
+            writeln!(out, "            \"type\": \"envmap\",")?;
+            writeln!(out, "            \"filename\": {},", quoted(&r.latlong_file))?;
+            writeln!(out, "        }},")?;
+        }
         for e in directionals(doc) {
             writeln!(out, "        {}: {{", quoted(&e.id))?;
             writeln!(out, "            \"type\": \"directional\",")?;
