@@ -107,7 +107,8 @@ fn truncated_files_of_every_format() {
     let bytes = std::fs::read(&pfm).unwrap();
     std::fs::write(&pfm, &bytes[..bytes.len() - 10]).unwrap();
     fails_with(&["convert", pfm.to_str().unwrap()], "truncated or corrupt");
-    if let Some(shared) = shared_probes() {
+    {
+        let shared = shared_probes();
         let exr = std::fs::read(shared.join("grace_latlong.exr")).unwrap();
         let p = dir.path().join("cut.exr");
         std::fs::write(&p, &exr[..exr.len() / 3]).unwrap();

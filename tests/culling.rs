@@ -113,7 +113,7 @@ fn hemisphere_lights_render_better_on_the_ground_plane_scene() {
     use probecut::render::check::{compare, default_cache_dir, reference};
     use probecut::render::estimate::{LightsEstimator, render};
     use probecut::render::{Progress, scene::Scene};
-    let Some(dir) = shared_probes() else { return };
+    let dir = shared_probes();
     let mut scene = Scene::preset("sphere-on-plane").unwrap();
     (scene.camera.width, scene.camera.height) = (64, 48);
     let progress = Progress::hidden();

@@ -44,7 +44,7 @@ fn quarry_pair() -> Vec<Probe> {
 }
 
 fn shared() -> Vec<(String, Probe)> {
-    let Some(dir) = shared_probes() else { return Vec::new() };
+    let dir = shared_probes();
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .filter_map(|e| e.ok()?.file_name().into_string().ok())

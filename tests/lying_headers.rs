@@ -105,7 +105,7 @@ fn exr_inverted_data_window_is_an_error() {
 /// and ymax + 2^24 (17 million rows), in the PIZ and the ZIP probe.
 #[test]
 fn real_exr_with_one_data_window_byte_changed() {
-    let Some(shared) = shared_probes() else { return };
+    let shared = shared_probes();
     let dir = tempfile::tempdir().unwrap();
     for name in ["office_piz_latlong.exr", "grace_latlong.exr"] {
         let bytes = std::fs::read(shared.join(name)).unwrap();

@@ -710,7 +710,8 @@ fn sources() -> Vec<Source> {
         Source::new(common::shipped("quarry_01_latlong.hdr"), 200),
         Source::new(common::shipped("quarry_01_angular_derived.hdr"), 100),
     ];
-    if let Some(shared) = common::shared_probes() {
+    {
+        let shared = common::shared_probes();
         for (name, runs) in [
             ("grace_latlong_256.hdr", 700),
             ("office_piz_latlong.exr", 200),

@@ -292,7 +292,7 @@ fn overlay_flags_set_width_and_exposure() {
 
 #[test]
 fn real_beach_probe_keeps_its_copyright_text_outside_the_circle() {
-    let Some(dir) = common::shared_probes() else { return };
+    let dir = common::shared_probes();
     let path = dir.join("beach_angular.hdr");
     let (probe, _) = read_probe(&path, LayoutChoice::Auto).unwrap();
     let (grid, conversion) = convert(&probe, 64);

@@ -22,7 +22,7 @@ fn image_decode(bytes: &[u8]) -> (usize, usize, Vec<[f32; 3]>) {
 
 #[test]
 fn same_bits_as_image_on_every_shared_hdr() {
-    let Some(dir) = common::shared_probes() else { return };
+    let dir = common::shared_probes();
     let mut checked = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
@@ -42,7 +42,7 @@ fn same_bits_as_image_on_every_shared_hdr() {
 /// beach_angular.hdr ends with one byte after its last scanline: a note, not an error.
 #[test]
 fn a_trailing_byte_is_a_note() {
-    let Some(dir) = common::shared_probes() else { return };
+    let dir = common::shared_probes();
     let d = read_image(&dir.join("beach_angular.hdr")).unwrap();
     assert!(d.notes.iter().any(|n| n == "1 byte after the pixel data ignored"), "{:?}", d.notes);
 }

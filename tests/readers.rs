@@ -115,7 +115,7 @@ fn exr_float_rgb_and_single_y_channel() {
 /// The manifest: grace_latlong_256_derived.pfm is an exact float copy of the RGBE decode.
 #[test]
 fn radiance_and_pfm_copies_of_grace_are_identical() {
-    let Some(dir) = shared_probes() else { return };
+    let dir = shared_probes();
     let a = read_image(&dir.join("grace_latlong_256.hdr")).unwrap();
     let b = read_image(&dir.join("grace_latlong_256_derived.pfm")).unwrap();
     assert_eq!(a.pixels, b.pixels);
@@ -123,7 +123,7 @@ fn radiance_and_pfm_copies_of_grace_are_identical() {
 
 #[test]
 fn every_shared_format_and_compression_decodes() {
-    let Some(dir) = shared_probes() else { return };
+    let dir = shared_probes();
     for (name, layout) in [
         ("office_piz_latlong.exr", Layout::LatLong),    // half, PIZ
         ("grace_latlong.exr", Layout::LatLong),         // half, ZIP

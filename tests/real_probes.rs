@@ -34,7 +34,7 @@ const ALL: &[&str] = &[
 
 #[test]
 fn every_shared_probe_converts_with_exact_energy_and_count() {
-    let Some(dir) = shared_probes() else { return };
+    let dir = shared_probes();
     for name in ALL {
         let (probe, _) = read_probe(&dir.join(name), LayoutChoice::Auto).unwrap_or_else(|e| panic!("{name}: {e}"));
         let naive = naive_power(&probe);
@@ -62,7 +62,7 @@ fn every_shared_probe_converts_with_exact_energy_and_count() {
 /// The manifest's figures: the solid-angle-weighted mean luminance of each probe.
 #[test]
 fn probe_energy_matches_the_manifest() {
-    let Some(dir) = shared_probes() else { return };
+    let dir = shared_probes();
     // (file, mean(Ω) from MANIFEST.md, rounded there to 3 significant digits)
     let cases = [
         ("quarry_01_latlong.hdr", 0.668),
@@ -83,7 +83,7 @@ fn probe_energy_matches_the_manifest() {
 /// their light sets must light every normal alike.
 #[test]
 fn latlong_and_angular_grace_give_the_same_irradiance() {
-    let Some(dir) = shared_probes() else { return };
+    let dir = shared_probes();
     let (ll, _) = read_probe(&dir.join("grace_latlong.exr"), LayoutChoice::Auto).unwrap();
     let (ang, _) = read_probe(&dir.join("grace_angular_derived.exr"), LayoutChoice::Auto).unwrap();
     for n in [64, 256] {

@@ -190,14 +190,14 @@ fn downsample(p: &Probe, k: usize) -> Probe {
     Probe { width: w, height: h, layout: p.layout, pixels }
 }
 
-fn shared_probe(name: &str) -> Option<Probe> {
-    let path = common::shared_probes()?.join(name);
-    Some(read_probe(&path, LayoutChoice::Auto).unwrap().0)
+fn shared_probe(name: &str) -> Probe {
+    let path = common::shared_probes().join(name);
+    read_probe(&path, LayoutChoice::Auto).unwrap().0
 }
 
 #[test]
 fn both_estimators_converge_to_the_same_image_on_a_real_probe() {
-    let Some(grace) = shared_probe("grace_latlong_256.hdr") else { return };
+    let grace = shared_probe("grace_latlong_256.hdr");
     // 128x64: one light per pixel is 8192 lights, the probe estimator's limit.
     let probe = downsample(&grace, 2);
     let lights = convert(&probe, probe.width * probe.height);

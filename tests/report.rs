@@ -267,7 +267,7 @@ fn report_cmd(cache: &std::path::Path) -> assert_cmd::Command {
 
 #[test]
 fn the_command_writes_the_table_and_every_file() {
-    let Some(probes) = common::shared_probes() else { return };
+    let probes = common::shared_probes();
     let (cache, out) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let result = report_cmd(cache.path())
         .args(["report", "--width", "20", "--counts", "1,4,16", "--spp", "1,2", "--reference-spp", "16"])
@@ -297,7 +297,7 @@ fn the_command_writes_the_table_and_every_file() {
 #[cfg(unix)]
 #[test]
 fn ctrl_c_leaves_no_files() {
-    let Some(probes) = common::shared_probes() else { return };
+    let probes = common::shared_probes();
     let (cache, out) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     // A reference big enough to be still rendering when the signal comes.
     let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("probecut"))

@@ -412,9 +412,9 @@ fn extreme_maps_split_cleanly() {
     }
 }
 
-fn load(name: &str) -> Option<Probe> {
-    let dir = shared_probes()?;
-    Some(read_probe(&dir.join(name), LayoutChoice::Auto).unwrap_or_else(|e| panic!("{name}: {e}")).0)
+fn load(name: &str) -> Probe {
+    let dir = shared_probes();
+    read_probe(&dir.join(name), LayoutChoice::Auto).unwrap_or_else(|e| panic!("{name}: {e}")).0
 }
 
 /// The MANIFEST's brightest pixel of each sun probe.
@@ -432,7 +432,7 @@ const SUN_PROBES: &[(&str, usize, usize)] = &[
 #[test]
 fn sun_probes_give_their_sun_or_a_clipped_flag() {
     for &(name, x, y) in SUN_PROBES {
-        let Some(probe) = load(name) else { return };
+        let probe = load(name);
         let want = probe.direction(x, y).unwrap();
         let split = sources::extract(&probe, &Options::default());
         assert_books_balance(&probe, &split, name);
@@ -455,7 +455,7 @@ fn interiors_give_lamps_or_nothing() {
     for name in
         ["office_piz_latlong.exr", "royal_esplanade_latlong.hdr", "newport_loft_latlong.hdr", "grace_latlong.exr"]
     {
-        let Some(probe) = load(name) else { return };
+        let probe = load(name);
         let split = sources::extract(&probe, &Options::default());
         assert_books_balance(&probe, &split, name);
         eprintln!("{name}: {:#?}", split.summary());
@@ -472,7 +472,7 @@ fn interiors_give_lamps_or_nothing() {
 #[test]
 #[ignore]
 fn sky_table() {
-    let Some(dir) = shared_probes() else { return };
+    let dir = shared_probes();
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .filter_map(|e| e.ok()?.file_name().into_string().ok())
@@ -482,7 +482,7 @@ fn sky_table() {
     println!("| probe | sources | shares | diameters (deg) | clipped | SH9 full | SH9 residual |");
     println!("|---|---|---|---|---|---|---|");
     for name in names {
-        let probe = load(&name).unwrap();
+        let probe = load(&name);
         let split = sources::extract(&probe, &Options::default());
         assert_books_balance(&probe, &split, &name);
         let shares: Vec<String> = split.sources.iter().map(|s| format!("{:.3}", s.share)).collect();
@@ -533,7 +533,7 @@ fn sky_table() {
 #[ignore]
 fn sky_pictures() {
     let Some(out) = std::env::var_os("SKY_PICTURES").map(std::path::PathBuf::from) else { return };
-    let Some(probe) = load("quarry_01_latlong.hdr") else { return };
+    let probe = load("quarry_01_latlong.hdr");
     let split = sources::extract(&probe, &Options::default());
     let n = equal_area::default_size(&probe);
     let map = equal_area::resample(&split.residual, n, equal_area::default_supersampling(&probe, n));

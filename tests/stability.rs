@@ -233,7 +233,7 @@ fn half_float_exr_with_clipped_sun_warns() {
 
 #[test]
 fn real_stiff_probes_at_1_to_4096_lights() {
-    let Some(dir) = shared_probes() else { return };
+    let dir = shared_probes();
     for name in [
         "quarry_01_latlong.hdr",
         "spot1lux_synthetic_latlong.hdr",

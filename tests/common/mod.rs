@@ -9,21 +9,18 @@ use probecut::probe::{Layout, Probe};
 use std::path::PathBuf;
 
 /// The real probes: `$PROBECUT_SHARED_PROBES`, else `../shared/probes` beside the
-/// checkout (CI lays shared/ there). Absent, the tests that need them pass without
-/// running, unless `PROBECUT_REQUIRE_SHARED` is set (as `.ci/run` does when the
-/// folder should be there), which makes their absence a failure.
-pub fn shared_probes() -> Option<PathBuf> {
+/// checkout (CI lays shared/ there). A test that needs them fails when they are
+/// absent: it never passes without having run.
+pub fn shared_probes() -> PathBuf {
     let dir = std::env::var_os("PROBECUT_SHARED_PROBES")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/probes"));
-    if dir.join("MANIFEST.md").exists() {
-        Some(dir)
-    } else if std::env::var_os("PROBECUT_REQUIRE_SHARED").is_some() {
-        panic!("PROBECUT_REQUIRE_SHARED is set but {} holds no probes", dir.display());
-    } else {
-        eprintln!("skipping: {} is absent", dir.display());
-        None
-    }
+    assert!(
+        dir.join("MANIFEST.md").exists(),
+        "the shared probes are not at {}: lay shared/ beside the checkout or set PROBECUT_SHARED_PROBES",
+        dir.display()
+    );
+    dir
 }
 
 /// The probes shipped in the repository.
