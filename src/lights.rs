@@ -374,7 +374,11 @@ pub fn convert(grid: &EnergyGrid, n: usize, intensity: Intensity) -> Conversion 
 
 /// [`convert`] with a choice of partitioning method.
 pub fn convert_with(grid: &EnergyGrid, n: usize, intensity: Intensity, method: crate::partition::Method) -> Conversion {
-    let partition = crate::partition::partition(grid, n, method);
+    conversion_of(grid, crate::partition::partition(grid, n, method), intensity)
+}
+
+/// The lights of `partition`'s regions, with the books.
+pub fn conversion_of(grid: &EnergyGrid, partition: Partition, intensity: Intensity) -> Conversion {
     let sums = region_sums(grid, &partition.regions);
     let regions = partition.regions.clone();
     conversion_from_sums(grid, partition, &regions, &sums, intensity)

@@ -2,7 +2,7 @@
 
 use anyhow::Context;
 use probecut::lights::Light;
-use probecut::output::{self, Staged};
+use probecut::output::Staged;
 use probecut::partition::Domain;
 use probecut::probe::Probe;
 use probecut::render::check::{self, CheckReport};
@@ -122,8 +122,7 @@ pub fn stage_pictures(report: &CheckReport, dir: &Path, stem: &str) -> anyhow::R
     let png = dir.join(format!("{stem}.png"));
     let reference = dir.join(format!("{stem}-reference.exr"));
     let lights = dir.join(format!("{stem}-lights.exr"));
-    let shown = |p: &Path| p.display().to_string();
-    let cannot = |p: &Path| format!("cannot write {}", p.display());
+    let (shown, cannot) = (super::shown, |p: &Path| format!("cannot write {}", p.display()));
     Ok(vec![
         (check::composite(report, None).stage_png(&png).with_context(|| cannot(&png))?, shown(&png)),
         (report.reference.render.image.stage_exr(&reference).with_context(|| cannot(&reference))?, shown(&reference)),
@@ -136,16 +135,8 @@ pub fn write_pictures(report: &CheckReport, dir: &Path, stem: &str) -> anyhow::R
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create output directory {}", dir.display()))?;
     let staged = stage_pictures(report, dir, stem)?;
     let names = staged.iter().map(|(_, n)| n.clone()).collect();
-    commit(staged.into_iter().map(|(s, _)| s).collect())?;
+    super::commit(staged.into_iter().map(|(s, _)| s).collect())?;
     Ok(names)
-}
-
-/// Put a set of staged outputs in place, all or none (see `output::commit_all`).
-pub fn commit(staged: Vec<Staged>) -> anyhow::Result<()> {
-    output::commit_all(staged).map_err(|(path, e)| {
-        let name = if path.as_os_str() == "-" { "stdout".into() } else { path.display().to_string() };
-        anyhow::Error::new(e).context(format!("cannot write {name}"))
-    })
 }
 
 pub fn print_report(label: &str, scene: &Scene, r: &CheckReport, written: &[String]) {
@@ -180,7 +171,7 @@ pub fn report_lines(label: &str, scene: &Scene, r: &CheckReport, written: &[Stri
             r.lights.shadow_rays,
             reference.spp,
             reference.render.seconds,
-            match check::default_cache_dir() {
+            match &reference.cache {
                 Some(dir) if reference.cached => format!(" (from the cache in {})", dir.display()),
                 Some(dir) => format!(" (now cached in {})", dir.display()),
                 None => String::new(),

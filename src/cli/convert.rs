@@ -3,7 +3,7 @@
 
 use anyhow::{Context, bail};
 use glam::DVec3;
-use probecut::convert::{ConvertError, Loaded, Options, Residual, load_with};
+use probecut::convert::{ConvertError, Loaded, Options, Residual};
 use probecut::emit::photometry::Photometry;
 use probecut::emit::{self, Document, Emitter, PbrtVersion, SourceInfo, Style};
 use probecut::frame::Frame;
@@ -54,7 +54,7 @@ pub struct ConvertArgs {
     pub formats: Vec<FormatRequest>,
     /// Scale the photometric formats (gltf, usd) so that the probe's illuminance on an
     /// upward plane (probe frame +Y) is LUX; without it the probe's values are read as cd/m^2.
-    #[arg(long, value_name = "LUX", value_parser = parse_lux)]
+    #[arg(long, value_name = "LUX", value_parser = super::sun::parse_positive)]
     pub illuminance: Option<f64>,
     /// Directory for the outputs not named explicitly.
     #[arg(long, default_value = "probecut-out")]
@@ -107,7 +107,9 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     if probes.len() > 1 {
         return run_batch(&args, &probes);
     }
-    let lines = convert_one(&args, &probes[0], true)?;
+    // A bad --check-scene fails once, before any work.
+    let check = super::check::plan(&args.check)?;
+    let lines = convert_one(&args, &probes[0], check, true)?;
     for line in lines {
         eprintln!("{line}");
     }
@@ -151,8 +153,24 @@ fn run_batch(args: &ConvertArgs, probes: &[PathBuf]) -> anyhow::Result<()> {
     if named || args.formats.iter().any(|f| f.path.is_some()) {
         bail!("with several probes, outputs are named after each probe: use --out-dir, not a file name");
     }
+    // Default names come from each probe's file name: two probes of one name would
+    // overwrite each other's outputs in --out-dir.
+    let options = options(args);
+    let mut stems = std::collections::HashMap::new();
+    for p in probes {
+        if let Some(other) = stems.insert(output_stem(args, p, &options), p) {
+            bail!(
+                "{} and {} would write the same outputs in {}: convert them apart",
+                other.display(),
+                p.display(),
+                args.out_dir.display()
+            );
+        }
+    }
+    let check = super::check::plan(&args.check)?;
     let t0 = Instant::now();
-    let results: Vec<anyhow::Result<Vec<String>>> = probes.par_iter().map(|p| convert_one(args, p, false)).collect();
+    let results: Vec<anyhow::Result<Vec<String>>> =
+        probes.par_iter().map(|p| convert_one(args, p, check.clone(), false)).collect();
     let mut failed = 0;
     for r in &results {
         match r {
@@ -177,15 +195,20 @@ fn run_batch(args: &ConvertArgs, probes: &[PathBuf]) -> anyhow::Result<()> {
 
 /// Convert one probe: decode, convert, check, write every output all or none;
 /// returns the lines to print (the summary, notes, the check's report).
-fn convert_one(args: &ConvertArgs, path: &Path, show_progress: bool) -> anyhow::Result<Vec<String>> {
-    let outputs = output_paths(args, path)?;
-    // A bad --check-scene must fail before anything is written.
-    let check = super::check::plan(&args.check)?;
+fn convert_one(
+    args: &ConvertArgs,
+    path: &Path,
+    check: Option<super::check::Plan>,
+    show_progress: bool,
+) -> anyhow::Result<Vec<String>> {
     let options = options(args);
+    let name = output_stem(args, path, &options);
+    let outputs = output_paths(args, &name)?;
     let t0 = Instant::now();
-    let Loaded { probe, decoded, notes } =
-        load_with(path, args.layout, args.sanitize, &args.read.options()).map_err(|e| at(path, e))?;
+    let Loaded { probe, decoded, notes } = super::load(path, args.layout, args.sanitize, args.read)?;
     let t_decode = t0.elapsed();
+    // Refused before the cut when the probe lights no upward plane.
+    let photometry = photometry(args.illuminance, &probe)?;
     let t1 = Instant::now();
     // With --sun the residual probe is split off first and outlives the grid cut from it.
     let split = options.sources.as_ref().map(|s| s.split(&probe)).transpose().map_err(|e| at(path, e))?;
@@ -197,7 +220,6 @@ fn convert_one(args: &ConvertArgs, path: &Path, show_progress: bool) -> anyhow::
     let t_cut = t1.elapsed();
     let notes = notes.into_iter().chain(outcome.notes.iter().cloned()).collect();
     let mut doc = Document::new(source_info(path, &probe, &decoded), &outcome, &options, style(args), notes);
-    let name = output_stem(args, path, &options);
     let residual = split.as_ref().map(|split| {
         let residual = options.sources.as_ref().map(|s| s.residual).unwrap_or_default();
         let snippet = outputs.iter().find(|(f, _)| f.name() == "pbrt").map(|(_, p)| p.as_path());
@@ -205,7 +227,7 @@ fn convert_one(args: &ConvertArgs, path: &Path, show_progress: bool) -> anyhow::
         super::sun::ResidualFiles::new(split, residual, disc, &beside_outputs(args), &name, snippet)
     });
     doc.residual = residual.as_ref().map(|r| r.info.clone());
-    doc.photometry = photometry(args.illuminance, &probe)?;
+    doc.photometry = photometry;
     let conversion = &outcome.conversion;
     // The check renders before anything is written, so that its pictures join the
     // same all-or-none set as the lights.
@@ -214,22 +236,23 @@ fn convert_one(args: &ConvertArgs, path: &Path, show_progress: bool) -> anyhow::
         .filter(|_| options.sources.as_ref().is_some_and(|s| s.residual == Residual::Map))
         .map(|s| &s.extraction.residual);
     // The check renders the lights as pbrt gets them: sources of visible size as their discs.
-    let checked_lights = probecut::convert::with_discs(&conversion.lights, args.sun.sun_disc as usize);
-    let checked = super::check::run(check, &probe, &checked_lights, residual_map, options.lit_domain(), show_progress);
-    let extras = || -> anyhow::Result<Vec<(output::Staged, String)>> {
-        let mut staged: Vec<_> =
+    let checked = check.and_then(|plan| {
+        let lights = probecut::convert::with_discs(&conversion.lights, args.sun.sun_disc as usize);
+        super::check::run(Some(plan), &probe, &lights, residual_map, options.lit_domain(), show_progress)
+    });
+    let extras = || -> anyhow::Result<Extras> {
+        let mut files: Vec<_> =
             super::overlay::stage_if_asked(&args.overlay, &probe, &outcome.grid, conversion)?.into_iter().collect();
         if let Some(r) = &residual {
-            staged.extend(r.stage()?);
+            files.extend(r.stage()?);
         }
-        if let Some(c) = &checked {
-            staged.extend(super::check::stage_pictures(&c.report, &check_dir(args), &format!("{name}-check"))?);
-        }
-        Ok(staged)
+        let pictures = match &checked {
+            Some(c) => super::check::stage_pictures(&c.report, &check_dir(args), &format!("{name}-check"))?,
+            None => Vec::new(),
+        };
+        Ok(Extras { files, pictures })
     };
-    let mut lights_written = write_outputs(args, &outputs, &doc, checked.is_some(), extras)?;
-    // The check's pictures are staged last; their names go with the check's report.
-    let pictures = lights_written.split_off(lights_written.len() - if checked.is_some() { CHECK_PICTURES } else { 0 });
+    let (lights_written, pictures) = write_outputs(args, &outputs, &doc, checked.is_some(), extras)?;
 
     let mut lines = vec![format!(
         "{}: {} light{} (asked {}), energy lights/probe {:.9}{}, {:.1} ms (decode {:.1} ms, cut {:.1} ms) -> {}",
@@ -260,8 +283,12 @@ fn intensity_ratio(c: &probecut::lights::Conversion, rule: Intensity) -> String 
     format!(", intensities/probe {:.9}", luminance(c.intensities()) / luminance(c.probe_power))
 }
 
-/// How many files [`super::check::stage_pictures`] stages.
-const CHECK_PICTURES: usize = 3;
+/// Outputs staged after the lights' formats: files that go with the lights
+/// (overlay, residual maps), and the check's pictures, reported with the check.
+struct Extras {
+    files: Vec<(output::Staged, String)>,
+    pictures: Vec<(output::Staged, String)>,
+}
 
 /// Where the check's pictures go: `--check-dir`, else [`beside_outputs`].
 fn check_dir(args: &ConvertArgs) -> PathBuf {
@@ -335,13 +362,6 @@ fn photometry(lux: Option<f64>, probe: &Probe) -> anyhow::Result<Option<Photomet
 }
 
 /// Lux: finite and > 0.
-fn parse_lux(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
-        _ => Err(format!("--illuminance takes lux > 0, not {s}")),
-    }
-}
-
 /// A relative error bound in (0, 1].
 fn parse_max_error(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
@@ -395,8 +415,7 @@ fn parse_format(s: &str) -> Result<FormatRequest, String> {
 
 /// Every format to write and where: the default formats (`--pbrt`, `--json` name
 /// their files), then each `--format`; refused when two would write one file.
-fn output_paths(args: &ConvertArgs, probe: &Path) -> anyhow::Result<Vec<(&'static dyn Emitter, PathBuf)>> {
-    let stem = output_stem(args, probe, &options(args));
+fn output_paths(args: &ConvertArgs, stem: &str) -> anyhow::Result<Vec<(&'static dyn Emitter, PathBuf)>> {
     let default_path = |f: &dyn Emitter| args.out_dir.join(format!("{stem}.{}", f.extension()));
     let named = |f: &dyn Emitter| match f.name() {
         "pbrt" => args.pbrt.clone(),
@@ -440,8 +459,8 @@ fn write_outputs(
     outputs: &[(&'static dyn Emitter, PathBuf)],
     doc: &Document,
     checked: bool,
-    extras: impl FnOnce() -> anyhow::Result<Vec<(output::Staged, String)>>,
-) -> anyhow::Result<Vec<String>> {
+    extras: impl FnOnce() -> anyhow::Result<Extras>,
+) -> anyhow::Result<(Vec<String>, Vec<String>)> {
     let wants_out_dir = outputs.iter().any(|(_, p)| p.starts_with(&args.out_dir))
         || (checked && check_dir(args) == args.out_dir)
         || (args.sun.sun && beside_outputs(args) == args.out_dir);
@@ -453,20 +472,24 @@ fn write_outputs(
         std::fs::create_dir_all(&args.out_dir)
             .with_context(|| format!("cannot create output directory {}", args.out_dir.display()))?;
     }
-    let stage_all = || -> anyhow::Result<Vec<(output::Staged, String)>> {
+    let stage_all = || -> anyhow::Result<(Vec<(output::Staged, String)>, usize)> {
         let mut staged = Vec::new();
         for (emitter, path) in outputs {
-            let s =
-                emit::stage_document(*emitter, doc, path).with_context(|| format!("cannot write {}", shown(path)))?;
-            staged.push((s, shown(path)));
+            let s = emit::stage_document(*emitter, doc, path)
+                .with_context(|| format!("cannot write {}", super::shown(path)))?;
+            staged.push((s, super::shown(path)));
         }
-        staged.extend(extras()?);
-        Ok(staged)
+        let Extras { files, pictures } = extras()?;
+        staged.extend(files);
+        let lights = staged.len();
+        staged.extend(pictures);
+        Ok((staged, lights))
     };
-    let result = stage_all().and_then(|staged| {
-        let names: Vec<String> = staged.iter().map(|(_, n)| n.clone()).collect();
-        super::check::commit(staged.into_iter().map(|(s, _)| s).collect())?;
-        Ok(names)
+    let result = stage_all().and_then(|(staged, lights)| {
+        let mut names: Vec<String> = staged.iter().map(|(_, n)| n.clone()).collect();
+        super::commit(staged.into_iter().map(|(s, _)| s).collect())?;
+        let pictures = names.split_off(lights);
+        Ok((names, pictures))
     });
     if result.is_err() && created_out_dir {
         let _ = std::fs::remove_dir(&args.out_dir); // only if still empty
@@ -483,8 +506,4 @@ fn output_stem(args: &ConvertArgs, probe: &Path, options: &Options) -> String {
 
 fn plural(k: usize) -> &'static str {
     if k == 1 { "" } else { "s" }
-}
-
-fn shown(p: &Path) -> String {
-    if p.as_os_str() == "-" { "stdout".into() } else { p.display().to_string() }
 }

@@ -57,6 +57,17 @@ pub fn load(
     probecut::convert::load_with(path, layout, sanitize, &read.options()).map_err(|e| convert::at(path, e))
 }
 
+/// A path as messages name it: `-` is standard output.
+pub fn shown(p: &std::path::Path) -> String {
+    if p.as_os_str() == "-" { "stdout".into() } else { p.display().to_string() }
+}
+
+/// Put a set of staged outputs in place, all or none (see `output::commit_all`).
+pub fn commit(staged: Vec<probecut::output::Staged>) -> anyhow::Result<()> {
+    probecut::output::commit_all(staged)
+        .map_err(|(path, e)| anyhow::Error::new(e).context(format!("cannot write {}", shown(&path))))
+}
+
 /// What a subcommand agrees to read.
 #[derive(clap::Args, Clone, Copy, Debug)]
 pub struct ReadArgs {

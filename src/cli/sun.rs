@@ -56,7 +56,8 @@ impl SunArgs {
     }
 }
 
-fn parse_positive(s: &str) -> Result<f64, String> {
+/// A finite number above 0 (lux, ratios).
+pub fn parse_positive(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
         _ => Err(format!("expected a positive number, not {s}")),

@@ -74,9 +74,7 @@ fn convert_unrolled(grid: &EnergyGrid, n: usize, intensity: Intensity, options: 
     } else {
         partition(grid, n, options.method)
     };
-    let sums = lights::region_sums(grid, &partition.regions);
-    let regions = partition.regions.clone();
-    let cut = lights::conversion_from_sums(grid, partition, &regions, &sums, intensity);
+    let cut = lights::conversion_of(grid, partition, intensity);
     if options.lloyd == 0 || cut.lights.len() < 2 {
         return cut;
     }

@@ -348,6 +348,8 @@ pub struct Reference {
     pub spp: u32,
     /// Whether it came from the cache (then `render.seconds` is the original render's time).
     pub cached: bool,
+    /// The cache it came from or was stored in; `None` when there is none or storing failed.
+    pub cache: Option<PathBuf>,
 }
 
 /// The reference cache directory: `$PROBECUT_CACHE_DIR`, else `$XDG_CACHE_HOME/probecut`,
@@ -467,20 +469,22 @@ pub fn reference(
     if let Some(dir) = cache_dir
         && let Some(render) = load_reference(&cache_path(dir, key), key, scene, spp)
     {
-        return Reference { render, spp, cached: true };
+        return Reference { render, spp, cached: true, cache: Some(dir.to_path_buf()) };
     }
     progress.reset(&format!("reference ({spp} spp)"), scene.camera.height as u64);
     let estimator = ProbeEstimator { environment: EnvironmentLight::new(probe), spp, seed };
     let r = render(scene, probe, &estimator, progress);
-    if let Some(dir) = cache_dir
-        && let Err(e) = store_reference(&cache_path(dir, key), key, &r, spp)
-    {
-        notes.push(format!("could not cache the reference in {}: {e:#}", dir.display()));
-    }
-    if let Some(dir) = cache_dir {
-        prune_cache(dir, CACHE_MAX_BYTES);
-    }
-    Reference { render: r, spp, cached: false }
+    let stored = cache_dir.filter(|dir| match store_reference(&cache_path(dir, key), key, &r, spp) {
+        Ok(()) => {
+            prune_cache(dir, CACHE_MAX_BYTES);
+            true
+        }
+        Err(e) => {
+            notes.push(format!("could not cache the reference in {}: {e:#}", dir.display()));
+            false
+        }
+    });
+    Reference { render: r, spp, cached: false, cache: stored.map(Path::to_path_buf) }
 }
 
 /// Everything one check found.
