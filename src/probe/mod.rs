@@ -154,12 +154,13 @@ impl Probe {
     /// with no negatives). Assumes finite values. One pass, rows in parallel.
     pub fn negative_energy_share(&self) -> f64 {
         use rayon::prelude::*;
+        let geometry = PixelGeometry::new(self);
         let sums = (0..self.height)
             .into_par_iter()
             .map(|y| {
                 let mut s = [[0f64; 3]; 2]; // [negative, positive] per channel
                 for x in 0..self.width {
-                    let dw = self.solid_angle(x, y);
+                    let Some((dw, _)) = geometry.at(x, y) else { continue };
                     for (c, &v) in self.pixel(x, y).iter().enumerate() {
                         s[(v > 0.0) as usize][c] += (v as f64).abs() * dw;
                     }
