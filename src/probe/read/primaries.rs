@@ -54,6 +54,15 @@ pub(super) fn to_rec709(file: &Xy) -> Conversion {
     if m.to_cols_array().iter().all(|v| v.is_finite()) { Conversion::Matrix(m) } else { Conversion::Degenerate }
 }
 
+/// CIE XYZ with an equal-energy white (Radiance's XYZE, x = y = 1/3) -> linear
+/// Rec.709: the E white adapted to D65 (Bradford), then XYZ -> Rec.709, so that
+/// grey XYZ (X = Y = Z) stays grey.
+pub(super) fn xyz_e_to_rec709() -> DMat3 {
+    let to = rgb_to_xyz(&REC709).expect("Rec.709 primaries are not degenerate");
+    let e = DVec3::ONE;
+    to.inverse() * bradford(e, white_xyz(REC709[3]))
+}
+
 /// XYZ (Y = 1) of chromaticity `xy`.
 fn white_xyz([x, y]: [f64; 2]) -> DVec3 {
     DVec3::new(x / y, 1.0, (1.0 - x - y) / y)

@@ -33,21 +33,20 @@ const fn exponent_table() -> [f32; 256] {
     t
 }
 
-/// CIE XYZ to linear Rec.709 / sRGB RGB (D65 white; IEC 61966-2-1's matrix to
-/// seven digits, as tabulated by Lindbloom).
-const XYZ_TO_REC709: [[f64; 3]; 3] =
-    [[3.2404542, -1.5371385, -0.4985314], [-0.9692660, 1.8760108, 0.0415560], [0.0556434, -0.2040259, 1.0572252]];
-
 pub(super) fn decode(bytes: &[u8]) -> Result<Decoded, DecodeError> {
     let header = header::parse(bytes)?;
     let (width, height) = (header.width(), header.height());
     // A file too short for its header is refused as such, before the pixel limit.
     check_claim(bytes.len() - header.data_start, &header)?;
     check_dimensions(width, height)?;
-    let (pixels, end) = match locate_rle(bytes, &header)? {
+    let (mut pixels, end) = match locate_rle(bytes, &header)? {
         Some((starts, end)) => (decode_parallel(bytes, &header, &starts)?, end),
         None => decode_serial(bytes, &header)?,
     };
+    if header.primaries == Primaries::Xyz {
+        // One pass after decoding: CIE XYZ (Radiance's equal-energy white) to Rec.709.
+        super::primaries::convert(&mut pixels, super::primaries::xyz_e_to_rec709());
+    }
     let mut notes = header.notes.clone();
     if let Some(note) = trailing(bytes, end, &header)? {
         notes.push(note);
@@ -100,12 +99,11 @@ fn scanline_error(e: ScanlineError, s: usize, header: &Header) -> DecodeError {
 struct Conversion {
     /// Multiply by this (`1 / EXPOSURE`), if not 1.
     scale: Option<f32>,
-    xyz: bool,
 }
 
 impl Conversion {
     fn of(header: &Header) -> Self {
-        Conversion { scale: header.exposure.map(|e| 1.0 / e), xyz: header.primaries == Primaries::Xyz }
+        Conversion { scale: header.exposure.map(|e| 1.0 / e) }
     }
 
     #[inline]
@@ -115,10 +113,6 @@ impl Conversion {
         if let Some(k) = self.scale {
             v = v.map(|c| c * k);
         }
-        if self.xyz {
-            let xyz = v.map(f64::from);
-            v = XYZ_TO_REC709.map(|row| (row[0] * xyz[0] + row[1] * xyz[1] + row[2] * xyz[2]) as f32);
-        }
         v
     }
 
@@ -126,7 +120,7 @@ impl Conversion {
     fn row(&self, rgbe: &[[u8; 4]], out: &mut [[f32; 3]], reversed: bool) {
         if reversed {
             out.iter_mut().rev().zip(rgbe).for_each(|(o, &p)| *o = self.pixel(p));
-        } else if self.scale.is_none() && !self.xyz {
+        } else if self.scale.is_none() {
             // The common case, without the per-pixel tests.
             out.iter_mut().zip(rgbe).for_each(|(o, &[r, g, b, e])| {
                 let x = EXPONENT[e as usize];
@@ -306,15 +300,17 @@ mod tests {
         assert_eq!(m, "scanline 2 of 2: the file ends inside it");
     }
 
-    /// XYZ of D65 white decodes to equal RGB.
+    /// Grey XYZ (Radiance's XYZ white is equal-energy, x = y = 1/3) decodes to
+    /// equal R = G = B: the E white is adapted to D65 (Bradford), not left warm.
     #[test]
-    fn xyze_converts_to_rec709() {
+    fn xyze_grey_decodes_to_equal_rgb() {
         let mut b = b"#?RADIANCE\nFORMAT=32-bit_rle_xyze\n\n-Y 1 +X 1\n".to_vec();
-        // X, Y, Z = 0.95047, 1, 1.08883 to 8 bits under e = 129 (2^-7): 122, 128, 139.
-        b.extend_from_slice(&[122, 128, 139, 129]);
+        // X = Y = Z = 128 * 2^(129 - 136) = 1.
+        b.extend_from_slice(&[128, 128, 128, 129]);
         let d = decode(&b).unwrap();
-        let p = d.pixels[0];
-        assert!(p.iter().all(|&c| (c - 1.0).abs() < 0.02), "{p:?}");
+        let [r, g, bl] = d.pixels[0];
+        assert!((r - g).abs() < 1e-3 && (g - bl).abs() < 1e-3 && (r - bl).abs() < 1e-3, "{:?}", d.pixels[0]);
+        assert!((g - 1.0).abs() < 1e-3, "{:?}", d.pixels[0]);
         assert!(d.notes[0].contains("XYZ"), "{:?}", d.notes);
     }
 }
