@@ -4,7 +4,7 @@
 //! lines multiply, `FORMAT` names the pixel encoding, and the resolution line gives
 //! the scanline order as two signed axes, the first the slow one.
 
-use super::super::DecodeError;
+use super::super::{DecodeError, printable};
 
 /// Exposures outside this range are taken for corruption (a flipped digit in an
 /// exponent): dividing by 1e-40 would turn every pixel into Inf.
@@ -73,16 +73,17 @@ pub(super) fn parse(bytes: &[u8]) -> Result<Header, DecodeError> {
         }
         let Some(eq) = line.iter().position(|&c| c == b'=') else { continue };
         let key = String::from_utf8_lossy(&line[..eq]);
+        let raw = line[eq + 1..].trim_ascii();
         let value = String::from_utf8_lossy(&line[eq + 1..]);
         match key.trim() {
             "FORMAT" => {
                 primaries = match value.trim() {
                     "32-bit_rle_rgbe" => Primaries::Rgb,
                     "32-bit_rle_xyze" => Primaries::Xyz,
-                    other => {
+                    _ => {
                         return Err(DecodeError::Unsupported(format!(
                             "FORMAT={} (only 32-bit_rle_rgbe and 32-bit_rle_xyze are Radiance pixel formats)",
-                            shown(other)
+                            printable(raw)
                         )));
                     }
                 }
@@ -94,9 +95,9 @@ pub(super) fn parse(bytes: &[u8]) -> Result<Header, DecodeError> {
                     let (e32, e64) = exposure.unwrap_or((1.0, 1.0));
                     let v64 = value.trim().parse::<f64>().unwrap_or(v as f64);
                     exposure = Some((e32 * v, e64 * v64));
-                    exposure_text.push(shown(value.trim()));
+                    exposure_text.push(printable(raw));
                 }
-                Err(_) => notes.push(format!("EXPOSURE={} in the header is not a number; ignored", shown(&value))),
+                Err(_) => notes.push(format!("EXPOSURE={} in the header is not a number; ignored", printable(raw))),
             },
             _ => {}
         }
@@ -145,7 +146,7 @@ fn next_line<'a>(bytes: &'a [u8], pos: &mut usize) -> Option<&'a [u8]> {
 /// `-Y 512 +X 1024` and the seven other orientations.
 fn parse_resolution(line: &[u8]) -> Result<(Axis, Axis), DecodeError> {
     let text = String::from_utf8_lossy(line);
-    let bad = || DecodeError::Corrupt(format!("bad resolution line \"{}\"", shown(&text)));
+    let bad = || DecodeError::Corrupt(format!("bad resolution line \"{}\"", printable(line)));
     let tokens: Vec<&str> = text.split_whitespace().collect();
     let [s1, n1, s2, n2] = tokens[..] else { return Err(bad()) };
     let axis = |sign: &str, n: &str| -> Option<Axis> {
@@ -163,16 +164,6 @@ fn parse_resolution(line: &[u8]) -> Result<(Axis, Axis), DecodeError> {
         return Err(bad());
     }
     Ok((major, minor))
-}
-
-/// Text from a file made safe to print on one line: control and non-ASCII
-/// characters escaped, at most 40 characters.
-pub(super) fn shown(text: &str) -> String {
-    let mut out: String = text.chars().take(40).flat_map(char::escape_default).collect();
-    if text.chars().count() > 40 {
-        out.push_str("...");
-    }
-    out
 }
 
 #[cfg(test)]
@@ -228,7 +219,7 @@ mod tests {
     fn xyze_is_read_and_other_formats_named_without_control_bytes() {
         assert_eq!(header("FORMAT=32-bit_rle_xyze", "-Y 1 +X 1").unwrap().primaries, Primaries::Xyz);
         let m = message(header("FORMAT=bogus\x1b[31m", "-Y 1 +X 1"));
-        assert!(m.starts_with("FORMAT=bogus\\u{1b}[31m (only"), "{m}");
+        assert!(m.starts_with("FORMAT=bogus\\x1b[31m (only"), "{m}");
         assert!(!m.chars().any(|c| c.is_control()));
     }
 
