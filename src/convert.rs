@@ -171,7 +171,7 @@ pub fn load_with(
     let bad = scan.bad;
     let share = if bad.only_negative() { probe.negative_energy_share() } else { f64::INFINITY };
     if share <= NEGLIGIBLE_NEGATIVE_SHARE {
-        probe.sanitize();
+        probe.clamp_bad_values();
         notes.push(format!(
             "clamped {} small negative channel values to 0 (lossy compression ringing): {share:.1e} of the energy",
             bad.negative
@@ -189,7 +189,7 @@ pub fn load_with(
             };
             return Err(ConvertError::BadValues { counts, x, y, energy });
         }
-        probe.sanitize();
+        probe.clamp_bad_values();
         notes.push(format!("--sanitize replaced {counts} with 0 (first at pixel x={x}, y={y})"));
     }
     if scan.half_saturated > 0 {

@@ -175,6 +175,13 @@ impl Probe {
     /// Replace every NaN, Inf or negative channel value with 0; returns what was replaced.
     pub fn sanitize(&mut self) -> BadValues {
         let bad = self.bad_values();
+        self.clamp_bad_values();
+        bad
+    }
+
+    /// Replace NaN, Inf and negative channel values with 0 without counting them
+    /// first: for callers that already hold the counts from [`Probe::scan_values`].
+    pub fn clamp_bad_values(&mut self) {
         for p in &mut self.pixels {
             for v in p.iter_mut() {
                 if !v.is_finite() || *v < 0.0 {
@@ -182,7 +189,6 @@ impl Probe {
                 }
             }
         }
-        bad
     }
 }
 
