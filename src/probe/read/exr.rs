@@ -48,7 +48,12 @@ pub(super) fn decode(bytes: &[u8]) -> std::result::Result<Decoded, DecodeError> 
                 *p = [v; 3];
             }
         }
-        // exr_header::inspect has refused a layer without these channels.
+        // Not reached for the files we have seen, but not impossible, so an error
+        // rather than unreachable!(): exr_header::inspect checks the channels of the
+        // first part only, while `first_valid_layer` decodes the first part whose
+        // channel reader the crate can create, and silently skips any it cannot. A
+        // multi-part file whose first part is skipped can thus hand us a later part
+        // of the same size without R, G, B or Y.
         _ => return Err(DecodeError::Unsupported("needs R, G and B channels or a Y channel".into())),
     }
     let mut notes = Vec::new();
