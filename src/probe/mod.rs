@@ -154,12 +154,13 @@ impl Probe {
     /// with no negatives). Assumes finite values. One pass, rows in parallel.
     pub fn negative_energy_share(&self) -> f64 {
         use rayon::prelude::*;
+        let geometry = PixelGeometry::new(self);
         let sums = (0..self.height)
             .into_par_iter()
             .map(|y| {
                 let mut s = [[0f64; 3]; 2]; // [negative, positive] per channel
                 for x in 0..self.width {
-                    let dw = self.solid_angle(x, y);
+                    let Some((dw, _)) = geometry.at(x, y) else { continue };
                     for (c, &v) in self.pixel(x, y).iter().enumerate() {
                         s[(v > 0.0) as usize][c] += (v as f64).abs() * dw;
                     }
@@ -174,6 +175,13 @@ impl Probe {
     /// Replace every NaN, Inf or negative channel value with 0; returns what was replaced.
     pub fn sanitize(&mut self) -> BadValues {
         let bad = self.bad_values();
+        self.clamp_bad_values();
+        bad
+    }
+
+    /// Replace NaN, Inf and negative channel values with 0 without counting them
+    /// first: for callers that already hold the counts from [`Probe::scan_values`].
+    pub fn clamp_bad_values(&mut self) {
         for p in &mut self.pixels {
             for v in p.iter_mut() {
                 if !v.is_finite() || *v < 0.0 {
@@ -181,7 +189,6 @@ impl Probe {
                 }
             }
         }
-        bad
     }
 }
 
