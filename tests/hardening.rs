@@ -109,9 +109,9 @@ fn closed_stdout_and_full_devices_lose_nothing_silently() {
     assert_eq!(closed.status.code(), Some(1), "{err}");
     assert!(err.contains("standard output is closed"), "{err}");
     assert!(files(dir.path()).is_empty(), "the .pbrt of the set is not left: {:?}", files(dir.path()));
-    if Path::new("/dev/full").exists() {
-        refused(dir.path(), &["convert", &q, "--no-check", "--json", "/dev/full"], "cannot write /dev/full");
-    }
+    // Linux always has /dev/full (every write fails with ENOSPC).
+    #[cfg(target_os = "linux")]
+    refused(dir.path(), &["convert", &q, "--no-check", "--json", "/dev/full"], "cannot write /dev/full");
     // A reader that stops early (`| head`) ends the command quietly, with SIGPIPE's status.
     let piped = std::process::Command::new("bash")
         .current_dir(dir.path())
@@ -204,4 +204,22 @@ fn pbrt_headers_say_what_was_written() {
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(dir.path().join("b.pbrt")).unwrap();
     assert!(!text.contains("the lat-long map") && !text.contains("0.000000%"), "{text}");
+}
+
+/// A format that cannot carry the residual sky says so in its header instead of
+/// dropping it silently; one that carries it does not.
+#[test]
+fn formats_without_a_sky_map_say_the_residual_is_elsewhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, err) = run_in(
+        dir.path(),
+        &["convert", &quarry(), "--sun", "--no-check", "--out-dir", "o", "--format", "blender", "--format", "gltf"],
+    );
+    assert_eq!(code, 0, "{err}");
+    let read =
+        |ext: &str| std::fs::read_to_string(dir.path().join(format!("o/quarry_01_latlong-64-sun.{ext}"))).unwrap();
+    for ext in ["blender.py", "gltf"] {
+        assert!(read(ext).contains("the residual sky ("), "{ext} does not name the missing sky");
+    }
+    assert!(!read("pbrt").contains("the residual sky ("), "pbrt carries the sky as an infinite light");
 }

@@ -71,7 +71,7 @@ fn lying_headers_are_named_errors() {
     rows.extend([[128u8, 128, 128, 128]; 6].concat());
     assert!(message("rows.hdr", &rows).contains("declares 2 scanlines but the file holds more"));
     let e = message("format.hdr", b"#?RADIANCE\nFORMAT=32-bit_rle_\x07rgbe\n\n-Y 1 +X 1\n\x80\x80\x80\x80");
-    assert!(e.contains("unsupported Radiance HDR file: FORMAT=32-bit_rle_\\u{7}rgbe"), "{e}");
+    assert!(e.contains("unsupported Radiance HDR file: FORMAT=32-bit_rle_\\x07rgbe"), "{e}");
 }
 
 /// A transposed orientation and XYZE, read rather than called corrupt.

@@ -532,7 +532,7 @@ fn sky_table() {
 #[test]
 #[ignore]
 fn sky_pictures() {
-    let Some(out) = std::env::var_os("SKY_PICTURES").map(std::path::PathBuf::from) else { return };
+    let out = std::env::var_os("SKY_PICTURES").map(std::path::PathBuf::from).expect("set SKY_PICTURES=DIR");
     let probe = load("quarry_01_latlong.hdr");
     let split = sources::extract(&probe, &Options::default());
     let n = equal_area::default_size(&probe);

@@ -48,7 +48,18 @@ pub fn lines(doc: &Document, emitter: &dyn Emitter, what: &str) -> Vec<String> {
         ));
     }
     lines.extend(doc.notes.iter().map(|n| format!("note: {}", n.replace('\n', " "))));
+    if let Some(r) = doc.residual.as_ref().filter(|r| r.given_as == "map" && !emitter.writes_residual_map()) {
+        lines.push(format!(
+            "note: the residual sky ({} of the probe's luminance energy) is not in this file: this format carries only the sources here; light the scene with {} as well",
+            percent_of(luminance(r.energy_rgb), luminance(c.probe_power)),
+            r.latlong_file
+        ));
+    }
     lines
+}
+
+fn percent_of(a: f64, b: f64) -> String {
+    format!("{:.3}%", 100.0 * ratio(a, b))
 }
 
 fn ratio(a: f64, b: f64) -> f64 {

@@ -74,6 +74,10 @@ struct JsonRegion {
 }
 
 impl Emitter for Json {
+    fn writes_residual_map(&self) -> bool {
+        true
+    }
+
     fn frame(&self, doc: &Document) -> Frame {
         doc.frame
     }

@@ -47,6 +47,10 @@ fn joined(v: [f64; 3], separator: &str) -> String {
 }
 
 impl Emitter for MitsubaXml {
+    fn writes_residual_map(&self) -> bool {
+        true
+    }
+
     fn frame(&self, _: &Document) -> Frame {
         Frame::Mitsuba
     }
@@ -115,6 +119,10 @@ fn xml_comment_text(s: &str) -> String {
 }
 
 impl Emitter for MitsubaPython {
+    fn writes_residual_map(&self) -> bool {
+        true
+    }
+
     fn frame(&self, _: &Document) -> Frame {
         Frame::Mitsuba
     }

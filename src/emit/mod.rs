@@ -180,6 +180,11 @@ pub trait Emitter: for<'a> Format<Document<'a>> {
     fn by_default(&self) -> bool {
         false
     }
+    /// Whether the file carries a residual sky given as a map (`convert --sun`); the
+    /// header of one that does not says so, so the sky is never dropped silently.
+    fn writes_residual_map(&self) -> bool {
+        false
+    }
 }
 
 /// Every light format, in the order `--help` lists them. A new format is a module

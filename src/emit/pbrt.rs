@@ -24,6 +24,10 @@ pub enum PbrtVersion {
 pub struct Pbrt;
 
 impl Emitter for Pbrt {
+    fn writes_residual_map(&self) -> bool {
+        true
+    }
+
     fn frame(&self, _: &Document) -> Frame {
         Frame::Pbrt
     }

@@ -24,6 +24,10 @@ pub struct Usd;
 pub const ROOT: &str = "ProbecutLights";
 
 impl Emitter for Usd {
+    fn writes_residual_map(&self) -> bool {
+        true
+    }
+
     fn frame(&self, _: &Document) -> Frame {
         Frame::Usd
     }
