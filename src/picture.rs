@@ -39,15 +39,29 @@ impl HdrImage {
         self.stage_exr(path)?.commit()
     }
 
-    /// Stage as OpenEXR (see [`crate::output::stage`]).
+    /// Stage as OpenEXR (32-bit float RGB, ZIP in scan lines; see
+    /// [`crate::output::stage`]). A size that does not match the pixels, or a
+    /// non-finite value (named by its pixel), is refused: no NaN/Inf reaches a file.
     pub fn stage_exr(&self, path: &Path) -> io::Result<Staged> {
         use exr::prelude::*;
         let (w, h) = (self.width, self.height);
+        if w == 0 || h == 0 || self.data.len() != w * h {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!("{} pixels cannot make a {w}x{h} image", self.data.len()),
+            ));
+        }
+        if let Some(i) = self.data.iter().position(|p| p.iter().any(|v| !v.is_finite())) {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!("pixel ({}, {}) is not finite", i % w, i / w),
+            ));
+        }
         let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
             let p = self.data[y * w + x];
             (p[0], p[1], p[2])
         });
-        let image = exr::image::Image::from_channels((w, h), channels);
+        let image = exr::image::Image::from_encoded_channels((w, h), Encoding::SMALL_LOSSLESS, channels);
         let mut buf = io::Cursor::new(Vec::new());
         image.write().to_buffered(&mut buf).map_err(|e| io::Error::other(format!("encoding EXR: {e}")))?;
         crate::output::stage(path, |out| out.write_all(buf.get_ref()))

@@ -6,8 +6,9 @@ use anyhow::Context;
 use probecut::convert::{Residual, SourcesOptions, Split};
 use probecut::emit::residual::{ResidualInfo, Sh9};
 use probecut::output::Staged;
+use probecut::picture::HdrImage;
 use probecut::probe::{Layout, Probe};
-use probecut::sky::{equal_area, sh, sources, write};
+use probecut::sky::{equal_area, sh, sources};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -73,8 +74,8 @@ fn parse_ratio(s: &str) -> Result<f64, String> {
 /// The residual sky ready to stage: its two images and what the outputs say of it.
 pub struct ResidualFiles {
     pub info: ResidualInfo,
-    latlong: (PathBuf, usize, usize, Vec<[f32; 3]>),
-    equal_area: (PathBuf, equal_area::EqualAreaMap),
+    latlong: (PathBuf, HdrImage),
+    equal_area: (PathBuf, HdrImage),
 }
 
 impl ResidualFiles {
@@ -87,7 +88,7 @@ impl ResidualFiles {
         let equal_area_path = dir.join(format!("{stem}-residual-equal-area.exr"));
         let size = equal_area::default_size(probe);
         let map = equal_area::resample(probe, size, equal_area::default_supersampling(probe, size));
-        let (w, h, pixels) = latlong_pixels(probe);
+        let latlong = latlong_image(probe);
         let info = ResidualInfo {
             given_as: residual.name(),
             sources: split.extraction.sources.len(),
@@ -99,17 +100,15 @@ impl ResidualFiles {
             energy_rgb: sources::residual_power(&split.extraction),
             sh9: Sh9::of(&sh::Irradiance::of(probe)),
         };
-        ResidualFiles { info, latlong: (latlong_path, w, h, pixels), equal_area: (equal_area_path, map) }
+        ResidualFiles { info, latlong: (latlong_path, latlong), equal_area: (equal_area_path, map.into_image()) }
     }
 
     /// Stage both images.
     pub fn stage(&self) -> anyhow::Result<Vec<(Staged, String)>> {
-        let (path, w, h, pixels) = &self.latlong;
-        let latlong =
-            write::stage_exr(path, *w, *h, pixels).with_context(|| format!("cannot write {}", path.display()))?;
-        let (path_ea, map) = &self.equal_area;
-        let square = write::stage_exr(path_ea, map.size, map.size, &map.pixels)
-            .with_context(|| format!("cannot write {}", path_ea.display()))?;
+        let (path, image) = &self.latlong;
+        let latlong = image.stage_exr(path).with_context(|| format!("cannot write {}", path.display()))?;
+        let (path_ea, square) = &self.equal_area;
+        let square = square.stage_exr(path_ea).with_context(|| format!("cannot write {}", path_ea.display()))?;
         Ok(vec![(latlong, path.display().to_string()), (square, path_ea.display().to_string())])
     }
 }
@@ -118,12 +117,12 @@ impl ResidualFiles {
 /// angular one, a 2N x N lat-long of directional lookups (the overlay's resampler),
 /// whose energy is the angular map's to the resampling's accuracy (the equal-area
 /// map is exact in both cases).
-fn latlong_pixels(probe: &Probe) -> (usize, usize, Vec<[f32; 3]>) {
+fn latlong_image(probe: &Probe) -> HdrImage {
     match probe.layout {
-        Layout::LatLong => (probe.width, probe.height, probe.pixels.clone()),
+        // The one copy: the residual stays the split's, the image is staged later.
+        Layout::LatLong => HdrImage { width: probe.width, height: probe.height, data: probe.pixels.clone() },
         Layout::Angular => {
-            let image = probecut::overlay::resample::resample(probe, Layout::LatLong, 2 * probe.height, probe.height);
-            (image.width, image.height, image.data)
+            probecut::overlay::resample::resample(probe, Layout::LatLong, 2 * probe.height, probe.height)
         }
     }
 }

@@ -10,7 +10,8 @@
 //! `[i/N, (i+1)/N) x [j/N, (j+1)/N)` of the unit square, and every pixel covers
 //! exactly `4 pi / N^2` sr.
 
-use crate::probe::{Layout, Probe};
+use crate::picture::HdrImage;
+use crate::probe::{Layout, PixelGeometry, Probe};
 use glam::{DVec2, DVec3};
 use std::f64::consts::{FRAC_PI_4, PI};
 
@@ -99,6 +100,12 @@ impl EqualAreaMap {
         }
         t
     }
+
+    /// The map as an [`HdrImage`] (its pixels moved, not copied), e.g. to write it
+    /// with [`HdrImage::stage_exr`].
+    pub fn into_image(self) -> HdrImage {
+        HdrImage { width: self.size, height: self.size, data: self.pixels }
+    }
 }
 
 /// The cell of an `n x n` equal-area map that probe-frame direction `d` falls in.
@@ -147,17 +154,20 @@ pub fn resample(probe: &Probe, size: usize, k: usize) -> EqualAreaMap {
     let mut energy = vec![[0f64; 3]; n * n];
     let (w, h) = (probe.width, probe.height);
     let mut shares = Vec::with_capacity(k * k);
+    // Once: an angular map's dw integrates over the pixel, too slow to redo per pixel.
+    let geometry = PixelGeometry::new(probe);
     for y in 0..h {
         for x in 0..w {
-            let dw = probe.solid_angle(x, y);
-            if dw <= 0.0 {
-                continue;
-            }
+            // dw and a direction for every pixel carrying light, rim slivers included
+            // (whose centre, and maybe every sub-point, lies outside the circle).
+            let Some((dw, centre)) = geometry.at(x, y) else { continue };
             let l = probe.pixel(x, y);
             sub_pixel_shares(probe, x, y, k, &mut shares);
             for &(px, py, share) in &shares {
-                // A sub-pixel centre outside an angular circle carries no share (see above).
-                let Some(d) = probe.layout.direction_at(px, py, w, h) else { continue };
+                // A sub-point outside an angular circle has a zero share, unless all of
+                // the pixel's are outside: then the whole L dw goes to the pixel's own
+                // direction, so none is dropped.
+                let d = probe.layout.direction_at(px, py, w, h).unwrap_or(centre);
                 let (i, j) = cell_of(d, n);
                 let e = &mut energy[j * n + i];
                 (0..3).for_each(|c| e[c] += l[c] as f64 * dw * share);
@@ -340,5 +350,53 @@ mod tests {
                 assert!((total - 1.0).abs() < 1e-12, "{layout:?} ({x},{y}): {total}");
             }
         }
+    }
+
+    /// Every pixel carrying light keeps its L dw, rim slivers of an angular map
+    /// included (whose jittered sub-points may all fall outside the circle).
+    #[test]
+    fn angular_energy_is_exact_at_the_rim() {
+        for (n, k) in [(16, 1), (16, 2), (33, 3), (64, 2)] {
+            let pixels = (0..n * n).map(|i| [1.0 + (i % 7) as f32, 2.0, 0.5]).collect();
+            let probe = Probe { width: n, height: n, layout: Layout::Angular, pixels };
+            let geometry = PixelGeometry::new(&probe);
+            let mut want = [0f64; 3];
+            for y in 0..n {
+                for x in 0..n {
+                    if let Some((dw, _)) = geometry.at(x, y) {
+                        let l = probe.pixel(x, y);
+                        (0..3).for_each(|c| want[c] += l[c] as f64 * dw);
+                    }
+                }
+            }
+            let got = resample(&probe, 16, k).power();
+            for c in 0..3 {
+                assert!((got[c] - want[c]).abs() < 1e-6 * want[c], "n {n} k {k}: {got:?} against {want:?}");
+            }
+        }
+    }
+
+    /// The map written as EXR reads back bit for bit through probecut's own reader;
+    /// a non-finite pixel or a wrong size is refused, naming the pixel.
+    #[test]
+    fn writes_through_hdr_image() {
+        let n = 19;
+        let pixels: Vec<[f32; 3]> =
+            (0..n * n).map(|i| [i as f32 * 0.25, 1e6 + i as f32, 1e-30 * (i + 1) as f32]).collect();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("sky.exr");
+        EqualAreaMap { size: n, pixels: pixels.clone() }.into_image().stage_exr(&path).unwrap().commit().unwrap();
+        let back = crate::probe::read::read_image(&path).unwrap();
+        assert_eq!((back.width, back.height), (n, n));
+        assert_eq!(back.pixels, pixels);
+
+        let mut bad = EqualAreaMap { size: 2, pixels: vec![[0.0; 3]; 4] }.into_image();
+        bad.data[3][1] = f32::NAN;
+        let Err(e) = bad.stage_exr(&dir.path().join("nan.exr")) else { panic!("a NaN was written") };
+        assert!(e.to_string().contains("pixel (1, 1)"), "{e}");
+        bad.data.pop();
+        assert!(bad.stage_exr(&dir.path().join("short.exr")).is_err());
+        assert!(HdrImage::new(0, 0).stage_exr(&dir.path().join("empty.exr")).is_err());
+        assert!(!dir.path().join("nan.exr").exists());
     }
 }

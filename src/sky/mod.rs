@@ -11,7 +11,6 @@
 //!   pbrt-v4's `infinite` light takes, written from any probe with exact energy.
 //! - [`sh`]: the 9 spherical-harmonic irradiance coefficients per channel
 //!   (Ramamoorthi and Hanrahan 2001), windowed so no normal gets negative irradiance.
-//! - [`write`](mod@write): float RGB OpenEXR output of a lat-long or equal-area image.
 //!
 //! A typical use:
 //!
@@ -29,4 +28,3 @@
 pub mod equal_area;
 pub mod sh;
 pub mod sources;
-pub mod write;
