@@ -414,15 +414,15 @@ fn connected_regions(probe: &Probe, candidates: &[(usize, DVec3)]) -> Vec<Vec<us
     regions
 }
 
-/// The pixels (index, direction) whose centres lie within `radius` of `centre`.
-fn pixels_within(probe: &Probe, centre: DVec3, radius: f64) -> Vec<(usize, DVec3)> {
+/// The pixels (index, direction) carrying light whose directions ([`PixelGeometry::at`])
+/// lie within `radius` of `centre`.
+fn pixels_within(probe: &Probe, geometry: &PixelGeometry, centre: DVec3, radius: f64) -> Vec<(usize, DVec3)> {
     let (w, h) = (probe.width, probe.height);
     let cos_r = radius.min(PI).cos();
     let mut out = Vec::new();
     let mut visit = |x: usize, y: usize| {
-        if let Some(d) = probe.direction(x, y)
+        if let Some((_, d)) = geometry.at(x, y)
             && d.dot(centre) >= cos_r
-            && probe.solid_angle(x, y) > 0.0
         {
             out.push((y * w + x, d));
         }
@@ -495,12 +495,18 @@ fn pixels_within(probe: &Probe, centre: DVec3, radius: f64) -> Vec<(usize, DVec3
 
 /// Sky level of a region: the per-channel median of the non-candidate pixels in a
 /// ring around `centre` (region radius `radius`), and the ring's pixel count.
-fn ring_sky(probe: &Probe, centre: DVec3, radius: f64, candidates: &HashSet<usize>) -> ([f32; 3], usize) {
+fn ring_sky(
+    probe: &Probe,
+    geometry: &PixelGeometry,
+    centre: DVec3,
+    radius: f64,
+    candidates: &HashSet<usize>,
+) -> ([f32; 3], usize) {
     let pitch = pixel_pitch(probe);
     let inner = 2.0 * radius + 2.0 * pitch;
     let outer = inner + radius.max(3.0 * pitch).max(1f64.to_radians());
     let cos_inner = inner.cos();
-    let ring: Vec<[f32; 3]> = pixels_within(probe, centre, outer)
+    let ring: Vec<[f32; 3]> = pixels_within(probe, geometry, centre, outer)
         .into_iter()
         .filter(|(i, d)| d.dot(centre) <= cos_inner && !candidates.contains(i))
         .map(|(i, _)| probe.pixels[i])
@@ -544,7 +550,7 @@ fn grow(
 ) -> Vec<usize> {
     let w = probe.width;
     let (centre, radius) = centre_and_radius(probe, geometry, region);
-    let (sky, ring_pixels) = ring_sky(probe, centre, radius, candidates);
+    let (sky, ring_pixels) = ring_sky(probe, geometry, centre, radius, candidates);
     if ring_pixels == 0 {
         return region.to_vec();
     }
@@ -558,7 +564,7 @@ fn grow(
             break;
         }
         let Some((_, d)) = geometry.at(i % w, i / w) else { continue };
-        for (j, _) in pixels_within(probe, d, reach) {
+        for (j, _) in pixels_within(probe, geometry, d, reach) {
             if !members.contains(&j) && !claimed.contains(&j) && pixel_luminance(probe.pixels[j]) > level {
                 members.insert(j);
                 solid_angle += geometry.at(j % w, j / w).map_or(0.0, |g| g.0);
@@ -595,7 +601,7 @@ fn judge(
             options.max_solid_angle
         )));
     }
-    let (sky, ring_pixels) = ring_sky(probe, first, radius, candidates);
+    let (sky, ring_pixels) = ring_sky(probe, geometry, first, radius, candidates);
     let sky_y = pixel_luminance(sky);
     if ring_pixels == 0 {
         return Err(reject("no sky pixels around it to measure the sky level".into()));
@@ -834,7 +840,7 @@ fn find_clipped(
     let saturated = probe.pixels[brightest].contains(&HALF_MAX);
     let source = sources.iter().position(|s| s.pixels.contains(&brightest));
     let radius = ((plateau as f64).sqrt() * pixel_pitch(probe)).max(pixel_pitch(probe));
-    let (sky, _) = ring_sky(probe, direction, radius, candidates);
+    let (sky, _) = ring_sky(probe, geometry, direction, radius, candidates);
     let sky_y = pixel_luminance(sky);
     let ratio = if sky_y > 0.0 { peak / sky_y } else { f64::INFINITY };
     // A flat top is clipping only when low: a synthetic uniform sun 1e4 x its sky is
@@ -962,7 +968,7 @@ fn cut_plateau(split: &mut Extraction, clipped: &Clipped) -> Result<usize, Strin
     pixels.sort_unstable();
     let pixel_solid_angle: f64 = pixels.iter().map(|&i| geometry.at(i % w, i / w).map_or(0.0, |g| g.0)).sum();
     let radius = (pixel_solid_angle / PI).sqrt() + pixel_pitch(probe);
-    let (sky, _) = ring_sky(probe, clipped.direction, radius, &pixels.iter().copied().collect());
+    let (sky, _) = ring_sky(probe, &geometry, clipped.direction, radius, &pixels.iter().copied().collect());
     let mut power = [0.0; 3];
     for &i in &pixels {
         let dw = geometry.at(i % w, i / w).map_or(0.0, |g| g.0);
@@ -1018,6 +1024,7 @@ mod tests {
     fn pixels_within_is_a_full_scan() {
         for (layout, w, h) in [(Layout::LatLong, 128, 64), (Layout::Angular, 96, 96)] {
             let probe = Probe { width: w, height: h, layout, pixels: vec![[1.0; 3]; w * h] };
+            let geometry = PixelGeometry::new(&probe);
             for (c, r) in [
                 (DVec3::NEG_Z, 0.1),
                 (DVec3::Y, 0.2),
@@ -1026,13 +1033,10 @@ mod tests {
                 (DVec3::Z, 0.05),
                 (DVec3::new(-1.0, 0.2, 0.001).normalize(), 0.15),
             ] {
-                let mut got: Vec<usize> = pixels_within(&probe, c, r).into_iter().map(|p| p.0).collect();
+                let mut got: Vec<usize> = pixels_within(&probe, &geometry, c, r).into_iter().map(|p| p.0).collect();
                 got.sort_unstable();
                 let want: Vec<usize> = (0..w * h)
-                    .filter(|&i| {
-                        probe.solid_angle(i % w, i / w) > 0.0
-                            && probe.direction(i % w, i / w).is_some_and(|d| d.dot(c) >= r.cos())
-                    })
+                    .filter(|&i| geometry.at(i % w, i / w).is_some_and(|(_, d)| d.dot(c) >= r.cos()))
                     .collect();
                 assert_eq!(got, want, "{layout:?} {c:?} {r}");
             }
