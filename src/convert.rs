@@ -287,15 +287,25 @@ impl Options {
                 (grid, c)
             }
             Residual::Map => {
-                // One region of the whole residual: its power, booked as left out below.
+                // No light for the residual: its power, from the extraction's books, is
+                // booked as left out. The grid is the overlay's (and the Outcome's).
                 let grid = EnergyGrid::new(&x.residual, Domain::Sphere);
-                let mut c = lights::convert_with(&grid, 1, self.intensity, self.method);
-                let power = color::sum(c.lights.drain(..).map(|l| l.power));
-                c.left_out.push(LeftOut {
-                    reason: "the residual sky, written as an environment map".into(),
-                    lights: 0,
-                    power,
-                });
+                let c = lights::Conversion {
+                    partition: crate::partition::Partition {
+                        method: self.method,
+                        regions: Vec::new(),
+                        requested: 0,
+                        shortfall: None,
+                    },
+                    lights: Vec::new(),
+                    probe_power: color::add(x.probe_power, x.added),
+                    lights_power: [0.0; 3],
+                    left_out: vec![LeftOut {
+                        reason: "the residual sky, written as an environment map".into(),
+                        lights: 0,
+                        power: x.residual_power(),
+                    }],
+                };
                 (grid, c)
             }
         };

@@ -97,7 +97,7 @@ impl ResidualFiles {
             latlong_file: named_from(&latlong_path, snippet),
             equal_area_file: named_from(&equal_area_path, snippet),
             equal_area_size: size,
-            energy_rgb: sources::residual_power(&split.extraction),
+            energy_rgb: split.extraction.residual_power(),
             sh9: Sh9::of(&sh::Irradiance::of(probe)),
         };
         ResidualFiles { info, latlong: (latlong_path, latlong), equal_area: (equal_area_path, map.into_image()) }

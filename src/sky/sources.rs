@@ -174,6 +174,16 @@ impl Extraction {
         self.sources.iter().fold([0.0; 3], |a, s| [a[0] + s.power[0], a[1] + s.power[1], a[2] + s.power[2]])
     }
 
+    /// The residual sky's `sum L dw` per channel, from the books: `probe_power + added
+    /// - sources_power()` (equal to summing the residual's pixels, to rounding; taken
+    /// this way, `sources + residual = probe + added` holds exactly and no pass over
+    /// the pixels is made). The one value the conversion, the outputs and
+    /// [`Restore::SkyRatio`] use.
+    pub fn residual_power(&self) -> [f64; 3] {
+        let s = self.sources_power();
+        [0, 1, 2].map(|c| self.probe_power[c] + self.added[c] - s[c])
+    }
+
     /// One line per finding, for the user.
     pub fn summary(&self) -> Vec<String> {
         let mut lines =
@@ -918,7 +928,7 @@ pub fn restore_clipped_sun(split: &mut Extraction, how: Restore) -> Result<Strin
     };
     let target = match how {
         Restore::Illuminance(lux) => lux,
-        Restore::SkyRatio(r) => r * luminance(residual_power(split)),
+        Restore::SkyRatio(r) => r * luminance(split.residual_power()),
     };
     if !(target.is_finite() && target > 0.0) {
         return Err(format!("the sun's power must be positive and finite (got {target})"));
@@ -952,11 +962,6 @@ pub fn restore_clipped_sun(split: &mut Extraction, how: Restore) -> Result<Strin
         if before > 0.0 { target / before } else { f64::INFINITY },
         luminance(split.added)
     ))
-}
-
-/// `sum L dw` of the residual, per channel.
-pub fn residual_power(split: &Extraction) -> [f64; 3] {
-    plain_power(&split.residual, &PixelGeometry::new(&split.residual))
 }
 
 /// Make the clipped spot's plateau a source (against its ring sky) and return its index.
