@@ -21,6 +21,7 @@
 use crate::probe::{PixelGeometry, Probe};
 use glam::DVec3;
 use std::f64::consts::PI;
+use std::sync::LazyLock;
 
 /// `A_l` for the 9 coefficients in order (Ramamoorthi and Hanrahan eq. 8).
 const A: [f64; 9] =
@@ -115,11 +116,13 @@ impl Irradiance {
 
     /// The smallest irradiance of any channel over all normals: the minimum of a
     /// Fibonacci lattice of 4096 normals, each of the 16 lowest refined by a local
-    /// search on the sphere (E is a quadratic in n: smooth, with few minima).
+    /// search on the sphere (E is a quadratic in n: smooth, with few minima). The
+    /// lattice is built once per process ([`windowed`](Self::windowed)'s bisection
+    /// calls this some fifty times).
     pub fn minimum(&self) -> f64 {
+        static LATTICE: LazyLock<Vec<DVec3>> = LazyLock::new(|| crate::frame::fibonacci_sphere(4096));
         let lowest = |n: DVec3| self.evaluate(n).into_iter().fold(f64::INFINITY, f64::min);
-        let mut samples: Vec<(f64, DVec3)> =
-            crate::frame::fibonacci_sphere(4096).into_iter().map(|n| (lowest(n), n)).collect();
+        let mut samples: Vec<(f64, DVec3)> = LATTICE.iter().map(|&n| (lowest(n), n)).collect();
         samples.sort_by(|a, b| a.0.total_cmp(&b.0));
         samples.iter().take(16).map(|&(e, n)| refine_minimum(&lowest, n, e)).fold(f64::INFINITY, f64::min)
     }
