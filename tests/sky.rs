@@ -296,7 +296,9 @@ fn a_clipped_sun_is_flagged_and_restored() {
     assert!(clipped.plateau_pixels >= 4, "{clipped:?}");
     let said = sources::restore_clipped_sun(&mut split, sources::Restore::Illuminance(1000.0)).unwrap();
     assert!(said.contains("restored"), "{said}");
-    let s = split.sources.iter().find(|s| angle(s.direction, centre).to_degrees() < 1.0).unwrap();
+    // The flag names its source after the re-sort (brightest first).
+    let s = &split.sources[split.clipped.as_ref().and_then(|c| c.source).expect("the clipped sun's source")];
+    assert!(angle(s.direction, centre).to_degrees() < 1.0);
     assert!(rel(s.energy, 1000.0) < 1e-12);
     assert_books_balance(&probe, &split, "restored");
 }

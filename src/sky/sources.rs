@@ -952,7 +952,14 @@ pub fn restore_clipped_sun(split: &mut Extraction, how: Restore) -> Result<Strin
     // The disc keeps its size; its radiance is what grew.
     let total = luminance(split.probe_power) + luminance(split.added);
     split.sources.iter_mut().for_each(|s| s.share = if total > 0.0 { s.energy / total } else { 0.0 });
-    split.sources.sort_by(|a, b| b.energy.total_cmp(&a.energy));
+    // Brightest first again, and the clipped sun's index follows its source.
+    let mut ranked: Vec<(usize, Source)> = std::mem::take(&mut split.sources).into_iter().enumerate().collect();
+    ranked.sort_by(|a, b| b.1.energy.total_cmp(&a.1.energy));
+    let index = ranked.iter().position(|&(i, _)| i == index).expect("the restored source is among the sources");
+    split.sources = ranked.into_iter().map(|(_, s)| s).collect();
+    if let Some(c) = split.clipped.as_mut() {
+        c.source = Some(index);
+    }
     split.none_reason = None;
     Ok(format!(
         "restored the clipped sun towards ({:.4}, {:.4}, {:.4}): its energy {before:.4} became {target:.4} (x{:.1}); the map's energy grew by {:.4}",
