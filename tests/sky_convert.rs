@@ -110,6 +110,8 @@ fn the_sun_becomes_one_light_and_the_sky_a_map() {
     let dir = tempfile::tempdir().unwrap();
     let (out, stderr) = convert(dir.path(), &["-n", "8"]);
     assert!(stderr.contains("1 compact source"), "{stderr}");
+    // The summary says what was written: -n counts lights only with --residual lights.
+    assert!(stderr.contains(": 1 source light + the residual sky map, energy"), "{stderr}");
     let doc = json(&out.join("sun-8-sun.json"));
     let lights = doc["lights"].as_array().unwrap();
     assert_eq!(lights.len(), 1, "the residual is a map: the lights are the sources");
@@ -165,7 +167,10 @@ fn pbrt_v3_takes_the_lat_long_residual_under_the_transform() {
 fn n_counts_the_sources_and_the_residual_lights() {
     let dir = tempfile::tempdir().unwrap();
     for n in [2usize, 8, 33] {
-        let (out, _) = convert(dir.path(), &["--residual", "lights", "-n", &n.to_string()]);
+        let (out, stderr) = convert(dir.path(), &["--residual", "lights", "-n", &n.to_string()]);
+        let made =
+            format!(": 1 source light + {} residual light{} (asked {n} in all)", n - 1, if n == 2 { "" } else { "s" });
+        assert!(stderr.contains(&made), "{stderr}");
         let doc = json(&out.join(format!("sun-{n}-sun-lights.json")));
         let lights = doc["lights"].as_array().unwrap();
         assert_eq!(lights.len(), n, "-n {n}");
@@ -198,6 +203,7 @@ fn a_sky_without_a_source_says_so_and_keeps_it_all_in_the_map() {
         .success();
     let stderr = String::from_utf8_lossy(&run.get_output().stderr).into_owned();
     assert!(stderr.contains("no compact source"), "{stderr}");
+    assert!(stderr.contains(": 0 source lights + the residual sky map"), "{stderr}");
     let doc = json(&out.join("overcast-64-sun.json"));
     assert!(doc["lights"].as_array().unwrap().is_empty());
     assert_books(&doc);

@@ -221,7 +221,7 @@ fn convert_one(
     let notes = notes.into_iter().chain(outcome.notes.iter().cloned()).collect();
     let mut doc = Document::new(source_info(path, &probe, &decoded), &outcome, &options, style(args), notes);
     let residual = split.as_ref().map(|split| {
-        let residual = options.sources.as_ref().map(|s| s.residual).unwrap_or_default();
+        let residual = residual_as(&options);
         let snippet = outputs.iter().find(|(f, _)| f.name() == "pbrt").map(|(_, p)| p.as_path());
         let disc = args.sun.sun_disc as usize;
         super::sun::ResidualFiles::new(split, residual, disc, &beside_outputs(args), &name, snippet)
@@ -255,11 +255,9 @@ fn convert_one(
     let (lights_written, pictures) = write_outputs(args, &outputs, &doc, checked.is_some(), extras)?;
 
     let mut lines = vec![format!(
-        "{}: {} light{} (asked {}), energy lights/probe {:.9}{}, {:.1} ms (decode {:.1} ms, cut {:.1} ms) -> {}",
+        "{}: {}, energy lights/probe {:.9}{}, {:.1} ms (decode {:.1} ms, cut {:.1} ms) -> {}",
         path.display(),
-        conversion.lights.len(),
-        plural(conversion.lights.len()),
-        args.n,
+        what_was_made(&conversion.lights, split.as_ref().map(|_| residual_as(&options)), args.n as usize),
         conversion.energy_ratio(),
         intensity_ratio(conversion, args.intensity),
         t0.elapsed().as_secs_f64() * 1e3,
@@ -272,6 +270,28 @@ fn convert_one(
         lines.extend(c.lines(&pictures));
     }
     Ok(lines)
+}
+
+/// The summary's count: `64 lights (asked 64)`; with `--sun`, the sources and what
+/// the residual became: `1 source light + the residual sky map` (`-n` counts lights
+/// only with `--residual lights`), or `1 source light + 63 residual lights (asked 64 in all)`.
+/// A source is a light of visible size (median-cut lights have none).
+fn what_was_made(lights: &[probecut::lights::Light], residual: Option<Residual>, asked: usize) -> String {
+    let sources = lights.iter().filter(|l| l.angular_diameter > 0.0).count();
+    let rest = lights.len() - sources;
+    match residual {
+        None => format!("{} light{} (asked {asked})", lights.len(), plural(lights.len())),
+        Some(Residual::Map) => format!("{sources} source light{} + the residual sky map", plural(sources)),
+        Some(Residual::Lights) => format!(
+            "{sources} source light{} + {rest} residual light{} (asked {asked} in all)",
+            plural(sources),
+            plural(rest)
+        ),
+    }
+}
+
+fn residual_as(options: &Options) -> Residual {
+    options.sources.as_ref().map(|s| s.residual).unwrap_or_default()
 }
 
 /// `, intensities/probe R` when the intensities written are not the regions' energy (`--intensity moment`).
