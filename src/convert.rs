@@ -490,6 +490,20 @@ pub fn with_discs(lights: &[Light], k: usize) -> Vec<Light> {
     lights.iter().flat_map(|l| disc_lights(l, k)).collect()
 }
 
+/// Points per source when a renderer of ours stands in for the uniform disc that the
+/// JSON (`angular_diameter`), USD (`inputs:angle`) and Blender (`angle`) give a source:
+/// on quarry_01's glossy check the sources' own error against their pixels is 87% at
+/// the worst pixel as one point, 24% as 16, 13% as 64 and 12.5% as 256 (docs/sky.md),
+/// so 64 is where the disc stops improving against the map's pixel-shaped sun.
+pub const RENDERED_DISC_LIGHTS: usize = 64;
+
+/// The lights as the check renders them: with `k > 1` (`--sun-disc K`) the K lights per
+/// source the pbrt snippet holds; otherwise each source of visible size as the uniform
+/// disc the other outputs describe ([`RENDERED_DISC_LIGHTS`] points).
+pub fn as_rendered(lights: &[Light], k: usize) -> Vec<Light> {
+    with_discs(lights, if k > 1 { k } else { RENDERED_DISC_LIGHTS })
+}
+
 /// A compact source as a distant light: its exact power, its direction, its size.
 /// For a uniform disc of half-angle `a`, `|sum L dw w| / sum L dw = (1 + cos a) / 2`:
 /// the concentration, and the factor `--intensity moment` applies.
@@ -569,7 +583,13 @@ mod tests {
             }
         }
         let point = Light { angular_diameter: 0.0, ..light.clone() };
-        assert_eq!(disc_lights(&point, 16), vec![point]);
-        assert_eq!(disc_lights(&light, 1), vec![light]);
+        assert_eq!(disc_lights(&point, 16), vec![point.clone()]);
+        assert_eq!(disc_lights(&light, 1), vec![light.clone()]);
+
+        // The check renders a source as the disc the JSON describes, or as pbrt's K lights.
+        let both = [light.clone(), point.clone()];
+        assert_eq!(as_rendered(&both, 1).len(), RENDERED_DISC_LIGHTS + 1);
+        assert_eq!(as_rendered(&both, 8).len(), 8 + 1);
+        assert_eq!(as_rendered(&both, 1).last(), Some(&point), "a median-cut light stays a point");
     }
 }

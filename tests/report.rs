@@ -321,3 +321,34 @@ fn ctrl_c_leaves_no_files() {
     assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 0, "no output, not even a temporary file");
     assert_eq!(std::fs::read_dir(cache.path()).map_or(0, |d| d.count()), 0, "no half-cached reference");
 }
+
+/// `--sun`'s two curves (issue 11): the sources plus the residual map at every spp,
+/// and the sources plus median-cut lights of the residual at every count, `n` lights
+/// in all (the sources first), each point measured like the others.
+#[test]
+fn the_sources_curves_are_swept_by_spp_and_by_count() {
+    let (probe, scene) = (small_probe(), small_scene());
+    let config = SweepConfig { sources: true, methods: vec![Method::MedianCut], ..small_config() };
+    let report = sweep(&probe, &scene, &config);
+    assert_eq!(report.points.len(), config.points());
+    let sources = probecut::sky::sources::extract(&probe, &Default::default()).sources.len();
+    assert!(sources >= 1, "the small probe's sun is a compact source");
+    for &spp in &config.spp {
+        let p = report.points.iter().find(|p| p.estimator == EstimatorKind::SourcesMap && p.spp == Some(spp));
+        assert_eq!(p.and_then(|p| p.lights), Some(sources), "sources-map at {spp} spp");
+    }
+    for &n in &config.counts {
+        let p = report
+            .points
+            .iter()
+            .find(|p| p.estimator == EstimatorKind::SourcesLights && p.lights_asked == Some(n))
+            .unwrap_or_else(|| panic!("missing sources-lights n={n}"));
+        // n in all, but at least the sources and one light for the residual.
+        assert_eq!(p.lights, Some(n.max(sources + 1)), "n={n}");
+        assert!(p.rel_rmse.is_finite() && p.rel_rmse > 0.0 && p.setup_seconds > 0.0, "{p:?}");
+    }
+    let curves: Vec<String> = report.curves().into_iter().map(|(name, _)| name).collect();
+    // The residual is cut as convert's defaults say, whichever method that is.
+    let method = probecut::convert::Options::default().method.name();
+    assert!(curves.iter().any(|c| *c == format!("sources-lights {method}")), "{curves:?}");
+}

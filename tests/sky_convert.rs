@@ -277,7 +277,12 @@ fn the_check_renders_the_sources_and_the_residual_map() {
         .assert()
         .success();
     let stderr = String::from_utf8_lossy(&run.get_output().stderr).into_owned();
-    assert!(stderr.contains("1 compact source(s) plus the residual sky map at 16 spp"), "{stderr}");
+    // The residual at the reference's samples; the source as the disc the JSON gives it.
+    assert!(
+        stderr.contains("the test image is the sources (64 lights) plus the residual sky map at 64 spp"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("as a uniform disc (64 points)"), "{stderr}");
     // "rel RMSE a% (reference noise b%; c% with that noise taken out)"
     let line = stderr.lines().find(|l| l.starts_with("check (")).unwrap();
     let number = |after: &str| -> f64 {

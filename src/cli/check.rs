@@ -78,8 +78,9 @@ pub struct Checked {
 /// Run the check `plan` describes on `lights` made from `probe` (nothing with `--no-check`).
 /// `show_progress`: a bar on stderr if the check takes long (not in batch runs).
 /// With `residual` (`--sun` with the residual as a map), `lights` are the compact
-/// sources and the residual sky is rendered beside them by MIS at a quarter of the
-/// reference's samples (it holds no sun, so it converges faster).
+/// sources and the residual sky is rendered beside them by MIS at the reference's
+/// samples and cached like it: at a quarter of them its noise in the glossy preset's
+/// dark pixels (26-33% there) was what the largest pixel error measured (docs/sky.md).
 pub fn run(
     plan: Option<Plan>,
     probe: &Probe,
@@ -91,17 +92,18 @@ pub fn run(
     let Plan { label, scene, spp } = plan?;
     let progress = Progress::new("check", scene.camera.height as u64, show_progress);
     let mut notes = Vec::new();
-    let reference =
-        check::reference(probe, &scene, spp, SEED, check::default_cache_dir().as_deref(), &progress, &mut notes);
+    let cache = check::default_cache_dir();
+    let reference = check::reference(probe, &scene, spp, SEED, cache.as_deref(), &progress, &mut notes);
     let report = match residual {
         Some(sky) => check::compare_with_residual(
             probe,
             lights,
             sky,
-            (spp / 4).max(16),
+            spp,
             &scene,
             reference,
             domain,
+            cache.as_deref(),
             &progress,
             notes,
         ),

@@ -235,10 +235,16 @@ fn convert_one(
         .as_ref()
         .filter(|_| options.sources.as_ref().is_some_and(|s| s.residual == Residual::Map))
         .map(|s| &s.extraction.residual);
-    // The check renders the lights as pbrt gets them: sources of visible size as their discs.
+    // The check renders sources of visible size as discs: the K lights pbrt gets with
+    // --sun-disc K, else the uniform disc the JSON, USD and Blender describe.
     let checked = check.and_then(|plan| {
-        let lights = probecut::convert::with_discs(&conversion.lights, args.sun.sun_disc as usize);
-        super::check::run(Some(plan), &probe, &lights, residual_map, options.lit_domain(), show_progress)
+        let disc = args.sun.sun_disc as usize;
+        let lights = probecut::convert::as_rendered(&conversion.lights, disc);
+        let mut c = super::check::run(Some(plan), &probe, &lights, residual_map, options.lit_domain(), show_progress)?;
+        if lights.len() > conversion.lights.len() {
+            c.report.notes.push(disc_note(disc));
+        }
+        Some(c)
     });
     let extras = || -> anyhow::Result<Extras> {
         let mut files: Vec<_> =
@@ -270,6 +276,18 @@ fn convert_one(
         lines.extend(c.lines(&pictures));
     }
     Ok(lines)
+}
+
+/// What the check made of the sources of visible size.
+fn disc_note(disc: usize) -> String {
+    if disc > 1 {
+        format!("the check rendered each source of visible size as the {disc} distant lights the pbrt snippet holds")
+    } else {
+        format!(
+            "the check rendered each source of visible size as a uniform disc ({} points), as the JSON, USD and Blender outputs give it; the pbrt snippet (unless --sun-disc K) and Mitsuba have one point light per source, with a hard shadow",
+            probecut::convert::RENDERED_DISC_LIGHTS
+        )
+    }
 }
 
 /// The summary's count: `64 lights (asked 64)`; with `--sun`, the sources and what

@@ -4,7 +4,7 @@
 
 use super::Progress;
 use super::environment::EnvironmentLight;
-use super::estimate::{LightsEstimator, ProbeEstimator, Render, SourcesAndMapEstimator, render};
+use super::estimate::{LightsEstimator, ProbeEstimator, Render, render};
 use super::image::heat_map;
 use super::scene::Scene;
 use crate::lights::Light;
@@ -533,10 +533,12 @@ pub fn compare(
     CheckReport { reference, lights: lights_render, image, irradiance, notes }
 }
 
-/// [`compare`] for compact sources with the residual sky as a map: the test image
-/// renders the sources exactly and the residual by MIS at `spp`
-/// ([`SourcesAndMapEstimator`]). Its noise adds to the reference's in quadrature
-/// (independent renders), so the noise figure reported is the two together.
+/// [`compare`] for compact sources with the residual sky as a map: the test image is
+/// the sources summed exactly plus the residual sky rendered by MIS at `spp` (what
+/// [`super::estimate::SourcesAndMapEstimator`] computes, by linearity in two renders, so that the
+/// residual's render is cached like a reference: from `cache_dir` when there).
+/// Its noise adds to the reference's in quadrature (independent renders), so the
+/// noise figure reported is the two together.
 #[allow(clippy::too_many_arguments)]
 pub fn compare_with_residual(
     probe: &Probe,
@@ -546,15 +548,22 @@ pub fn compare_with_residual(
     scene: &Scene,
     reference: Reference,
     domain: Domain,
+    cache_dir: Option<&Path>,
     progress: &Progress,
     mut notes: Vec<String>,
 ) -> CheckReport {
-    progress.reset(&format!("{} sources + residual", sources.len()), scene.camera.height as u64);
-    let estimator = SourcesAndMapEstimator {
-        sources: LightsEstimator { lights: sources },
-        residual: ProbeEstimator { environment: EnvironmentLight::new(residual), spp, seed: RESIDUAL_SEED },
-    };
-    let test = render(scene, probe, &estimator, progress);
+    let sky = self::reference(residual, scene, spp, RESIDUAL_SEED, cache_dir, progress, &mut notes);
+    progress.reset(&format!("{} source lights", sources.len()), scene.camera.height as u64);
+    let mut test = render(scene, probe, &LightsEstimator { lights: sources }, progress);
+    // Camera rays that miss see the probe, which the sources' render already shows.
+    for (i, &hit) in test.hit.iter().enumerate() {
+        if hit {
+            test.image.data[i] = [0, 1, 2].map(|c| test.image.data[i][c] + sky.render.image.data[i][c]);
+            test.noise.data[i] = sky.render.noise.data[i];
+        }
+    }
+    test.shadow_rays += sky.render.shadow_rays;
+    test.seconds += sky.render.seconds;
     let r = &reference.render;
     let mut noise = r.noise.clone();
     for (n, t) in noise.data.iter_mut().zip(&test.noise.data) {
@@ -563,8 +572,9 @@ pub fn compare_with_residual(
     let image = image_error(&test.image, &r.image, &noise, &r.hit);
     let irradiance = irradiance_error_with_residual(probe, sources, residual, 300, domain);
     notes.push(format!(
-        "the test image is the {} compact source(s) plus the residual sky map at {spp} spp; the noise figures are the reference's and that render's together",
-        sources.len()
+        "the test image is the sources ({} lights) plus the residual sky map at {spp} spp{}; the noise figures are the reference's and that render's together",
+        sources.len(),
+        if sky.cached { " (from the cache)" } else { "" }
     ));
     CheckReport { reference, lights: test, image, irradiance, notes }
 }

@@ -32,6 +32,9 @@ pub enum EstimatorKind {
     /// The compact sources summed exactly plus the residual sky by MIS (issue 11).
     #[serde(rename = "sources-map")]
     SourcesMap,
+    /// The compact sources plus N - sources median-cut lights of the residual, summed exactly (issue 11).
+    #[serde(rename = "sources-lights")]
+    SourcesLights,
 }
 
 impl EstimatorKind {
@@ -41,6 +44,7 @@ impl EstimatorKind {
             EstimatorKind::Lights => "lights",
             EstimatorKind::Probe => "probe",
             EstimatorKind::SourcesMap => "sources-map",
+            EstimatorKind::SourcesLights => "sources-lights",
         }
     }
 }

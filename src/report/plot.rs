@@ -52,7 +52,7 @@ fn colour(estimator: EstimatorKind, method: Option<Method>) -> RGBColor {
             let index = Method::value_variants().iter().position(|v| *v == m).unwrap_or(0);
             PALETTE[index % PALETTE.len()]
         }
-        (EstimatorKind::SourcesMap, _) => RGBColor(214, 39, 40),
+        (EstimatorKind::SourcesMap | EstimatorKind::SourcesLights, _) => RGBColor(214, 39, 40),
         _ => RGBColor(20, 20, 20),
     }
 }
@@ -146,11 +146,11 @@ where
     for (name, points) in report.curves() {
         let first = points[0];
         let c = colour(first.estimator, first.method);
-        let sampled = first.estimator != EstimatorKind::Lights;
+        let sampled = matches!(first.estimator, EstimatorKind::Probe | EstimatorKind::SourcesMap);
         let width = if sampled { 3 } else { 2 };
         let style = c.stroke_width(width);
         let line: Vec<(f64, f64)> = points.iter().map(|p| (p.seconds, p.rel_rmse.max(ys.start))).collect();
-        let dashed = intensity_dash(first.intensity);
+        let dashed = intensity_dash(first.intensity) || first.estimator == EstimatorKind::SourcesLights;
         if dashed {
             chart.draw_series(DashedLineSeries::new(line.clone(), 10, 5, style)).map_err(e)?;
         } else {
@@ -162,16 +162,24 @@ where
             match first.estimator {
                 EstimatorKind::Probe => "probe: map + BSDF sampling (MIS)".to_string(),
                 EstimatorKind::SourcesMap => "sources exact + residual map (MIS)".to_string(),
+                EstimatorKind::SourcesLights => "sources + (N - sources) residual lights".to_string(),
                 EstimatorKind::Lights => name.clone(),
             },
             Key::Line { colour: c, width, dashed, filled: !dashed },
         ));
         // The sweep parameter beside every other point of the two reference curves,
         // so that a time can be read as a count.
-        let annotate = sampled || (first.method == Some(Method::MedianCut) && first.intensity == Some(Intensity::Sum));
+        let annotate = sampled
+            || first.estimator == EstimatorKind::SourcesLights
+            || (first.method == Some(Method::MedianCut) && first.intensity == Some(Intensity::Sum));
         if annotate {
             let probe = sampled;
-            let offset = if probe { (7, 0) } else { (-6, -19) };
+            // The sources' lights stand almost on one time (the split's): labels to their left.
+            let offset = match (probe, first.estimator) {
+                (true, _) => (7, 0),
+                (false, EstimatorKind::SourcesLights) => (-46, -7),
+                (false, _) => (-6, -19),
+            };
             let font = (FONT, 13).into_font().color(&c);
             let labels =
                 points.iter().zip(&line).filter(|(p, _)| p.parameter().trailing_zeros() % 2 == 0).map(|(p, &at)| {

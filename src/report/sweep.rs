@@ -31,7 +31,8 @@ pub struct SweepConfig {
     pub repeats: usize,
     /// ...when one run takes less than this; slower points are run once.
     pub repeat_below_seconds: f64,
-    /// Also sweep the compact sources (default extraction) plus the residual map at every `spp`.
+    /// Also sweep the compact sources (default extraction) plus the residual map at every
+    /// `spp`, and plus median-cut lights of the residual at every count.
     pub sources: bool,
 }
 
@@ -55,8 +56,8 @@ impl Default for SweepConfig {
 impl SweepConfig {
     /// Number of sweep points (the progress bar's length).
     pub fn points(&self) -> usize {
-        let sampled = if self.sources { 2 } else { 1 };
-        self.counts.len() * self.methods.len() * self.intensities.len() + sampled * self.spp.len()
+        let (sampled, counted) = if self.sources { (2, 1) } else { (1, 0) };
+        self.counts.len() * (self.methods.len() * self.intensities.len() + counted) + sampled * self.spp.len()
     }
 }
 
@@ -152,28 +153,7 @@ pub fn run_sweep(
         progress.inc(1);
     }
     if config.sources {
-        // The split is the setup, as the grid is the lights'; the sources are summed
-        // exactly, the residual sampled like the probe.
-        let (split, split_seconds, _) =
-            timed(repeats, cheap, || crate::sky::sources::extract(probe, &crate::sky::sources::Options::default()));
-        let total = crate::color::luminance(split.probe_power);
-        let sources: Vec<lights::Light> =
-            split.sources.iter().map(|s| crate::convert::source_light(s, Intensity::Sum, total)).collect();
-        notes.push(format!("sources-map: {} compact source(s) at the default threshold", sources.len()));
-        for &spp in &config.spp {
-            check_cancel()?;
-            progress.message(&format!("sources + residual {spp} spp"));
-            let (environment, map_seconds, _) = timed(repeats, cheap, || EnvironmentLight::new(&split.residual));
-            let estimator = SourcesAndMapEstimator {
-                sources: LightsEstimator { lights: &sources },
-                residual: ProbeEstimator { environment, spp, seed: config.seed },
-            };
-            let (test, render_seconds, runs) = timed(repeats, cheap, || render(scene, probe, &estimator, &hidden));
-            let timing = Timing { setup_seconds: split_seconds + map_seconds, render_seconds, runs };
-            let point = measured(EstimatorKind::SourcesMap, &error_of(&test), &test, timing);
-            points.push(Point { spp: Some(spp), lights: Some(sources.len()), ..point });
-            progress.inc(1);
-        }
+        sweep_sources(subject, config, &error_of, progress, &check_cancel, &mut points, &mut notes)?;
     }
     if config.spp.iter().any(|&s| s.saturating_mul(4) > config.reference_spp) {
         notes.push(format!(
@@ -229,4 +209,73 @@ fn measured(estimator: EstimatorKind, e: &check::ImageError, test: &Render, t: T
         runs: t.runs,
         shadow_rays: test.shadow_rays,
     }
+}
+
+/// The two curves of compact sources (issue 11): the sources plus the residual map by
+/// MIS at every `spp` (`sources-map`), and the sources plus `n - sources` median-cut
+/// lights of the residual at every count `n` (`sources-lights`, as `convert --sun
+/// --residual lights -n N` makes them with `convert::Options`' defaults for the cut).
+/// The split is the setup of both, as the grid is the lights'; sources of visible size
+/// are rendered as the check renders them ([`crate::convert::as_rendered`]).
+fn sweep_sources(
+    subject: Subject,
+    config: &SweepConfig,
+    error_of: &dyn Fn(&Render) -> check::ImageError,
+    progress: &Progress,
+    check_cancel: &dyn Fn() -> Result<(), Cancelled>,
+    points: &mut Vec<Point>,
+    notes: &mut Vec<String>,
+) -> Result<(), Cancelled> {
+    use crate::convert::{Options, Residual, SourcesOptions, as_rendered};
+    let Subject { probe, scene, .. } = subject;
+    let (repeats, cheap) = (config.repeats, config.repeat_below_seconds);
+    let hidden = Progress::hidden();
+    let find = SourcesOptions::default();
+    // The default extraction cannot fail: only a restore can.
+    let (split, split_seconds, _) = timed(repeats, cheap, || find.split(probe).expect("no restore asked"));
+    let x = &split.extraction;
+    let total = crate::color::luminance(x.probe_power);
+    let sources: Vec<lights::Light> =
+        x.sources.iter().map(|s| crate::convert::source_light(s, Intensity::Sum, total)).collect();
+    let rendered = as_rendered(&sources, 1);
+    notes.push(format!(
+        "sources-map, sources-lights: {} compact source(s) at the default threshold, each of visible size rendered as a disc of {} lights",
+        sources.len(),
+        crate::convert::RENDERED_DISC_LIGHTS
+    ));
+    for &spp in &config.spp {
+        check_cancel()?;
+        progress.message(&format!("sources + residual {spp} spp"));
+        let (environment, map_seconds, _) = timed(repeats, cheap, || EnvironmentLight::new(&x.residual));
+        let estimator = SourcesAndMapEstimator {
+            sources: LightsEstimator { lights: &rendered },
+            residual: ProbeEstimator { environment, spp, seed: config.seed },
+        };
+        let (test, render_seconds, runs) = timed(repeats, cheap, || render(scene, probe, &estimator, &hidden));
+        let timing = Timing { setup_seconds: split_seconds + map_seconds, render_seconds, runs };
+        let point = measured(EstimatorKind::SourcesMap, &error_of(&test), &test, timing);
+        points.push(Point { spp: Some(spp), lights: Some(sources.len()), ..point });
+        progress.inc(1);
+    }
+    let with = SourcesOptions { residual: Residual::Lights, ..find };
+    for &n in &config.counts {
+        check_cancel()?;
+        progress.message(&format!("sources + residual lights n={n}"));
+        let options = Options { lights: n, sources: Some(with.clone()), ..Options::default() };
+        // Residual lights always exist, so the split always converts.
+        let (conversion, convert_seconds, _) =
+            timed(repeats, cheap, || options.run_split(&split).expect("the residual holds light").conversion);
+        let lights = as_rendered(&conversion.lights, 1);
+        let estimator = LightsEstimator { lights: &lights };
+        let (test, render_seconds, runs) = timed(repeats, cheap, || render(scene, probe, &estimator, &hidden));
+        let timing = Timing { setup_seconds: split_seconds + convert_seconds, render_seconds, runs };
+        points.push(Point {
+            method: Some(options.method),
+            lights_asked: Some(n),
+            lights: Some(conversion.lights.len()),
+            ..measured(EstimatorKind::SourcesLights, &error_of(&test), &test, timing)
+        });
+        progress.inc(1);
+    }
+    Ok(())
 }
