@@ -165,6 +165,20 @@ fn report(label: &str, refs: &[HdrImage], tests: &[HdrImage], hit: &[bool]) {
         over3 += (z > 3.0) as usize;
         nover3 += (nz > 3.0) as usize;
     }
+    // Relative RMSE over the hit pixels, of the test and of noise alone.
+    let rmse = |t: &HdrImage| {
+        let (mut e2, mut r2) = (0.0, 0.0);
+        for i in (0..hit.len()).filter(|&i| hit[i]) {
+            e2 += diff(t.data[i], r0.data[i]).powi(2);
+            r2 += norm(r0.data[i]).powi(2);
+        }
+        (e2 / r2).sqrt()
+    };
+    println!(
+        "{label}: rel RMSE {:.2}% against reference 0; an independent reference {:.2}%",
+        100.0 * rmse(t0),
+        100.0 * rmse(&refs[1])
+    );
     // The test's bias at its worst pixel: the mean of the tests against the mean of the references.
     let mean = |ims: &[HdrImage], i: usize| {
         [0, 1, 2].map(|c| (ims.iter().map(|im| im.data[i][c] as f64).sum::<f64>() / ims.len() as f64) as f32)
@@ -227,13 +241,57 @@ fn shape_error(
         }
     }
     let w = refs[0].width;
+    // Where that is: the object hit, and the brightest light's elevation above its surface.
+    let brightest = lights.iter().max_by(|a, b| a.energy.total_cmp(&b.energy)).map(|l| l.direction);
+    let place = scene.intersect(&scene.camera.rays().ray(at % w, at / w)).map_or("nothing hit".into(), |h| {
+        let up = brightest.map_or(0.0, |d| 90.0 - h.n.dot(d).clamp(-1.0, 1.0).acos().to_degrees());
+        format!("object {}, the source {up:.2} degrees above its surface", h.object)
+    });
+    let across = across_the_disc(scene, lights, (at % w, at / w));
     println!(
-        "  {label}, the sources alone against their pixels: largest error {:.1}% of the full reference at ({}, {}) (sun-map MIS noise there {:.1}%)",
+        "  {label}, the sources alone against their pixels: largest error {:.1}% of the full reference at ({}, {}) (sun-map MIS noise there {:.1}%; {place})",
         100.0 * max,
         at % w,
         at / w,
         100.0 * norm(exact.noise.data[at]) / norm(refs[0].data[at]).max(floor),
     );
+    println!("    {across}");
+}
+
+/// At pixel `(x, y)`: `f cos V` of the brightest light's direction and of 64 points
+/// over its disc (what a point and a disc give), the view's cosine, and the angle
+/// from the sun to the mirror direction of the view.
+fn across_the_disc(scene: &Scene, lights: &[Light], (x, y): (usize, usize)) -> String {
+    use probecut::render::geometry::ShadingFrame;
+    let Some(sun) = lights.iter().max_by(|a, b| a.energy.total_cmp(&b.energy)) else { return String::new() };
+    let ray = scene.camera.rays().ray(x, y);
+    let Some(h) = scene.intersect(&ray) else { return "nothing hit".into() };
+    let frame = ShadingFrame::from_z(h.n);
+    let material = &scene.objects[h.object].material;
+    let wo = frame.to_local(-ray.d);
+    let origin = Scene::spawn_origin(&h);
+    let value = |d: glam::DVec3| {
+        let wi = frame.to_local(d);
+        let f = probecut::color::luminance(material.f(wo, wi));
+        (f * wi.z.max(0.0), scene.occluded(origin, d))
+    };
+    let mut disc_sun = sun.clone();
+    disc_sun.angular_diameter = disc_sun.angular_diameter.max(0.53f64.to_radians());
+    let points = disc_lights(&disc_sun, 64);
+    let values: Vec<(f64, bool)> = points.iter().map(|l| value(l.direction)).collect();
+    let lit = |v: &(f64, bool)| if v.1 { 0.0 } else { v.0 };
+    let mean = values.iter().map(lit).sum::<f64>() / values.len() as f64;
+    let (lo, hi) = values.iter().map(lit).fold((f64::MAX, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    let (centre, shadowed) = value(sun.direction);
+    let mirror = probecut::render::bsdf::reflect(-ray.d, h.n);
+    format!(
+        "f cos of the centre {centre:.4e}{}; over a {:.2}-degree disc of 64: mean {mean:.4e}, from {lo:.4e} to {hi:.4e}, {} shadowed; view cosine {:.4}; sun {:.2} degrees from the mirror direction",
+        if shadowed { " (shadowed)" } else { "" },
+        disc_sun.angular_diameter.to_degrees(),
+        values.iter().filter(|v| v.1).count(),
+        wo.z,
+        mirror.angle_between(sun.direction).to_degrees(),
+    )
 }
 
 /// The diffuse preset (sphere-on-plane 160 x 120, reference 512 spp): 64 plain lights
@@ -247,8 +305,8 @@ fn diffuse(dir: &std::path::Path, names: &[String], replicas: usize) {
     let mut scene = Scene::preset("sphere-on-plane").unwrap();
     (scene.camera.width, scene.camera.height) = (160, 120);
     let progress = Progress::hidden();
-    println!("| probe | sources + 64 lights | 64 lights | reference noise |");
-    println!("|---|---|---|---|");
+    println!("| probe | sources + 64 lights | the same, sources as discs | 64 lights | reference noise |");
+    println!("|---|---|---|---|---|");
     let mut details = Vec::new();
     for name in names {
         let (probe, _) = read_probe(&dir.join(name), LayoutChoice::Auto).unwrap();
@@ -267,7 +325,8 @@ fn diffuse(dir: &std::path::Path, names: &[String], replicas: usize) {
         let split = sources.sources.as_ref().unwrap().split(&probe).unwrap();
         let split_lights = sources.run_split(&split).unwrap().conversion.lights;
         let mut cells = Vec::new();
-        for lights in [&split_lights, &plain] {
+        let disc = probecut::convert::as_rendered(&split_lights, 1);
+        for lights in [&split_lights, &disc, &plain] {
             let test = render(&scene, &probe, &LightsEstimator { lights }, &progress);
             let e = image_error(&test.image, &r.image, &r.noise, &r.hit);
             let clean = (e.rel_rmse.powi(2) - e.noise_rel_rmse.powi(2)).max(0.0).sqrt();
@@ -282,10 +341,11 @@ fn diffuse(dir: &std::path::Path, names: &[String], replicas: usize) {
         }
         let noise = image_error(&r.image, &r.image, &r.noise, &r.hit).noise_rel_rmse;
         println!(
-            "| {name} ({} source(s)) | {} | {} | {:.2}% |",
+            "| {name} ({} source(s)) | {} | {} | {} | {:.2}% |",
             split.extraction.sources.len(),
             cells[0],
             cells[1],
+            cells[2],
             100.0 * noise
         );
     }
