@@ -574,7 +574,11 @@ pub fn compare_with_residual(
     notes.push(format!(
         "the test image is the sources ({} lights) plus the residual sky map at {spp} spp{}; the noise figures are the reference's and that render's together",
         sources.len(),
-        if sky.cached { " (from the cache)" } else { "" }
+        if sky.cached {
+            format!(" (from the cache: the {:.1} s in the lights render's time are its first render's)", sky.render.seconds)
+        } else {
+            String::new()
+        }
     ));
     CheckReport { reference, lights: test, image, irradiance, notes }
 }
