@@ -52,3 +52,86 @@ fn sources_and_64_residual_lights_beat_64_lights_on_the_sun_probes() {
         assert!(point < base && disc < base, "{name}: {point} and {disc} vs {base}");
     }
 }
+
+/// The glossy preset's criterion (docs/sky.md): the check's largest pixel error with
+/// the sun rendered as the disc the outputs describe, plus the residual map, is
+/// within 3x what noise alone gives the same statistic (an independent reference
+/// against the reference). And the sun alone against its own pixels (the probe less
+/// the residual, by MIS) is closer as that disc than as one point, whose hard
+/// penumbra on the gold sphere was the largest error at 256 x 144 (87% against 13%;
+/// here 64% against 49%, where the photographed sun's pixels reach past the fitted
+/// disc). Three-spheres at 128 x 72, 128 spp.
+#[test]
+fn glossy_largest_pixel_error_is_within_three_times_noise_alone() {
+    use probecut::render::check::{compare_with_residual, image_error, relative_errors};
+    use probecut::render::environment::EnvironmentLight;
+    use probecut::render::{LightsEstimator, ProbeEstimator, render};
+    let dir = common::shared_probes();
+    let (probe, _) = read_probe(&dir.join("quarry_01_latlong.hdr"), LayoutChoice::Auto).unwrap();
+    let mut scene = Scene::preset("three-spheres").unwrap();
+    (scene.camera.width, scene.camera.height) = (128, 72);
+    let (progress, cache) = (Progress::hidden(), default_cache_dir());
+    let spp = 128;
+    let reference = |seed| reference(&probe, &scene, spp, seed, cache.as_deref(), &progress, &mut Vec::new());
+    let (first, second) = (reference(0), reference(1));
+    let r = &first.render;
+    let noise_alone = image_error(&second.render.image, &r.image, &r.noise, &r.hit).max_rel;
+    let split = SourcesOptions::default().split(&probe).unwrap();
+    let x = &split.extraction;
+    let total = probecut::color::luminance(x.probe_power);
+    let sources: Vec<Light> =
+        x.sources.iter().map(|s| probecut::convert::source_light(s, probecut::lights::Intensity::Sum, total)).collect();
+    let disc = as_rendered(&sources, 1);
+    let check = compare_with_residual(
+        &probe,
+        &disc,
+        &x.residual,
+        spp,
+        &scene,
+        first.clone(),
+        Domain::Sphere,
+        cache.as_deref(),
+        &progress,
+        Vec::new(),
+    );
+    let largest = check.image.max_rel;
+
+    // The sun alone: its pixels by MIS against the sun as lights, relative to the full reference.
+    let mut sun = probe.clone();
+    for (s, q) in sun.pixels.iter_mut().zip(&x.residual.pixels) {
+        *s = [0, 1, 2].map(|c| (s[c] - q[c]).max(0.0));
+    }
+    let pixels = render(
+        &scene,
+        &sun,
+        &ProbeEstimator { environment: EnvironmentLight::new(&sun), spp: 256, seed: 7 },
+        &progress,
+    );
+    let (_, floor) = relative_errors(&r.image, &r.image, &r.hit);
+    // (largest, RMS) of |lights - pixels| over the hit pixels, relative as the check's error is.
+    let shape = |lights: &[Light]| {
+        let lit = render(&scene, &sun, &LightsEstimator { lights }, &progress);
+        let norm = |p: [f32; 3]| p.iter().map(|&c| (c as f64).powi(2)).sum::<f64>().sqrt();
+        let (mut largest, mut e2, mut r2) = (0.0f64, 0.0, 0.0);
+        for i in (0..r.hit.len()).filter(|&i| r.hit[i]) {
+            let (a, b) = (lit.image.data[i], pixels.image.data[i]);
+            let e = norm([a[0] - b[0], a[1] - b[1], a[2] - b[2]]);
+            largest = largest.max(e / norm(r.image.data[i]).max(floor));
+            e2 += e * e;
+            r2 += norm(r.image.data[i]).powi(2);
+        }
+        (largest, (e2 / r2).sqrt())
+    };
+    let (as_disc, as_point) = (shape(&disc), shape(&sources));
+    eprintln!(
+        "largest pixel error: noise alone {:.1}%, sun as a disc + residual map {:.1}%; the sun alone against its pixels, largest and RMS: {:.1}% and {:.2}% as a disc, {:.1}% and {:.2}% as a point",
+        100.0 * noise_alone,
+        100.0 * largest,
+        100.0 * as_disc.0,
+        100.0 * as_disc.1,
+        100.0 * as_point.0,
+        100.0 * as_point.1
+    );
+    assert!(largest <= 3.0 * noise_alone, "{largest} vs {noise_alone}");
+    assert!(as_disc.0 < as_point.0 && as_disc.1 < as_point.1, "{as_disc:?} vs {as_point:?}");
+}
