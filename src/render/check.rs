@@ -563,7 +563,10 @@ pub fn compare_with_residual(
         }
     }
     test.shadow_rays += sky.render.shadow_rays;
-    test.seconds += sky.render.seconds;
+    // The time this check spent: a cached residual cost nothing now (its first time is noted).
+    if !sky.cached {
+        test.seconds += sky.render.seconds;
+    }
     let r = &reference.render;
     let mut noise = r.noise.clone();
     for (n, t) in noise.data.iter_mut().zip(&test.noise.data) {
@@ -575,7 +578,7 @@ pub fn compare_with_residual(
         "the test image is the sources ({} lights) plus the residual sky map at {spp} spp{}; the noise figures are the reference's and that render's together",
         sources.len(),
         if sky.cached {
-            format!(" (from the cache: the {:.1} s in the lights render's time are its first render's)", sky.render.seconds)
+            format!(" (from the cache; its first render took {:.1} s)", sky.render.seconds)
         } else {
             String::new()
         }
