@@ -106,11 +106,52 @@ pub fn sample_cosine_hemisphere(u: [f64; 2]) -> DVec3 {
 
 /// A piecewise-constant density on [0, 1] with `func.len()` equal cells
 /// (pbrt-v4 `PiecewiseConstant1D`), sampled by inverting its CDF.
+///
+/// The inversion is pbrt's `FindInterval` (the last CDF entry `<= u`), found through
+/// a guide table (Chen and Asau 1974, the "cutpoint method" of Devroye's
+/// "Non-Uniform Random Variate Generation", section III.2.4): bucket `k` of `m`
+/// equal buckets of `[0, 1)` holds how many CDF entries are `<= k / m`, so only the
+/// entries inside `u`'s bucket are searched. The answer is the same index the
+/// whole-array search gives (the CDF is non-decreasing), for a fraction of its
+/// cache misses: a reference render spends most of its light samples' time there.
 #[derive(Clone, Debug)]
 pub struct PiecewiseConstant1D {
-    func: Vec<f64>,
-    cdf: Vec<f64>,
+    /// `(cdf[i], func[i])` side by side (`func[n]` = 0): a sample reads `cdf[o]`,
+    /// `cdf[o + 1]` and `func[o]`, one cache line instead of two.
+    entries: Vec<Entry>,
     func_int: f64,
+    guide: Vec<u32>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Entry {
+    cdf: f64,
+    func: f64,
+}
+
+/// Cells per guide-table bucket: a quarter of a byte a cell beside the 16 bytes of
+/// `func` and `cdf`, and a search over a handful of entries.
+const CELLS_PER_BUCKET: usize = 4;
+
+/// `#{i : cdf[i] <= k / m}` for `k` in `0..m`, by one merge-like sweep.
+fn guide_table(entries: &[Entry], m: usize) -> Vec<u32> {
+    let mut guide = Vec::with_capacity(m);
+    let mut count = 0;
+    for k in 0..m {
+        let t = bucket_start(k, m);
+        while count < entries.len() && entries[count].cdf <= t {
+            count += 1;
+        }
+        guide.push(count as u32);
+    }
+    guide
+}
+
+/// Where bucket `k` of `m` starts: the one rounding of `k / m` that both the table
+/// and the lookup use.
+#[inline]
+fn bucket_start(k: usize, m: usize) -> f64 {
+    k as f64 / m as f64
 }
 
 impl PiecewiseConstant1D {
@@ -133,11 +174,40 @@ impl PiecewiseConstant1D {
                 *c /= func_int;
             }
         }
-        PiecewiseConstant1D { func, cdf, func_int }
+        let entries: Vec<Entry> = cdf
+            .into_iter()
+            .enumerate()
+            .map(|(i, cdf)| Entry { cdf, func: func.get(i).copied().unwrap_or(0.0) })
+            .collect();
+        let guide = guide_table(&entries, n.div_ceil(CELLS_PER_BUCKET));
+        PiecewiseConstant1D { entries, func_int, guide }
+    }
+
+    /// pbrt's `FindInterval` before clamping: `#{i : cdf[i] <= u}`, through the guide.
+    #[inline]
+    fn entries_at_or_below(&self, u: f64) -> usize {
+        let m = self.guide.len();
+        // The bucket with bucket_start(k) <= u < bucket_start(k + 1), the last one
+        // for any u at or beyond its start (and the first for u < 0).
+        let mut k = ((u * m as f64).max(0.0) as usize).min(m - 1);
+        if k > 0 && bucket_start(k, m) > u {
+            k -= 1;
+        } else if k + 1 < m && bucket_start(k + 1, m) <= u {
+            k += 1;
+        }
+        let lo = self.guide[k] as usize;
+        let hi = if k + 1 < m { self.guide[k + 1] as usize } else { self.entries.len() };
+        lo + self.entries[lo..hi].partition_point(|e| e.cdf <= u)
     }
 
     pub fn size(&self) -> usize {
-        self.func.len()
+        self.entries.len() - 1
+    }
+
+    /// `func[i]`, the function's value in cell `i`.
+    #[inline]
+    pub fn func(&self, i: usize) -> f64 {
+        self.entries[i].func
     }
 
     /// `integral over [0, 1]` of the function.
@@ -149,10 +219,11 @@ impl PiecewiseConstant1D {
     #[inline]
     pub fn sample(&self, u: f64) -> (f64, f64, usize) {
         // The last cdf entry <= u (pbrt's FindInterval), clamped to a valid cell.
-        let o = self.cdf.partition_point(|&c| c <= u).saturating_sub(1).min(self.size() - 1);
-        let width = self.cdf[o + 1] - self.cdf[o];
-        let du = if width > 0.0 { (u - self.cdf[o]) / width } else { 0.0 };
-        let pdf = if self.func_int > 0.0 { self.func[o] / self.func_int } else { 0.0 };
+        let o = self.entries_at_or_below(u).saturating_sub(1).min(self.size() - 1);
+        let (e, next) = (self.entries[o], self.entries[o + 1]);
+        let width = next.cdf - e.cdf;
+        let du = if width > 0.0 { (u - e.cdf) / width } else { 0.0 };
+        let pdf = if self.func_int > 0.0 { e.func / self.func_int } else { 0.0 };
         // Keep x inside cell o even when rounding pushes (o + du) / n to its upper edge.
         let x = ((o as f64 + du) / self.size() as f64).min((o as f64 + 1.0) / self.size() as f64 - f64::EPSILON);
         (x, pdf, o)
@@ -199,7 +270,7 @@ impl PiecewiseConstant2D {
     #[inline]
     pub fn pdf_cell(&self, iu: usize, iv: usize) -> f64 {
         let int = self.marginal.integral();
-        if int > 0.0 { self.conditional_v[iv].func[iu] / int } else { 0.0 }
+        if int > 0.0 { self.conditional_v[iv].func(iu) / int } else { 0.0 }
     }
 }
 
@@ -227,6 +298,35 @@ mod tests {
         assert!((pdf - 3.0).abs() < 1e-15 && (0.5..0.75).contains(&x));
         // Zero-weight cells are never chosen, even at u = 0.
         assert_eq!(d.sample(0.0).2, 1);
+    }
+
+    #[test]
+    fn guide_table_finds_the_whole_search_interval() {
+        // Zero runs (flat CDF), a spike, tiny and huge sizes, and u at and beside
+        // every CDF entry and bucket edge: the guided search must be the plain one.
+        let mut rng = Pcg32::new(9, 10);
+        for n in [1, 2, 3, 4, 5, 7, 64, 1000, 4097] {
+            let funcs = [
+                (0..n).map(|_| rng.uniform()).collect::<Vec<_>>(),
+                (0..n).map(|i| if i % 7 == 3 { 1.0 } else { 0.0 }).collect(),
+                (0..n).map(|i| if i == n / 2 { 1e30 } else { 1e-300 * (i % 3) as f64 }).collect(),
+                vec![0.0; n],
+            ];
+            for func in funcs {
+                let d = PiecewiseConstant1D::new(func);
+                let m = d.guide.len();
+                let cdf: Vec<f64> = d.entries.iter().map(|e| e.cdf).collect();
+                let mut us: Vec<f64> = cdf.iter().flat_map(|&c| [c, c.next_down(), c.next_up()]).collect();
+                us.extend((0..=m).flat_map(|k| {
+                    let t = bucket_start(k, m);
+                    [t, t.next_down(), t.next_up()]
+                }));
+                us.extend((0..2000).map(|_| rng.uniform()));
+                for u in us.into_iter().filter(|u| (0.0..1.0).contains(u)) {
+                    assert_eq!(d.entries_at_or_below(u), cdf.partition_point(|&c| c <= u), "n {n}, u {u}");
+                }
+            }
+        }
     }
 
     #[test]
