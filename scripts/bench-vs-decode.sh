@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # The whole conversion against decoding alone (issue 15's yardstick): for each probe,
-# `probecut convert PROBE -n N --no-check` and a decode-only single-threaded C
-# process (benches/rgbe_decode.c, built here with gcc -O2) on the same file,
-# interleaved, each a fresh (cold) process, RUNS times; prints both medians and
-# their ratio, and the load average before and after.
+# `probecut convert PROBE -n N --no-check` and two decode-only single-threaded C
+# processes on the same file: stb_image's `stbi_loadf` (the issue's reference;
+# benches/stb_decode.c against Debian's libstb-dev: `apt-get install libstb-dev`)
+# and our own tighter RGBE decoder (benches/rgbe_decode.c), both built here with
+# gcc -O2; interleaved, each a fresh (cold) process, RUNS times; prints the medians
+# and the ratios, and the load average before and after.
 #
 #   scripts/bench-vs-decode.sh [PROBES_DIR] [RUNS]
 #
@@ -25,6 +27,9 @@ fi
 mkdir -p "$target"
 ref="$target/rgbe_decode"
 gcc -O2 -o "$ref" "$root/benches/rgbe_decode.c" -lm
+stb="$target/stb_decode"
+[[ -f /usr/include/stb/stb_image.h ]] || { echo "stb_image.h not found: apt-get install libstb-dev" >&2; exit 1; }
+gcc -O2 -o "$stb" "$root/benches/stb_decode.c" -lm
 out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
 
@@ -39,18 +44,21 @@ time_ms() {
 median() { sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
 
 echo "load before: $(uptime | sed 's/.*load average/load average/')"
-printf '%-34s %4s %12s %12s %7s %7s\n' probe n "convert ms" "decode ms" ratio target
+printf '%-26s %4s %10s %8s %8s %8s %8s %7s\n' probe n "convert ms" "stb ms" "/ stb" "own ms" "/ own" target
 while read -r label file n goal; do
     path="$probes/$file"
     [[ -f "$path" ]] || { echo "missing probe: $path" >&2; exit 1; }
-    ours=() theirs=()
+    ours=() stbs=() owns=()
     for _ in $(seq "$runs"); do
-        theirs+=("$(time_ms "$ref" "$path")")
+        stbs+=("$(time_ms "$stb" "$path")")
+        owns+=("$(time_ms "$ref" "$path")")
         ours+=("$(time_ms "$bin" convert "$path" -n "$n" --no-check --out-dir "$out")")
     done
     a="$(printf '%s\n' "${ours[@]}" | median)"
-    b="$(printf '%s\n' "${theirs[@]}" | median)"
-    printf '%-34s %4s %12s %12s %6.2fx %6sx\n' "$label" "$n" "$a" "$b" "$(awk -v a="$a" -v b="$b" 'BEGIN { print a / b }')" "$goal"
+    b="$(printf '%s\n' "${stbs[@]}" | median)"
+    c="$(printf '%s\n' "${owns[@]}" | median)"
+    ratio() { awk -v a="$1" -v b="$2" 'BEGIN { print a / b }'; }
+    printf '%-26s %4s %10s %8s %7.2fx %8s %7.2fx %6sx\n' "$label" "$n" "$a" "$b" "$(ratio "$a" "$b")" "$c" "$(ratio "$a" "$c")" "$goal"
 done <<'PROBES'
 studio_3000x1500 nv_default_studio_latlong.hdr 256 0.6
 newport_loft_1600x800 newport_loft_latlong.hdr 256 0.6

@@ -6,22 +6,27 @@ use probecut::output::Staged;
 use probecut::partition::Domain;
 use probecut::probe::Probe;
 use probecut::render::check::{self, CheckReport};
+use probecut::render::converge::{self, Budget};
 use probecut::render::image::percent_label;
 use probecut::render::{Progress, Scene};
 use std::path::Path;
 
-/// The quick check: small enough to run on every conversion.
+/// The quick check: small enough to run on every conversion. Its reference starts at
+/// `QUICK_SPP` and gains samples until its noise is under a third of the error
+/// (`render::converge`), within `QUICK_BUDGET`.
 const QUICK_SCENE: &str = "sphere-on-plane";
 const QUICK_SIZE: (usize, usize) = (64, 48);
 const QUICK_SPP: u32 = 256;
-/// The full check (`--check`).
+const QUICK_BUDGET: Budget = Budget { first_spp: QUICK_SPP, max_spp: 8192, seconds: 1.0 };
+/// The full check (`--check`); `--check-spp` fixes its samples instead.
 const FULL_SCENE: &str = "three-spheres";
 const FULL_SPP: u32 = 512;
+const FULL_BUDGET: Budget = Budget { first_spp: FULL_SPP, max_spp: 16384, seconds: 30.0 };
 pub const SEED: u64 = 0;
 
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct CheckArgs {
-    /// Run the full check (three-spheres, 512 spp reference) instead of the quick one.
+    /// Run the full check (three-spheres, reference from 512 spp up until its noise is under a third of the error) instead of the quick one.
     #[arg(long, conflicts_with = "no_check")]
     pub check: bool,
     /// Do not check the lights by rendering.
@@ -34,7 +39,7 @@ pub struct CheckArgs {
     /// named, else the output directory.
     #[arg(long, value_name = "DIR", conflicts_with = "no_check")]
     pub check_dir: Option<std::path::PathBuf>,
-    /// Samples per pixel of the reference render. Implies --check.
+    /// Samples per pixel of the reference render, fixed (by default samples are added until the reference's noise is under a third of the error). Implies --check.
     #[arg(long, conflicts_with = "no_check", value_parser = clap::value_parser!(u32).range(2..=1_000_000))]
     pub check_spp: Option<u32>,
 }
@@ -46,6 +51,8 @@ pub struct Plan {
     label: String,
     scene: Scene,
     spp: u32,
+    /// Samples added until the noise is under a third of the error; `None`: `spp` fixed.
+    budget: Option<Budget>,
 }
 
 /// The check `args` ask for, or `None` with `--no-check`.
@@ -60,11 +67,12 @@ pub fn plan(args: &CheckArgs) -> anyhow::Result<Option<Plan>> {
             label: spec.to_string(),
             scene: Scene::from_name_or_file(spec)?,
             spp: args.check_spp.unwrap_or(FULL_SPP),
+            budget: args.check_spp.is_none().then_some(FULL_BUDGET),
         }
     } else {
         let mut scene = Scene::preset(QUICK_SCENE).expect("the quick preset exists");
         (scene.camera.width, scene.camera.height) = QUICK_SIZE;
-        Plan { label: format!("quick, {QUICK_SCENE}"), scene, spp: QUICK_SPP }
+        Plan { label: format!("quick, {QUICK_SCENE}"), scene, spp: QUICK_SPP, budget: Some(QUICK_BUDGET) }
     }))
 }
 
@@ -88,11 +96,30 @@ pub fn run(
     domain: Domain,
     show_progress: bool,
 ) -> Option<Checked> {
-    let Plan { label, scene, spp } = plan?;
+    let Plan { label, scene, spp, budget } = plan?;
     let progress = Progress::new("check", scene.camera.height as u64, show_progress);
     let mut notes = Vec::new();
-    let reference =
-        check::reference(probe, &scene, spp, SEED, check::default_cache_dir().as_deref(), &progress, &mut notes);
+    let cache_dir = check::default_cache_dir();
+    if residual.is_none()
+        && let Some(budget) = budget
+    {
+        // The lights first: the reference's samples are spent until it can judge them.
+        let lit = check::render_lights(probe, lights, &scene, &progress);
+        let reference = converge::converged_reference(
+            probe,
+            &scene,
+            SEED,
+            &lit.image,
+            budget,
+            cache_dir.as_deref(),
+            &progress,
+            &mut notes,
+        );
+        let report = check::compare_rendered(probe, lights, lit, reference, domain, notes);
+        progress.finish();
+        return Some(Checked { label, scene, report });
+    }
+    let reference = check::reference(probe, &scene, spp, SEED, cache_dir.as_deref(), &progress, &mut notes);
     let report = match residual {
         Some(sky) => check::compare_with_residual(
             probe,
@@ -166,10 +193,11 @@ pub fn report_lines(label: &str, scene: &Scene, r: &CheckReport, written: &[Stri
             pct(e.noise_at_max),
         ),
         format!(
-            "  lights render {:.3} s ({} shadow rays); reference {} spp, {:.3} s{}; irradiance on {} normals: rel RMS {}, largest {} ({:.1} ms)",
+            "  lights render {:.3} s ({} shadow rays); reference {} spp{}, {:.3} s{}; irradiance on {} normals: rel RMS {}, largest {} ({:.1} ms)",
             r.lights.seconds,
             r.lights.shadow_rays,
             reference.spp,
+            reference.stopped.map_or(String::new(), |s| format!(" ({})", s.describe())),
             reference.render.seconds,
             match &reference.cache {
                 Some(dir) if reference.cached => format!(" (from the cache in {})", dir.display()),

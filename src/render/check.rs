@@ -350,6 +350,9 @@ pub struct Reference {
     pub cached: bool,
     /// The cache it came from or was stored in; `None` when there is none or storing failed.
     pub cache: Option<PathBuf>,
+    /// For a [`converged_reference`](super::converge::converged_reference): why its
+    /// samples stopped; `None` for a fixed count.
+    pub stopped: Option<super::converge::Stopped>,
 }
 
 /// The reference cache directory: `$PROBECUT_CACHE_DIR`, else `$XDG_CACHE_HOME/probecut`,
@@ -363,6 +366,12 @@ pub fn default_cache_dir() -> Option<PathBuf> {
 
 /// Cache key: the probe's contents, the scene, the samples, the seed and the format version.
 pub fn reference_key(probe: &Probe, scene: &Scene, spp: u32, seed: u64) -> u64 {
+    reference_key_of_round(probe, scene, spp, seed, 0)
+}
+
+/// [`reference_key`] of round `round` of a [`converged_reference`](super::converge::converged_reference)
+/// (round 0 is the fixed-count reference itself).
+pub(super) fn reference_key_of_round(probe: &Probe, scene: &Scene, spp: u32, seed: u64, round: u32) -> u64 {
     // SipHash with fixed keys: stable for a given build. A change of Rust release
     // could change it, which only costs a cache miss.
     #[allow(deprecated)]
@@ -371,10 +380,13 @@ pub fn reference_key(probe: &Probe, scene: &Scene, spp: u32, seed: u64) -> u64 {
     h.write(bytemuck::cast_slice(&probe.pixels));
     scene.to_json().hash(&mut h);
     (spp, seed).hash(&mut h);
+    if round > 0 {
+        round.hash(&mut h);
+    }
     h.finish()
 }
 
-fn cache_path(dir: &Path, key: u64) -> PathBuf {
+pub(super) fn cache_path(dir: &Path, key: u64) -> PathBuf {
     dir.join(format!("reference-{key:016x}.bin"))
 }
 
@@ -412,7 +424,7 @@ pub fn prune_cache(dir: &Path, max_bytes: u64) {
 }
 
 /// Read a cached reference; anything unexpected is a miss.
-fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> Option<Render> {
+pub(super) fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> Option<Render> {
     let bytes = std::fs::read(path).ok()?;
     let (w, h) = (scene.camera.width, scene.camera.height);
     let header = 8 + 8 + 4 + 4 + 4 + 8 + 8;
@@ -435,7 +447,7 @@ fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> Option<Rend
     Some(Render { image, noise, hit, shadow_rays, seconds })
 }
 
-fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> std::io::Result<()> {
+pub(super) fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> std::io::Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
@@ -469,7 +481,7 @@ pub fn reference(
     if let Some(dir) = cache_dir
         && let Some(render) = load_reference(&cache_path(dir, key), key, scene, spp)
     {
-        return Reference { render, spp, cached: true, cache: Some(dir.to_path_buf()) };
+        return Reference { render, spp, cached: true, cache: Some(dir.to_path_buf()), stopped: None };
     }
     progress.reset(&format!("reference ({spp} spp)"), scene.camera.height as u64);
     let estimator = ProbeEstimator { environment: EnvironmentLight::new(probe), spp, seed };
@@ -484,7 +496,7 @@ pub fn reference(
             false
         }
     });
-    Reference { render: r, spp, cached: false, cache: stored.map(Path::to_path_buf) }
+    Reference { render: r, spp, cached: false, cache: stored.map(Path::to_path_buf), stopped: None }
 }
 
 /// Everything one check found.
@@ -525,8 +537,25 @@ pub fn compare(
     progress: &Progress,
     notes: Vec<String>,
 ) -> CheckReport {
+    let lights_render = render_lights(probe, lights, scene, progress);
+    compare_rendered(probe, lights, lights_render, reference, domain, notes)
+}
+
+/// `scene` under `lights` (exact, no noise), as the check renders it.
+pub fn render_lights(probe: &Probe, lights: &[Light], scene: &Scene, progress: &Progress) -> Render {
     progress.reset(&format!("{} lights", lights.len()), scene.camera.height as u64);
-    let lights_render = render(scene, probe, &LightsEstimator { lights }, progress);
+    render(scene, probe, &LightsEstimator { lights }, progress)
+}
+
+/// [`compare`] with the lights' render already made ([`render_lights`]).
+pub fn compare_rendered(
+    probe: &Probe,
+    lights: &[Light],
+    lights_render: Render,
+    reference: Reference,
+    domain: Domain,
+    notes: Vec<String>,
+) -> CheckReport {
     let r = &reference.render;
     let image = image_error(&lights_render.image, &r.image, &r.noise, &r.hit);
     let irradiance = irradiance_error_in(probe, lights, 300, domain);

@@ -7,11 +7,13 @@
 //!   importance sampling of the probe for any layout;
 //! - [`estimate`]: the lights and probe estimators and the pixel loop;
 //! - [`image`]: EXR/PNG output, tone mapping, false-colour error maps;
-//! - [`mod@check`]: errors, the noise-free irradiance check, the reference cache.
+//! - [`mod@check`]: errors, the noise-free irradiance check, the reference cache;
+//! - [`converge`]: a reference with samples added until its noise is under a third of the error.
 
 pub mod bsdf;
 pub mod camera;
 pub mod check;
+pub mod converge;
 pub mod environment;
 pub mod estimate;
 pub mod geometry;

@@ -1,0 +1,104 @@
+//! The check tells the truth (issue 15, item 5): a reference whose samples are
+//! added until its noise is under a third of the error gives, with the noise taken
+//! out, the error a converged reference gives; a fixed 256-spp reference does not
+//! where the lights are good. And the rounds resume from the cache.
+
+mod common;
+
+use probecut::lights::Light;
+use probecut::probe::Probe;
+use probecut::probe::read::{LayoutChoice, read_probe};
+use probecut::render::check::{self, image_error};
+use probecut::render::converge::{Budget, Stopped, converged_reference};
+use probecut::render::environment::EnvironmentLight;
+use probecut::render::{ProbeEstimator, Progress, Scene, render};
+
+fn scene(w: usize, h: usize) -> Scene {
+    let mut s = Scene::preset("sphere-on-plane").unwrap();
+    (s.camera.width, s.camera.height) = (w, h);
+    s
+}
+
+fn grace() -> Probe {
+    read_probe(&common::shared_probes().join("grace_latlong.exr"), LayoutChoice::Auto).unwrap().0
+}
+
+fn lights(probe: &Probe, n: usize) -> Vec<Light> {
+    common::convert(probe, n).lights
+}
+
+/// `sqrt(max(0, e^2 - s^2))`, the error with the reference's noise taken out.
+fn denoised(e: &check::ImageError) -> f64 {
+    (e.rel_rmse.powi(2) - e.noise_rel_rmse.powi(2)).max(0.0).sqrt()
+}
+
+#[test]
+fn converged_reference_measures_the_error_a_converged_one_does() {
+    let probe = grace();
+    let scene = scene(32, 24);
+    let lights = lights(&probe, 256);
+    let lit = check::render_lights(&probe, &lights, &scene, &Progress::hidden());
+
+    // "Converged": 32768 samples per pixel, its noise far under the error.
+    let truth_render = render(
+        &scene,
+        &probe,
+        &ProbeEstimator { environment: EnvironmentLight::new(&probe), spp: 32768, seed: 77 },
+        &Progress::hidden(),
+    );
+    let truth = image_error(&lit.image, &truth_render.image, &truth_render.noise, &truth_render.hit);
+    assert!(truth.noise_rel_rmse < denoised(&truth) / 6.0, "{truth:?}");
+    let truth = denoised(&truth);
+
+    let budget = Budget { first_spp: 256, max_spp: 1 << 16, seconds: 60.0 };
+    let mut notes = Vec::new();
+    let r = converged_reference(&probe, &scene, 0, &lit.image, budget, None, &Progress::hidden(), &mut notes);
+    assert_eq!(r.stopped, Some(Stopped::NoiseUnderAThird));
+    assert!(r.spp > 256, "grace at 256 lights needs more than 256 spp: {}", r.spp);
+    let adaptive = image_error(&lit.image, &r.render.image, &r.render.noise, &r.render.hit);
+    let fixed = check::reference(&probe, &scene, 256, 0, None, &Progress::hidden(), &mut notes);
+    let fixed = image_error(&lit.image, &fixed.render.image, &fixed.render.noise, &fixed.render.hit);
+    assert!((denoised(&adaptive) / truth - 1.0).abs() < 0.1, "adaptive {adaptive:?} against {truth}");
+    // What the fixed count prints raw is far from the truth: the test can fail.
+    assert!(fixed.rel_rmse / truth - 1.0 > 0.2, "fixed {fixed:?} against {truth}");
+}
+
+/// A sky with a sun: its 16 lights are far off, its 1024 close.
+fn sunny() -> Probe {
+    let mut p = common::constant(probecut::probe::Layout::LatLong, 64, 32, [0.3, 0.4, 0.6]);
+    p.pixels[9 * 64 + 40] = [4000.0, 3500.0, 3000.0];
+    p
+}
+
+#[test]
+fn rounds_stop_on_the_noise_the_samples_or_the_time_and_resume_from_the_cache() {
+    let probe = sunny();
+    let scene = scene(24, 18);
+    let run = |n: usize, budget: Budget, cache: Option<&std::path::Path>| {
+        let lit = check::render_lights(&probe, &lights(&probe, n), &scene, &Progress::hidden());
+        converged_reference(&probe, &scene, 0, &lit.image, budget, cache, &Progress::hidden(), &mut Vec::new())
+    };
+    let budget = Budget { first_spp: 16, max_spp: 4096, seconds: 60.0 };
+    // Two lights of a sun and a sky are far off: a few rounds judge them; 256
+    // lights are close and need many more samples.
+    let (coarse, fine) = (run(2, budget, None), run(256, budget, None));
+    assert_eq!((coarse.stopped, fine.stopped), (Some(Stopped::NoiseUnderAThird), Some(Stopped::NoiseUnderAThird)));
+    assert!(coarse.spp < fine.spp, "{} against {}", coarse.spp, fine.spp);
+    // Good lights need more samples; a small sample budget stops them.
+    let capped = run(256, Budget { max_spp: 64, ..budget }, None);
+    assert_eq!(capped.stopped, Some(Stopped::SampleBudget(64)));
+    assert!(capped.spp > 16 && capped.spp <= 64, "{}", capped.spp);
+    let timed = run(256, Budget { seconds: 0.0, ..budget }, None);
+    assert_eq!((timed.stopped, timed.spp), (Some(Stopped::TimeBudget(0.0)), 16));
+
+    // Every round is cached: the same check again renders nothing and gives the same
+    // bits; a budget that allows more resumes from the last round.
+    let dir = tempfile::tempdir().unwrap();
+    let first = run(256, Budget { max_spp: 64, ..budget }, Some(dir.path()));
+    let again = run(256, Budget { max_spp: 64, ..budget }, Some(dir.path()));
+    assert!(!first.cached && again.cached);
+    assert_eq!((first.spp, first.render.image.data.clone()), (again.spp, again.render.image.data.clone()));
+    assert_eq!(first.render.image, capped.render.image, "the cache does not change the result");
+    let more = run(256, Budget { max_spp: 200, seconds: 0.0, ..budget }, Some(dir.path()));
+    assert_eq!(more.spp, first.spp, "cached rounds cost no time, and the budget stops the next one");
+}
