@@ -66,6 +66,11 @@ fn converged_reference_measures_the_error_a_converged_one_does() {
 /// A sky with a sun: its 16 lights are far off, its 1024 close.
 fn sunny() -> Probe {
     let mut p = common::constant(probecut::probe::Layout::LatLong, 64, 32, [0.3, 0.4, 0.6]);
+    for (i, px) in p.pixels.iter_mut().enumerate() {
+        // A sky with bright and dark patches, so that it is not all sampled for free.
+        let patch = if (i % 64 / 8 + i / 64 / 8) % 2 == 0 { 6.0 } else { 0.2 };
+        *px = px.map(|c| c * patch);
+    }
     p.pixels[9 * 64 + 40] = [4000.0, 3500.0, 3000.0];
     p
 }
@@ -81,7 +86,7 @@ fn rounds_stop_on_the_noise_the_samples_or_the_time_and_resume_from_the_cache() 
     let budget = Budget { first_spp: 16, max_spp: 4096, seconds: 60.0 };
     // Two lights of a sun and a sky are far off: a few rounds judge them; 256
     // lights are close and need many more samples.
-    let (coarse, fine) = (run(2, budget, None), run(256, budget, None));
+    let (coarse, fine) = (run(2, budget, None), run(1024, budget, None));
     assert_eq!((coarse.stopped, fine.stopped), (Some(Stopped::NoiseUnderAThird), Some(Stopped::NoiseUnderAThird)));
     assert!(coarse.spp < fine.spp, "{} against {}", coarse.spp, fine.spp);
     // Good lights need more samples; a small sample budget stops them.

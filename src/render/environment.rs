@@ -17,6 +17,25 @@ pub struct EnvironmentLight<'a> {
     distribution: PiecewiseConstant2D,
 }
 
+/// The smallest share of the map's `sum Y dw` that the compensated distribution
+/// must hold to be used: less is rounding around a constant map's mean.
+const COMPENSATED_MIN: f64 = 1e-6;
+
+/// The map's mean luminance over the sphere, `sum Y dw / sum dw` (over the pixels
+/// that see a direction: an angular map's circle).
+fn mean_luminance(probe: &Probe, geometry: &PixelGeometry) -> f64 {
+    let (mut power, mut solid_angle) = (0.0, 0.0);
+    for y in 0..probe.height {
+        for x in 0..probe.width {
+            if let Some((dw, _)) = geometry.at(x, y) {
+                power += pixel_luminance(probe.pixel(x, y)) * dw;
+                solid_angle += dw;
+            }
+        }
+    }
+    if solid_angle > 0.0 { power / solid_angle } else { 0.0 }
+}
+
 /// A direction chosen by [`EnvironmentLight::sample_li`].
 #[derive(Clone, Copy, Debug)]
 pub struct LightSample {
@@ -27,15 +46,39 @@ pub struct LightSample {
 }
 
 impl<'a> EnvironmentLight<'a> {
+    /// The light with pbrt-v4's compensated sampling distribution
+    /// (`ImageInfiniteLight`'s `compensatedDistribution`, after Karlík et al., "MIS
+    /// compensation", 2019): directions are drawn in proportion to
+    /// `max(0, Y - Y_mean) dw`, the light above the map's mean radiance, because in
+    /// MIS with the BSDF the BSDF's samples already cover the even part of the map
+    /// well; light samples spent there only add noise. Where that leaves nothing (a
+    /// constant map) it falls back to `Y dw`. Both estimates stay unbiased: every
+    /// direction the light never picks is one the BSDF can.
     pub fn new(probe: &'a Probe) -> Self {
         let geometry = PixelGeometry::new(probe);
-        let (w, h) = (probe.width, probe.height);
-        // Row by row: the whole map's luminance x solid angle in f64 would be a second
-        // full-resolution image beside the distribution's rows (issue 10, item 9).
+        let mean = mean_luminance(probe, &geometry);
+        let plain = Self::with_floor(probe, &geometry, 0.0);
+        let compensated = Self::with_floor(probe, &geometry, mean);
+        // A map within rounding of constant leaves only rounding above its mean.
+        if compensated.distribution.integral() > COMPENSATED_MIN * plain.distribution.integral() {
+            compensated
+        } else {
+            plain
+        }
+    }
+
+    /// Sampling in proportion to `max(0, Y - floor) dw` per pixel, row by row: the
+    /// whole map's function in f64 would be a second full-resolution image beside the
+    /// distribution's rows (issue 10, item 9).
+    fn with_floor(probe: &'a Probe, geometry: &PixelGeometry, floor: f64) -> Self {
         let row = |y: usize| -> Vec<f64> {
-            (0..w).map(|x| geometry.at(x, y).map_or(0.0, |(dw, _)| pixel_luminance(probe.pixel(x, y)) * dw)).collect()
+            (0..probe.width)
+                .map(|x| {
+                    geometry.at(x, y).map_or(0.0, |(dw, _)| (pixel_luminance(probe.pixel(x, y)) - floor).max(0.0) * dw)
+                })
+                .collect()
         };
-        EnvironmentLight { probe, distribution: PiecewiseConstant2D::from_rows(h, row) }
+        EnvironmentLight { probe, distribution: PiecewiseConstant2D::from_rows(probe.height, row) }
     }
 
     /// Radiance arriving from direction `wi` (the nearest pixel, as
@@ -47,15 +90,16 @@ impl<'a> EnvironmentLight<'a> {
         let (w, h) = (self.probe.width, self.probe.height);
         let layout = self.probe.layout;
         let (ix, iy) = layout.pixel_of(wi, w, h);
+        let p = self.probe.pixel(ix, iy);
+        let radiance = [p[0] as f64, p[1] as f64, p[2] as f64];
+        // The compensated distribution never picks pixels at or below the mean: they
+        // still shine, with density 0 (the BSDF's samples carry them).
         let pdf_cell = self.distribution.pdf_cell(ix, iy);
-        // func = luminance x solid angle is 0 exactly where the pixel carries no
-        // light (all channels 0, or outside an angular map's circle).
         if pdf_cell <= 0.0 {
-            return ([0.0; 3], 0.0);
+            return (radiance, 0.0);
         }
         let (px, py) = layout.position_of(wi, w, h);
-        let p = self.probe.pixel(ix, iy);
-        ([p[0] as f64, p[1] as f64, p[2] as f64], self.pdf_at(pdf_cell, px, py).unwrap_or(0.0))
+        (radiance, self.pdf_at(pdf_cell, px, py).unwrap_or(0.0))
     }
 
     /// pbrt's `Sample_Li`: a direction with density over solid angle, or `None` when
@@ -120,27 +164,58 @@ mod tests {
 
     #[test]
     fn sampled_pdf_matches_pdf_of_direction_and_estimates_power() {
-        // E[L / pdf] over light samples is the map's sum L dw (CONVENTIONS section 3).
+        // E[f / pdf] over light samples is sum f dw wherever the light samples
+        // (CONVENTIONS section 3): L itself for the plain distribution, the light
+        // above the mean, max(0, Y - mean), for the compensated one.
         for (layout, w, h) in [(Layout::LatLong, 32, 16), (Layout::Angular, 32, 32)] {
             let probe = gradient_probe(layout, w, h);
-            let env = EnvironmentLight::new(&probe);
+            let geometry = PixelGeometry::new(&probe);
+            let mean = mean_luminance(&probe, &geometry);
+            let above = |p: [f32; 3]| (pixel_luminance(p) - mean).max(0.0);
+            let mut exact_above = 0.0;
+            for y in 0..h {
+                for x in 0..w {
+                    exact_above += geometry.at(x, y).map_or(0.0, |(dw, _)| above(probe.pixel(x, y)) * dw);
+                }
+            }
             let power = crate::partition::EnergyGrid::new(&probe, crate::partition::Domain::Sphere).domain_power();
+            let plain = EnvironmentLight::with_floor(&probe, &geometry, 0.0);
+            let compensated = EnvironmentLight::new(&probe);
             let mut rng = Pcg32::new(3, 4);
             let n = 200_000;
-            let mut est = [0.0; 3];
+            let (mut est, mut est_above) = ([0.0; 3], 0.0);
             for _ in 0..n {
-                let Some(s) = env.sample_li(rng.uniform2()) else { continue };
-                let pdf = env.pdf(s.wi);
-                assert!((pdf - s.pdf).abs() <= 1e-6 * s.pdf, "{layout:?}: {pdf} vs {}", s.pdf);
-                for (e, l) in est.iter_mut().zip(s.radiance) {
-                    *e += l / s.pdf / n as f64;
+                for (env, is_plain) in [(&plain, true), (&compensated, false)] {
+                    let Some(s) = env.sample_li(rng.uniform2()) else { continue };
+                    let pdf = env.pdf(s.wi);
+                    assert!((pdf - s.pdf).abs() <= 1e-6 * s.pdf, "{layout:?}: {pdf} vs {}", s.pdf);
+                    if is_plain {
+                        for (e, l) in est.iter_mut().zip(s.radiance) {
+                            *e += l / s.pdf / n as f64;
+                        }
+                    } else {
+                        let p = s.radiance.map(|c| c as f32);
+                        assert!(above(p) > 0.0, "the compensated light only picks pixels above the mean");
+                        est_above += above(p) / s.pdf / n as f64;
+                    }
                 }
             }
             for c in 0..3 {
-                // Lat-long rows are exact; the angular midpoint solid angles are within ~1%.
-                let tol = if layout == Layout::LatLong { 0.01 } else { 0.03 };
-                assert!((est[c] / power[c] - 1.0).abs() < tol, "{layout:?} channel {c}: {} vs {}", est[c], power[c]);
+                assert!((est[c] / power[c] - 1.0).abs() < 0.01, "{layout:?} channel {c}: {} vs {}", est[c], power[c]);
             }
+            assert!((est_above / exact_above - 1.0).abs() < 0.01, "{layout:?}: {est_above} vs {exact_above}");
+        }
+    }
+
+    #[test]
+    fn a_constant_map_falls_back_to_the_plain_distribution() {
+        let probe = Probe { width: 16, height: 8, layout: Layout::LatLong, pixels: vec![[0.5; 3]; 128] };
+        let env = EnvironmentLight::new(&probe);
+        let plain = EnvironmentLight::with_floor(&probe, &PixelGeometry::new(&probe), 0.0);
+        assert!(env.distribution.integral() > 0.0);
+        for u in [[0.3, 0.7], [0.01, 0.99], [0.5, 0.5]] {
+            let (a, b) = (env.sample_li(u).unwrap(), plain.sample_li(u).unwrap());
+            assert_eq!((a.wi, a.pdf), (b.wi, b.pdf));
         }
     }
 }
