@@ -7,7 +7,8 @@
 //! against reference 0 (pure noise), the largest z = |test - ref| / sigma, the
 //! share of pixels beyond 3 sigma, and the sources' own part: the sun-only map
 //! (probe less residual) rendered by MIS against the sources as lights.
-//! `cargo run --release --example sun_check_noise -- [R] [PROBE...]`
+//! `cargo run --release --example sun_check_noise -- [R] [PROBE...]`; with `--check`, only the
+//! criterion as `convert --sun --check-scene three-spheres` measures it (one reference more).
 
 #[path = "common/mod.rs"]
 mod common;
@@ -37,6 +38,7 @@ const RESIDUAL_SPP: u32 = 512;
 fn main() {
     let mut args = std::env::args().skip(1).peekable();
     let diffuse_mode = args.next_if(|a| a == "--diffuse").is_some();
+    let check_mode = args.next_if(|a| a == "--check").is_some();
     let replicas: usize = args.next_if(|a| a.parse::<usize>().is_ok()).map_or(4, |a| a.parse().unwrap());
     let named: Vec<String> = args.collect();
     let names: Vec<String> = if named.is_empty() { SUN_PROBES.iter().map(|s| s.to_string()).collect() } else { named };
@@ -47,6 +49,9 @@ fn main() {
     }
     if diffuse_mode {
         return diffuse(&dir, &names, replicas);
+    }
+    if check_mode {
+        return check_table(&dir, &names);
     }
     let scene = Scene::preset("three-spheres").unwrap();
     let progress = Progress::hidden();
@@ -392,4 +397,51 @@ fn at_pixel(
         100.0 * sigma / norm(images[0].data[i]).max(floor),
         lum(test.data[i]),
     )
+}
+
+/// The criterion on the check's own test image (`render::check::compare_with_residual`,
+/// the sources as `convert::as_rendered` gives them, the residual at 512 spp): its
+/// largest pixel error against 3x that of an independent reference (seed 1).
+fn check_table(dir: &std::path::Path, names: &[String]) {
+    use probecut::partition::Domain;
+    use probecut::render::check::{compare_with_residual, image_error};
+    let scene = Scene::preset("three-spheres").unwrap();
+    let (progress, cache) = (Progress::hidden(), default_cache_dir());
+    println!("| probe (sources) | check | noise alone | ratio |");
+    println!("|---|---|---|---|");
+    for name in names {
+        let (probe, _) = read_probe(&dir.join(name), LayoutChoice::Auto).unwrap();
+        let reference =
+            |seed| reference(&probe, &scene, REFERENCE_SPP, seed, cache.as_deref(), &progress, &mut Vec::new());
+        let (first, second) = (reference(0), reference(1));
+        let r = &first.render;
+        let noise_alone = image_error(&second.render.image, &r.image, &r.noise, &r.hit).max_rel;
+        let split = SourcesOptions::default().split(&probe).unwrap();
+        let x = &split.extraction;
+        let total = probecut::color::luminance(x.probe_power);
+        let sources: Vec<Light> = x.sources.iter().map(|s| source_light(s, Intensity::Sum, total)).collect();
+        let lights = probecut::convert::as_rendered(&sources, 1);
+        let check = compare_with_residual(
+            &probe,
+            &lights,
+            &x.residual,
+            REFERENCE_SPP,
+            &scene,
+            first.clone(),
+            Domain::Sphere,
+            cache.as_deref(),
+            &progress,
+            Vec::new(),
+        );
+        let e = check.image;
+        println!(
+            "| {name} ({}) | {:.1}% at ({}, {}) | {:.1}% | {:.2} |",
+            sources.len(),
+            100.0 * e.max_rel,
+            e.max_at.0,
+            e.max_at.1,
+            100.0 * noise_alone,
+            e.max_rel / noise_alone
+        );
+    }
 }
