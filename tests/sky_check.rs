@@ -59,7 +59,7 @@ fn sources_and_64_residual_lights_beat_64_lights_on_the_sun_probes() {
 /// against the reference). And the sun alone against its own pixels (the probe less
 /// the residual, by MIS) is closer as that disc than as one point, whose hard
 /// penumbra on the gold sphere was the largest error at 256 x 144 (87% against 13%;
-/// here 64% against 49%, where the photographed sun's pixels reach past the fitted
+/// here 64% against 48%, where the photographed sun's pixels reach past the fitted
 /// disc). Three-spheres at 128 x 72, 128 spp.
 #[test]
 fn glossy_largest_pixel_error_is_within_three_times_noise_alone() {
