@@ -13,7 +13,7 @@
 #[path = "common/mod.rs"]
 mod common;
 
-use probecut::convert::{SourcesOptions, disc_lights, source_light};
+use probecut::convert::{SourcesOptions, disc_lights};
 use probecut::lights::{Intensity, Light};
 use probecut::picture::HdrImage;
 use probecut::probe::Probe;
@@ -63,8 +63,7 @@ fn main() {
         let (probe, _) = read_probe(&dir.join(&name), LayoutChoice::Auto).unwrap();
         let split = SourcesOptions::default().split(&probe).unwrap();
         let x = &split.extraction;
-        let total = probecut::color::luminance(x.probe_power);
-        let sources: Vec<Light> = x.sources.iter().map(|s| source_light(s, Intensity::Sum, total)).collect();
+        let sources = split.source_lights(Intensity::Sum);
         let mut notes = Vec::new();
         let refs: Vec<HdrImage> = (0..replicas as u64)
             .map(|seed| {
@@ -418,8 +417,7 @@ fn check_table(dir: &std::path::Path, names: &[String]) {
         let noise_alone = image_error(&second.render.image, &r.image, &r.noise, &r.hit).max_rel;
         let split = SourcesOptions::default().split(&probe).unwrap();
         let x = &split.extraction;
-        let total = probecut::color::luminance(x.probe_power);
-        let sources: Vec<Light> = x.sources.iter().map(|s| source_light(s, Intensity::Sum, total)).collect();
+        let sources = split.source_lights(Intensity::Sum);
         let lights = probecut::convert::as_rendered(&sources, 1);
         let check = compare_with_residual(
             &probe,

@@ -90,6 +90,16 @@ pub struct Split {
     pub notes: Vec<String>,
 }
 
+impl Split {
+    /// The sources as lights ([`source_light`]), in the extraction's order, their energy
+    /// fractions of the probe's energy plus what a restored sun added.
+    pub fn source_lights(&self, intensity: Intensity) -> Vec<Light> {
+        let x = &self.extraction;
+        let total = luminance(color::add(x.probe_power, x.added));
+        x.sources.iter().map(|s| source_light(s, intensity, total)).collect()
+    }
+}
+
 impl SourcesOptions {
     /// Find `probe`'s compact sources, restore a clipped sun if asked.
     pub fn split(&self, probe: &Probe) -> Result<Split, ConvertError> {
@@ -310,8 +320,7 @@ impl Options {
             }
         };
         let probe_power = color::add(x.probe_power, x.added);
-        let total = luminance(probe_power);
-        let mut sources: Vec<Light> = x.sources.iter().map(|s| source_light(s, self.intensity, total)).collect();
+        let mut sources = split.source_lights(self.intensity);
         // A hemisphere's partition sees only what is above it: so do the sources.
         if let Domain::Hemisphere(n) = self.domain() {
             let (above, below): (Vec<Light>, Vec<Light>) = sources.drain(..).partition(|l| n.dot(l.direction) > 0.0);

@@ -78,9 +78,7 @@ fn glossy_largest_pixel_error_is_within_three_times_noise_alone() {
     let noise_alone = image_error(&second.render.image, &r.image, &r.noise, &r.hit).max_rel;
     let split = SourcesOptions::default().split(&probe).unwrap();
     let x = &split.extraction;
-    let total = probecut::color::luminance(x.probe_power);
-    let sources: Vec<Light> =
-        x.sources.iter().map(|s| probecut::convert::source_light(s, probecut::lights::Intensity::Sum, total)).collect();
+    let sources = split.source_lights(probecut::lights::Intensity::Sum);
     let disc = as_rendered(&sources, 1);
     let check = compare_with_residual(
         &probe,

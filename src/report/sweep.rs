@@ -234,9 +234,7 @@ fn sweep_sources(
     // The default extraction cannot fail: only a restore can.
     let (split, split_seconds, _) = timed(repeats, cheap, || find.split(probe).expect("no restore asked"));
     let x = &split.extraction;
-    let total = crate::color::luminance(x.probe_power);
-    let sources: Vec<lights::Light> =
-        x.sources.iter().map(|s| crate::convert::source_light(s, Intensity::Sum, total)).collect();
+    let sources = split.source_lights(Intensity::Sum);
     let rendered = as_rendered(&sources, 1);
     notes.push(format!(
         "sources-map, sources-lights: {} compact source(s) at the default threshold, each of visible size rendered as a disc of {} lights",
