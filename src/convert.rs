@@ -90,6 +90,16 @@ pub struct Split {
     pub notes: Vec<String>,
 }
 
+impl Split {
+    /// The sources as lights ([`source_light`]), in the extraction's order, their energy
+    /// fractions of the probe's energy plus what a restored sun added.
+    pub fn source_lights(&self, intensity: Intensity) -> Vec<Light> {
+        let x = &self.extraction;
+        let total = luminance(color::add(x.probe_power, x.added));
+        x.sources.iter().map(|s| source_light(s, intensity, total)).collect()
+    }
+}
+
 impl SourcesOptions {
     /// Find `probe`'s compact sources, restore a clipped sun if asked.
     pub fn split(&self, probe: &Probe) -> Result<Split, ConvertError> {
@@ -310,8 +320,7 @@ impl Options {
             }
         };
         let probe_power = color::add(x.probe_power, x.added);
-        let total = luminance(probe_power);
-        let mut sources: Vec<Light> = x.sources.iter().map(|s| source_light(s, self.intensity, total)).collect();
+        let mut sources = split.source_lights(self.intensity);
         // A hemisphere's partition sees only what is above it: so do the sources.
         if let Domain::Hemisphere(n) = self.domain() {
             let (above, below): (Vec<Light>, Vec<Light>) = sources.drain(..).partition(|l| n.dot(l.direction) > 0.0);
@@ -490,6 +499,20 @@ pub fn with_discs(lights: &[Light], k: usize) -> Vec<Light> {
     lights.iter().flat_map(|l| disc_lights(l, k)).collect()
 }
 
+/// Points per source when a renderer of ours stands in for the uniform disc that the
+/// JSON (`angular_diameter`), USD (`inputs:angle`) and Blender (`angle`) give a source:
+/// on quarry_01's glossy check the sources' own error against their pixels is 87% at
+/// the worst pixel as one point, 24% as 16, 13% as 64 and 12.5% as 256 (docs/sky.md),
+/// so 64 is where the disc stops improving against the map's pixel-shaped sun.
+pub const RENDERED_DISC_LIGHTS: usize = 64;
+
+/// The lights as the check renders them: with `k > 1` (`--sun-disc K`) the K lights per
+/// source the pbrt snippet holds; otherwise each source of visible size as the uniform
+/// disc the other outputs describe ([`RENDERED_DISC_LIGHTS`] points).
+pub fn as_rendered(lights: &[Light], k: usize) -> Vec<Light> {
+    with_discs(lights, if k > 1 { k } else { RENDERED_DISC_LIGHTS })
+}
+
 /// A compact source as a distant light: its exact power, its direction, its size.
 /// For a uniform disc of half-angle `a`, `|sum L dw w| / sum L dw = (1 + cos a) / 2`:
 /// the concentration, and the factor `--intensity moment` applies.
@@ -569,7 +592,13 @@ mod tests {
             }
         }
         let point = Light { angular_diameter: 0.0, ..light.clone() };
-        assert_eq!(disc_lights(&point, 16), vec![point]);
-        assert_eq!(disc_lights(&light, 1), vec![light]);
+        assert_eq!(disc_lights(&point, 16), vec![point.clone()]);
+        assert_eq!(disc_lights(&light, 1), vec![light.clone()]);
+
+        // The check renders a source as the disc the JSON describes, or as pbrt's K lights.
+        let both = [light.clone(), point.clone()];
+        assert_eq!(as_rendered(&both, 1).len(), RENDERED_DISC_LIGHTS + 1);
+        assert_eq!(as_rendered(&both, 8).len(), 8 + 1);
+        assert_eq!(as_rendered(&both, 1).last(), Some(&point), "a median-cut light stays a point");
     }
 }

@@ -86,8 +86,9 @@ pub struct Checked {
 /// Run the check `plan` describes on `lights` made from `probe` (nothing with `--no-check`).
 /// `show_progress`: a bar on stderr if the check takes long (not in batch runs).
 /// With `residual` (`--sun` with the residual as a map), `lights` are the compact
-/// sources and the residual sky is rendered beside them by MIS at a quarter of the
-/// reference's samples (it holds no sun, so it converges faster).
+/// sources and the residual sky is rendered beside them by MIS at the reference's
+/// samples and cached like it: at a quarter of them its noise in the glossy preset's
+/// dark pixels (26-33% there) was what the largest pixel error measured (docs/sky.md).
 pub fn run(
     plan: Option<Plan>,
     probe: &Probe,
@@ -125,10 +126,11 @@ pub fn run(
             probe,
             lights,
             sky,
-            (spp / 4).max(16),
+            spp,
             &scene,
             reference,
             domain,
+            cache_dir.as_deref(),
             &progress,
             notes,
         ),

@@ -221,7 +221,7 @@ fn convert_one(
     let notes = notes.into_iter().chain(outcome.notes.iter().cloned()).collect();
     let mut doc = Document::new(source_info(path, &probe, &decoded), &outcome, &options, style(args), notes);
     let residual = split.as_ref().map(|split| {
-        let residual = options.sources.as_ref().map(|s| s.residual).unwrap_or_default();
+        let residual = residual_as(&options);
         let snippet = outputs.iter().find(|(f, _)| f.name() == "pbrt").map(|(_, p)| p.as_path());
         let disc = args.sun.sun_disc as usize;
         super::sun::ResidualFiles::new(split, residual, disc, &beside_outputs(args), &name, snippet)
@@ -235,10 +235,16 @@ fn convert_one(
         .as_ref()
         .filter(|_| options.sources.as_ref().is_some_and(|s| s.residual == Residual::Map))
         .map(|s| &s.extraction.residual);
-    // The check renders the lights as pbrt gets them: sources of visible size as their discs.
+    // The check renders sources of visible size as discs: the K lights pbrt gets with
+    // --sun-disc K, else the uniform disc the JSON, USD and Blender describe.
     let checked = check.and_then(|plan| {
-        let lights = probecut::convert::with_discs(&conversion.lights, args.sun.sun_disc as usize);
-        super::check::run(Some(plan), &probe, &lights, residual_map, options.lit_domain(), show_progress)
+        let disc = args.sun.sun_disc as usize;
+        let lights = probecut::convert::as_rendered(&conversion.lights, disc);
+        let mut c = super::check::run(Some(plan), &probe, &lights, residual_map, options.lit_domain(), show_progress)?;
+        if lights.len() > conversion.lights.len() {
+            c.report.notes.push(disc_note(disc));
+        }
+        Some(c)
     });
     let extras = || -> anyhow::Result<Extras> {
         let mut files: Vec<_> =
@@ -255,11 +261,9 @@ fn convert_one(
     let (lights_written, pictures) = write_outputs(args, &outputs, &doc, checked.is_some(), extras)?;
 
     let mut lines = vec![format!(
-        "{}: {} light{} (asked {}), energy lights/probe {:.9}{}, {:.1} ms (decode {:.1} ms, cut {:.1} ms) -> {}",
+        "{}: {}, energy lights/probe {:.9}{}, {:.1} ms (decode {:.1} ms, cut {:.1} ms) -> {}",
         path.display(),
-        conversion.lights.len(),
-        plural(conversion.lights.len()),
-        args.n,
+        what_was_made(&conversion.lights, split.as_ref().map(|_| residual_as(&options)), args.n as usize),
         conversion.energy_ratio(),
         intensity_ratio(conversion, args.intensity),
         t0.elapsed().as_secs_f64() * 1e3,
@@ -272,6 +276,40 @@ fn convert_one(
         lines.extend(c.lines(&pictures));
     }
     Ok(lines)
+}
+
+/// What the check made of the sources of visible size.
+fn disc_note(disc: usize) -> String {
+    if disc > 1 {
+        format!("the check rendered each source of visible size as the {disc} distant lights the pbrt snippet holds")
+    } else {
+        format!(
+            "the check rendered each source of visible size as a uniform disc ({} points), as the JSON, USD and Blender outputs give it; the pbrt snippet (unless --sun-disc K) and Mitsuba have one point light per source, with a hard shadow",
+            probecut::convert::RENDERED_DISC_LIGHTS
+        )
+    }
+}
+
+/// The summary's count: `64 lights (asked 64)`; with `--sun`, the sources and what
+/// the residual became: `1 source light + the residual sky map` (`-n` counts lights
+/// only with `--residual lights`), or `1 source light + 63 residual lights (asked 64 in all)`.
+/// A source is a light of visible size (median-cut lights have none).
+fn what_was_made(lights: &[probecut::lights::Light], residual: Option<Residual>, asked: usize) -> String {
+    let sources = lights.iter().filter(|l| l.angular_diameter > 0.0).count();
+    let rest = lights.len() - sources;
+    match residual {
+        None => format!("{} light{} (asked {asked})", lights.len(), plural(lights.len())),
+        Some(Residual::Map) => format!("{sources} source light{} + the residual sky map", plural(sources)),
+        Some(Residual::Lights) => format!(
+            "{sources} source light{} + {rest} residual light{} (asked {asked} in all)",
+            plural(sources),
+            plural(rest)
+        ),
+    }
+}
+
+fn residual_as(options: &Options) -> Residual {
+    options.sources.as_ref().map(|s| s.residual).unwrap_or_default()
 }
 
 /// `, intensities/probe R` when the intensities written are not the regions' energy (`--intensity moment`).
