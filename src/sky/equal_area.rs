@@ -13,6 +13,7 @@
 use crate::picture::HdrImage;
 use crate::probe::{Layout, PixelGeometry, Probe};
 use glam::{DVec2, DVec3};
+use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_4, PI};
 
 /// `EqualAreaSquareToSphere`: a point of `[0, 1]^2` to a unit direction in the map's
@@ -152,31 +153,52 @@ pub fn default_supersampling(probe: &Probe, size: usize) -> usize {
 pub fn resample(probe: &Probe, size: usize, k: usize) -> EqualAreaMap {
     let (n, k) = (size.max(1), k.max(1));
     let mut energy = vec![[0f64; 3]; n * n];
-    let (w, h) = (probe.width, probe.height);
-    let mut shares = Vec::with_capacity(k * k);
+    let h = probe.height;
     // Once: an angular map's dw integrates over the pixel, too slow to redo per pixel.
     let geometry = PixelGeometry::new(probe);
-    for y in 0..h {
-        for x in 0..w {
-            // dw and a direction for every pixel carrying light, rim slivers included
-            // (whose centre, and maybe every sub-point, lies outside the circle).
-            let Some((dw, centre)) = geometry.at(x, y) else { continue };
-            let l = probe.pixel(x, y);
-            sub_pixel_shares(probe, x, y, k, &mut shares);
-            for &(px, py, share) in &shares {
-                // A sub-point outside an angular circle has a zero share, unless all of
-                // the pixel's are outside: then the whole L dw goes to the pixel's own
-                // direction, so none is dropped.
-                let d = probe.layout.direction_at(px, py, w, h).unwrap_or(centre);
-                let (i, j) = cell_of(d, n);
-                let e = &mut energy[j * n + i];
-                (0..3).for_each(|c| e[c] += l[c] as f64 * dw * share);
-            }
+    // The trigonometry of a band of rows runs in parallel, row by row; the sums then
+    // take the rows' contributions in image order, so the map is the same bits on
+    // any number of threads (and as one serial loop).
+    for band in (0..h).step_by(RESAMPLE_BAND_ROWS) {
+        let rows: Vec<Vec<(usize, [f64; 3])>> = (band..(band + RESAMPLE_BAND_ROWS).min(h))
+            .into_par_iter()
+            .map(|y| row_contributions(probe, &geometry, y, n, k))
+            .collect();
+        for (cell, add) in rows.into_iter().flatten() {
+            let e = &mut energy[cell];
+            (0..3).for_each(|c| e[c] += add[c]);
         }
     }
     let cell = 4.0 * PI / (n * n) as f64;
     let pixels = energy.iter().map(|e| e.map(|v| (v / cell) as f32)).collect();
     EqualAreaMap { size: n, pixels }
+}
+
+/// Rows whose sub-pixel contributions are computed at once by [`resample`].
+const RESAMPLE_BAND_ROWS: usize = 8;
+
+/// Row `y`'s contributions to an `n x n` map, in pixel then sub-pixel order: the map
+/// cell each sub-point's direction falls in and its share of the pixel's `L dw`.
+fn row_contributions(probe: &Probe, geometry: &PixelGeometry, y: usize, n: usize, k: usize) -> Vec<(usize, [f64; 3])> {
+    let (w, h) = (probe.width, probe.height);
+    let mut shares = Vec::with_capacity(k * k);
+    let mut out = Vec::with_capacity(w * k * k);
+    for x in 0..w {
+        // dw and a direction for every pixel carrying light, rim slivers included
+        // (whose centre, and maybe every sub-point, lies outside the circle).
+        let Some((dw, centre)) = geometry.at(x, y) else { continue };
+        let l = probe.pixel(x, y);
+        sub_pixel_shares(probe, x, y, k, &mut shares);
+        for &(px, py, share) in &shares {
+            // A sub-point outside an angular circle has a zero share, unless all of
+            // the pixel's are outside: then the whole L dw goes to the pixel's own
+            // direction, so none is dropped.
+            let d = probe.layout.direction_at(px, py, w, h).unwrap_or(centre);
+            let (i, j) = cell_of(d, n);
+            out.push((j * n + i, [0, 1, 2].map(|c| l[c] as f64 * dw * share)));
+        }
+    }
+    out
 }
 
 /// A fixed pseudo-random offset in [0.1, 0.9) for sub-pixel `(i, j)` of pixel
