@@ -31,7 +31,7 @@ fn options() -> Vec<Options> {
         o(Method::MedianCut, true, false, 16),
         o(Method::Variance, true, false, 0),
         o(Method::Variance, true, false, 8),
-        o(Method::Variance, true, false, 16),
+        Options::DEFAULT,
     ]
 }
 
@@ -90,8 +90,8 @@ fn main() {
     }
 }
 
-/// The recommended options of docs/fidelity.md.
-const BEST: Options = Options { method: Method::Variance, horizon: true, seam: false, lloyd: 16 };
+/// The default options (docs/fidelity.md).
+const BEST: Options = Options::DEFAULT;
 
 /// The probe tone-mapped in grey, each cell's boundary drawn over it and each
 /// light a red dot: the recommended options' regions before Lloyd (top) and
@@ -103,17 +103,15 @@ fn cells_picture(path: &Path, n: usize, out: &Path) {
     let (w, h) = (probe.width, probe.height);
     let cut = fit::convert(&grid, n, Intensity::Sum, &Options { lloyd: 0, ..BEST });
     let refined = fit::convert(&grid, n, Intensity::Sum, &BEST);
-    // The cut's cells are its boxes; the refined cells are nearest-light cells.
+    // The cut's cells are its boxes; the refined cells are Lloyd's (`Conversion::cells`).
     let mut boxes = vec![u32::MAX; w * h];
     for (i, r) in cut.partition.regions.iter().enumerate() {
         for y in r.y0..r.y1 {
             boxes[y * w + r.x0..y * w + r.x1].fill(i as u32);
         }
     }
-    let directions: Vec<_> = refined.lights.iter().map(|l| l.direction).collect();
-    let row = partition::horizon::horizon_row(&grid);
-    let upper: Vec<bool> = refined.lights.iter().map(|l| l.region.y1 <= row).collect();
-    let cells = fit::refine::cell_of_pixels(&grid, &directions, Some(&upper));
+    let map = refined.cells.as_ref().expect("Lloyd's cells");
+    let cells: Vec<u32> = (0..w * h).map(|i| map.cell_of_pixel(&grid, i % w, i / w).unwrap_or(u32::MAX)).collect();
     // Grey from the luminance, log-scaled between the 1st and 99.9th percentiles.
     let mut logs: Vec<f64> = probe.pixels.iter().map(|p| probecut::probe::pixel_luminance(*p).max(1e-9).ln()).collect();
     let mut sorted = logs.clone();

@@ -41,11 +41,11 @@ pub struct Options {
     pub min_energy: Option<f64>,
     /// ...folding their energy into the nearest kept light instead of leaving it out.
     pub fold: bool,
-    /// Cut the sphere at the horizon first (`fit::Options::horizon`).
+    /// Cut the sphere at the horizon first (`fit::Options::horizon`; on by default).
     pub horizon: bool,
     /// Partition with the lat-long seam rolled onto the darkest column (`fit::Options::seam`).
     pub seam: bool,
-    /// Lloyd iterations after the cut, 0 for none (`fit::Options::lloyd`).
+    /// Lloyd iterations after the cut, 0 for none (`fit::Options::lloyd`; 16 by default).
     pub lloyd: u32,
     /// Choose the count: the fewest lights up to `lights` whose irradiance error is below this.
     pub max_error: Option<f64>,
@@ -103,18 +103,20 @@ impl SourcesOptions {
 }
 
 impl Default for Options {
+    /// 64 lights, partitioned as [`fit::Options::DEFAULT`] says.
     fn default() -> Self {
+        let fit = fit::Options::DEFAULT;
         Options {
             lights: 64,
-            method: Method::default(),
+            method: fit.method,
             intensity: Intensity::default(),
             hemisphere: None,
             cull_below: None,
             min_energy: None,
             fold: false,
-            horizon: false,
-            seam: false,
-            lloyd: 0,
+            horizon: fit.horizon,
+            seam: fit.seam,
+            lloyd: fit.lloyd,
             max_error: None,
             sources: None,
         }
@@ -305,6 +307,7 @@ impl Options {
                         lights: 0,
                         power: x.residual_power(),
                     }],
+                    cells: None,
                 };
                 (grid, c)
             }
@@ -392,21 +395,23 @@ impl Options {
         self.hemisphere.or(self.cull_below).map_or(Domain::Sphere, Domain::Hemisphere)
     }
 
-    /// `-<option>` suffixes for the options that change the lights, so that default
-    /// output names of different runs do not overwrite each other.
+    /// `-<option>` suffixes for the options that change the lights (those that
+    /// differ from the default), so that default output names of different runs do
+    /// not overwrite each other.
     pub fn name_suffix(&self) -> String {
         let mut s = String::new();
-        if self.method != Method::MedianCut {
+        let default = fit::Options::DEFAULT;
+        if self.method != default.method {
             s.push('-');
             s.push_str(self.method.name());
         }
-        if self.horizon {
-            s.push_str("-horizon-cut");
+        if self.horizon != default.horizon {
+            s.push_str(if self.horizon { "-horizon-cut" } else { "-no-horizon-cut" });
         }
-        if self.seam {
-            s.push_str("-seam");
+        if self.seam != default.seam {
+            s.push_str(if self.seam { "-seam" } else { "-no-seam" });
         }
-        if self.lloyd > 0 {
+        if self.lloyd != default.lloyd {
             s.push_str(&format!("-lloyd{}", self.lloyd));
         }
         if self.max_error.is_some() {

@@ -330,6 +330,9 @@ pub struct Conversion {
     /// Energy deliberately not in `lights`, and why. The bookkeeping is exact:
     /// `lights_power + sum of left_out = probe_power`.
     pub left_out: Vec<LeftOut>,
+    /// After a refinement (`fit::refine`), which cell each pixel went to: the
+    /// regions are then cells, not the partition's boxes.
+    pub cells: Option<crate::partition::cells::CellMap>,
 }
 
 /// A share of the probe's energy that the lights leave out.
@@ -397,7 +400,7 @@ pub fn conversion_from_sums(
     let lights_power = sums.iter().fold([0.0; 3], |acc, s| color::add(acc, s.power));
     let probe_power = color::add(grid.domain_power(), grid.outside_power());
     let lights = lights_from_sums(grid, regions, sums, intensity, luminance(probe_power));
-    Conversion { partition, lights, probe_power, lights_power, left_out: left_out_of(grid) }
+    Conversion { partition, lights, probe_power, lights_power, left_out: left_out_of(grid), cells: None }
 }
 
 /// What the grid's domain leaves out of the partition: the light below a

@@ -18,8 +18,8 @@ fn case(name: &str) -> Probe {
     stability_cases().into_iter().find(|c| c.name == name).unwrap().probe
 }
 
-/// The recommended options of docs/fidelity.md.
-const BEST: Options = Options { method: Method::Variance, horizon: true, seam: false, lloyd: 16 };
+/// The default options (docs/fidelity.md).
+const BEST: Options = Options::DEFAULT;
 
 /// Every combination of the options (Lloyd with few iterations, to keep it quick).
 fn every_option() -> Vec<Options> {
@@ -250,9 +250,11 @@ fn recommended_options_render_no_worse_than_median_cut() {
     }
 }
 
-/// The flags: `--method variance --horizon --lloyd K --max-error E` make the
-/// lights, name the outputs, record the settings and say what count was chosen;
-/// without them the settings carry none of the new fields.
+/// The flags: `--lloyd K --max-error E` make the lights, name the outputs (by
+/// what differs from the default), record the settings and say what count was
+/// chosen; without flags the settings record the default (variance, horizon,
+/// Lloyd 16), and `--method median-cut --horizon off --lloyd 0` is today's
+/// median cut, named and recorded as such.
 #[test]
 fn convert_flags_reach_the_outputs() {
     let dir = tempfile::tempdir().unwrap();
@@ -272,21 +274,42 @@ fn convert_flags_reach_the_outputs() {
     };
     let stderr = run(&["--method", "variance", "--horizon", "--lloyd", "8", "--max-error", "0.05"]);
     assert!(stderr.contains("--max-error 0.05: "), "{stderr}");
-    let j = json("quarry_01_latlong-64-variance-horizon-cut-lloyd8-max-error");
+    let j = json("quarry_01_latlong-64-lloyd8-max-error");
     assert_eq!(j["settings"]["horizon"], true);
     assert_eq!(j["settings"]["lloyd"], 8);
     assert!(j["settings"].get("seam").is_none());
     let n = j["lights"].as_array().unwrap().len();
     assert!((1..64).contains(&n), "{n} lights");
-    let pbrt =
-        std::fs::read_to_string(dir.path().join("quarry_01_latlong-64-variance-horizon-cut-lloyd8-max-error.pbrt"))
-            .unwrap();
-    assert!(pbrt.contains("# settings: --method variance --intensity sum --horizon --lloyd 8"), "{pbrt}");
+    let pbrt = std::fs::read_to_string(dir.path().join("quarry_01_latlong-64-lloyd8-max-error.pbrt")).unwrap();
+    assert!(pbrt.contains("# settings: --method variance --intensity sum --horizon on --lloyd 8"), "{pbrt}");
     run(&["--seam"]);
     assert_eq!(json("quarry_01_latlong-64-seam")["settings"]["seam"], true);
     run(&[]);
-    let plain = json("quarry_01_latlong-64");
+    let default = json("quarry_01_latlong-64");
+    assert_eq!(default["settings"]["method"], "variance");
+    assert_eq!(default["settings"]["horizon"], true);
+    assert_eq!(default["settings"]["lloyd"], 16);
+    assert!(default["settings"].get("seam").is_none());
+    // Each refinement off by its own flag; all off is Debevec's median cut.
+    run(&["--method", "median", "--horizon", "off", "--lloyd", "0"]);
+    let median = json("quarry_01_latlong-64-median-cut-no-horizon-cut-lloyd0");
+    assert_eq!(median["settings"]["method"], "median-cut");
     for key in ["horizon", "seam", "lloyd"] {
-        assert!(plain["settings"].get(key).is_none(), "{key} in the default's settings");
+        assert!(median["settings"].get(key).is_none(), "{key} in median cut's settings");
+    }
+    let pbrt =
+        std::fs::read_to_string(dir.path().join("quarry_01_latlong-64-median-cut-no-horizon-cut-lloyd0.pbrt")).unwrap();
+    assert!(pbrt.contains("# settings: --method median-cut --intensity sum --horizon off --lloyd 0"), "{pbrt}");
+    let probe = read_probe(&p, LayoutChoice::Auto).unwrap().0;
+    let today = lights::convert(&EnergyGrid::new(&probe, Domain::Sphere), 64, Intensity::Sum);
+    let written = median["lights"].as_array().unwrap();
+    assert_eq!(written.len(), today.lights.len());
+    for (w, l) in written.iter().zip(&today.lights) {
+        // The flags reach Options::MEDIAN_CUT (bit for bit against lights::convert: no_options_is_todays_median_cut).
+        assert_eq!(w["region"]["x0"], l.region.x0);
+        assert_eq!(w["region"]["y1"], l.region.y1);
+        for (got, want) in w["rgb"].as_array().unwrap().iter().zip(l.rgb) {
+            assert!(rel(got.as_f64().unwrap(), want) < 1e-12, "median cut's lights");
+        }
     }
 }

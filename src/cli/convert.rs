@@ -6,6 +6,7 @@ use glam::DVec3;
 use probecut::convert::{ConvertError, Loaded, Options, Residual};
 use probecut::emit::photometry::Photometry;
 use probecut::emit::{self, Document, Emitter, PbrtVersion, SourceInfo, Style};
+use probecut::fit;
 use probecut::frame::Frame;
 use probecut::lights::Intensity;
 use probecut::output;
@@ -32,7 +33,9 @@ pub struct ConvertArgs {
     #[arg(long, value_enum, default_value_t)]
     pub intensity: Intensity,
     /// How regions are cut: Debevec's median cut, or variance minimisation (Viriyothai & Debevec 2009).
-    #[arg(long, value_enum, default_value_t)]
+    /// The default is variance cuts with --horizon on and --lloyd 16 (docs/fidelity.md); Debevec's
+    /// median cut alone is `--method median-cut --horizon off --lloyd 0`.
+    #[arg(long, value_enum, default_value_t = fit::Options::DEFAULT.method)]
     pub method: Method,
     /// Axes of the output directions.
     #[arg(long, value_enum, default_value_t)]
@@ -80,16 +83,20 @@ pub struct ConvertArgs {
     #[arg(long, requires = "min_energy")]
     pub fold: bool,
     /// Cut the sphere at the horizon (y = 0, probe frame) first, so that no light sits on the
-    /// other side of it from its energy; the budget is shared by energy^(2/3).
-    #[arg(long)]
+    /// other side of it from its energy; the budget is shared by energy^(2/3). On by default;
+    /// `--horizon off` partitions the whole sphere at once.
+    #[arg(long, value_name = "on|off", num_args = 0..=1, default_value = "on", default_missing_value = "on",
+          value_parser = parse_switch)]
     pub horizon: bool,
     /// Partition a lat-long map rolled so that its seam falls on its darkest column.
     #[arg(long)]
     pub seam: bool,
-    /// After the cut, K Lloyd iterations (16 in docs/fidelity.md): each pixel joins its nearest
-    /// light, each light moves to its cell's energy-weighted mean direction (Kollig & Keller 2003).
-    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..=1000))]
-    pub lloyd: Option<u32>,
+    /// After the cut, K Lloyd iterations: each block of pixels joins its nearest light, each
+    /// light moves to its cell's energy-weighted mean direction (Kollig & Keller 2003); the final
+    /// cells are pixel exact. 16 by default; `--lloyd 0` keeps the cut's regions.
+    #[arg(long, value_name = "K", default_value_t = fit::Options::DEFAULT.lloyd,
+          value_parser = clap::value_parser!(u32).range(0..=1000))]
+    pub lloyd: u32,
     /// Choose the count: the fewest lights (up to -n) whose noise-free irradiance error on the
     /// check's 300 normals is below E (a fraction, e.g. 0.01).
     #[arg(long, value_name = "E", value_parser = parse_max_error)]
@@ -327,7 +334,7 @@ fn options(args: &ConvertArgs) -> Options {
         fold: args.fold,
         horizon: args.horizon,
         seam: args.seam,
-        lloyd: args.lloyd.unwrap_or(0),
+        lloyd: args.lloyd,
         max_error: args.max_error,
         sources: args.sun.options(),
     }
@@ -367,6 +374,15 @@ fn parse_max_error(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(e) if e > 0.0 && e <= 1.0 => Ok(e),
         _ => Err(format!("--max-error takes a relative error in (0, 1], e.g. 0.01, not {s}")),
+    }
+}
+
+/// `on` or `off` (a refinement that is on by default).
+fn parse_switch(s: &str) -> Result<bool, String> {
+    match s {
+        "on" => Ok(true),
+        "off" => Ok(false),
+        _ => Err(format!("say on or off, not {s}")),
     }
 }
 

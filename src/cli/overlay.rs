@@ -3,13 +3,13 @@
 //! without writing the light files, so its numbers match a JSON made by
 //! `convert` with the same `-n`.
 
-use super::{lit_grid, load};
+use super::load;
 use anyhow::{Context, bail};
 use clap::ValueEnum;
 use probecut::convert::Loaded;
-use probecut::lights::{self, Conversion, Intensity};
+use probecut::lights::Conversion;
 use probecut::overlay::{self, OverlayOptions, View};
-use probecut::partition::{Domain, EnergyGrid};
+use probecut::partition::EnergyGrid;
 use probecut::probe::Probe;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -122,11 +122,13 @@ pub fn run(args: OverlayCommand) -> anyhow::Result<()> {
     for note in &notes {
         eprintln!("note: {note}");
     }
-    let grid = lit_grid(&probe, Domain::Sphere, &args.probe)?;
-    // The intensity rule changes only the lights' RGB, which the overlay does not draw.
-    let conversion = lights::convert(&grid, args.n as usize, Intensity::Sum);
+    // `convert`'s default partition; the intensity rule changes only the lights'
+    // RGB, which the overlay does not draw.
+    let options = probecut::convert::Options { lights: args.n as usize, ..Default::default() };
+    let outcome = options.run(&probe).map_err(|e| super::convert::at(&args.probe, e))?;
+    let (grid, conversion) = (&outcome.grid, &outcome.conversion);
     let t1 = Instant::now();
-    let drawn = write(&args.output, &args.style, &probe, &grid, &conversion)?;
+    let drawn = write(&args.output, &args.style, &probe, grid, conversion)?;
     eprintln!(
         "{}: {} lights, {}x{} overlay at {:+.2} stops, {:.1} ms (overlay {:.1} ms) -> {}",
         args.probe.display(),

@@ -156,15 +156,12 @@ impl Settings {
         if let Some(t) = &self.pbrt_transform {
             flags.push(format!("--pbrt-transform {:?}", t.split_whitespace().collect::<Vec<_>>().join(" ")));
         }
-        if self.horizon {
-            flags.push("--horizon".into());
-        }
+        // Stated either way: the horizon cut and Lloyd are on by default.
+        flags.push(format!("--horizon {}", if self.horizon { "on" } else { "off" }));
         if self.seam {
             flags.push("--seam".into());
         }
-        if self.lloyd > 0 {
-            flags.push(format!("--lloyd {}", self.lloyd));
-        }
+        flags.push(format!("--lloyd {}", self.lloyd));
         flags.join(" ")
     }
 }

@@ -1,7 +1,9 @@
 //! What is done around the cut (issue 12): the cut method, the horizon cut
-//! first, the seam rolled away, and Lloyd relaxation after the cut. All off is
-//! Debevec's partition, and [`convert`] then gives the same lights, bit for bit,
-//! as `lights::convert_with`.
+//! first, the seam rolled away, and Lloyd relaxation after the cut. The default
+//! ([`Options::DEFAULT`]) is variance cuts, the horizon cut and 16 Lloyd
+//! iterations (docs/fidelity.md). All off ([`Options::MEDIAN_CUT`]) is Debevec's
+//! partition, and [`convert`] then gives the same lights, bit for bit, as
+//! `lights::convert_with`.
 
 pub mod refine;
 pub mod seam;
@@ -11,7 +13,7 @@ use crate::partition::horizon::{horizon_row, partition_at_horizon};
 use crate::partition::{EnergyGrid, Method, partition};
 
 /// How a probe is partitioned into lights.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct Options {
     /// How a region is cut in two.
     pub method: Method,
@@ -27,9 +29,20 @@ pub struct Options {
     pub lloyd: u32,
 }
 
+impl Default for Options {
+    fn default() -> Self {
+        Options::DEFAULT
+    }
+}
+
 impl Options {
     /// Debevec's median cut with nothing around it.
     pub const MEDIAN_CUT: Options = Options { method: Method::MedianCut, horizon: false, seam: false, lloyd: 0 };
+
+    /// The default: variance cuts with the horizon cut first, then Lloyd
+    /// relaxation (the options that met issue 12's error targets, docs/fidelity.md).
+    pub const DEFAULT: Options =
+        Options { method: Method::Variance, horizon: true, seam: false, lloyd: refine::DEFAULT_ITERATIONS };
 
     /// The options in words: the method's name, then `+horizon`, `+seam`, `+lloydK`.
     pub fn label(&self) -> String {
@@ -84,5 +97,7 @@ fn convert_unrolled(grid: &EnergyGrid, n: usize, intensity: Intensity, options: 
     let row = horizon_row(grid);
     let upper: Option<Vec<bool>> = options.horizon.then(|| boxes.iter().map(|b| b.y1 <= row).collect());
     let relaxed = refine::relax(grid, &start, upper.as_deref(), options.lloyd);
-    lights::conversion_from_sums(grid, cut.partition, &boxes, &relaxed.sums, intensity)
+    let mut conversion = lights::conversion_from_sums(grid, cut.partition, &boxes, &relaxed.sums, intensity);
+    conversion.cells = Some(relaxed.cells);
+    conversion
 }

@@ -3,38 +3,59 @@
 //! environment maps: "Efficient Illumination by High Dynamic Range Images",
 //! EGSR 2003; issue 12, item 1).
 //!
-//! Each pixel `p` (energy `E_p = Y_p dw_p`, direction `w_p`) belongs to the light
-//! whose direction `c_i` is nearest on the sphere (largest `c_i . w_p`); each light
-//! then moves to its cell's energy-weighted mean direction `normalize(sum E_p w_p)`.
-//! Every step lowers `sum_p E_p |w_p - c_(i(p))|^2` (the variance the cut methods
-//! measure, `partition::variance`), so the iterations converge; they stop after a
-//! fixed bound or once no light moves.
+//! The relaxation runs on blocks of pixels, not on pixels: the probe image is
+//! cut into square blocks (about `BLOCKS_PER_LIGHT` per light, within
+//! `MIN_BLOCKS..=MAX_BLOCKS` whatever the image size), and each block into its
+//! part above the horizon and its part below (`partition::cells::pixel_side`):
+//! an *atom*. An atom's sums (power, first moments, solid angle) are the exact
+//! sums of its pixels, made once; the iterations then never visit a pixel. Each
+//! atom `a` (energy `E_a`, first moment `M_a = sum Y dw w` over its pixels) joins
+//! the light whose direction `c_i` has the largest `c_i . M_a`, and each light
+//! moves to its cell's energy-weighted mean direction `normalize(sum M_a)`. That
+//! is Lloyd's algorithm for `sum_p E_p |w_p - c(p)|^2 = sum_a (2 E_a - 2 M_a . c(a))`
+//! over assignments that keep every atom whole: both steps lower it, so the
+//! iterations converge; they stop after a fixed bound or once no light moves by
+//! more than [`STILL`].
 //!
-//! The cells are the Voronoi cells of the lights, clipped by nothing but the
-//! domain (and, with the horizon option, the horizon: a pixel only joins a light
-//! on its own side). Every pixel of the domain belongs to exactly one cell, so the
-//! lights' power sums to the probe's (exact books, to rounding).
+//! The final cells are pixel exact: an atom whose cone of directions lies wholly
+//! in one light's Voronoi cell joins it whole, and the pixels of the atoms a cell
+//! boundary crosses each join their own nearest light. A cell is thus the
+//! Voronoi cell of its light on the sphere, clipped by nothing but the domain
+//! and, with the horizon option, the horizon: a pixel only joins a light on its
+//! own side. Every pixel of the domain ends in exactly one cell, so the lights'
+//! power sums to the probe's (exact books, to rounding).
 //!
-//! Cost: the pixels are visited in image tiles; a cone around each tile's
-//! directions bounds which lights can be nearest to any of its pixels (any light
-//! farther from the tile's axis than the nearest one plus twice the cone's radius
-//! is never nearest), so each pixel compares a handful of lights, not all.
-//! Tiles run in parallel; their sums are folded in tile order, so the result does
-//! not depend on the thread count.
+//! Cost: the atoms are grouped in tiles of `TILE_BLOCKS x TILE_BLOCKS` blocks; a
+//! cone around each tile's pixel directions bounds which lights can be nearest to
+//! any of them (any light farther from the tile's axis than the nearest one plus
+//! twice the cone's radius is never nearest), kept while the lights move less
+//! than a margin; a tile side with a single candidate adds its moment whole, and
+//! Hamerly's bounds skip the atoms whose light cannot have changed. Tile rows run
+//! in parallel; their sums are folded in row order, so the result does not
+//! depend on the thread count.
 
 use crate::lights::RegionSums;
 use crate::partition::EnergyGrid;
-use crate::partition::horizon::horizon_row;
-use crate::probe::pixel_luminance;
+use crate::partition::cells::{CellMap, pixel_side};
 use glam::DVec3;
 use rayon::prelude::*;
 
-/// Pixels per side of a tile.
-const TILE: usize = 16;
+/// Blocks per light: the image is cut into about this many blocks per light
+/// (a cell is then some 6 x 6 blocks across; its boundary is made pixel exact
+/// at the end)...
+const BLOCKS_PER_LIGHT: usize = 32;
+
+/// ...but no fewer than this (a 128 x 64 grid of them for a lat-long map) and no
+/// more than `MAX_BLOCKS` (512 x 256), whatever the image size.
+const MIN_BLOCKS: usize = 128 * 64;
+const MAX_BLOCKS: usize = 512 * 256;
+
+/// Blocks per side of a tile (the unit of pruning and of parallel work).
+const TILE_BLOCKS: usize = 4;
 
 /// Lloyd iterations when none are asked for: the error curves of docs/fidelity.md
 /// flatten well before this.
-pub const DEFAULT_ITERATIONS: u32 = 8;
+pub const DEFAULT_ITERATIONS: u32 = 16;
 
 /// A light moving less than this (in `1 - cos` of its step) has converged.
 const STILL: f64 = 1e-12;
@@ -42,83 +63,326 @@ const STILL: f64 = 1e-12;
 /// Slack on the candidate bound (radians), for rounding in the angles.
 const BOUND_SLACK: f64 = 1e-9;
 
-/// What the relaxation made: one set of sums per starting light (its cell), and
-/// how many iterations ran.
+/// What the relaxation made: one set of sums per starting light (its cell), how
+/// many iterations ran, and which cell every pixel went to.
 #[derive(Clone, Debug)]
 pub struct Relaxed {
     pub sums: Vec<RegionSums>,
     /// The lights' final directions (each the mean direction of its cell).
     pub directions: Vec<DVec3>,
     pub iterations: u32,
-}
-
-/// A tile of probe pixels and a cone that holds all of its directions in the domain.
-struct Tile {
-    x: std::ops::Range<usize>,
-    y: std::ops::Range<usize>,
-    axis: DVec3,
-    /// The cone's half-angle (radians).
-    radius: f64,
-    /// The sums of the tile's pixels above the horizon and below it: a tile whose
-    /// pixels can only join one light adds these whole, without visiting them.
-    sums: [RegionSums; 2],
+    /// The cells, by blocks of pixels (cell `i` is the cell of `start[i]`).
+    pub cells: CellMap,
 }
 
 /// Relax the lights starting at `start` over `grid`'s probe pixels for at most
-/// `iterations` steps. With `upper`, light `i` may only take pixels on its own
-/// side of the horizon (`upper[i]`: above), a pixel's side being its grid row's.
+/// `iterations` steps. With `upper`, light `i` may only take atoms on its own
+/// side of the horizon (`upper[i]`: above).
 pub fn relax(grid: &EnergyGrid, start: &[DVec3], upper: Option<&[bool]>, iterations: u32) -> Relaxed {
-    let tiles = tile_rows(grid);
+    let atoms = Atoms::new(grid, start.len());
     let sides = Sides::new(start.len(), upper);
     let mut centres = start.to_vec();
     let mut ran = 0;
+    let mut bounds = vec![Bounds::default(); atoms.rows.len()];
+    let mut steps: Option<Vec<f64>> = None;
     for _ in 0..iterations {
-        let moments =
-            sweep(grid, &tiles, &centres, &sides, |m: &mut DVec3, p, e| *m += e * p.w, |s| s.luminance_moment());
+        let moments = moments(&atoms, &centres, &sides, &mut bounds, steps.as_deref());
         let mut moved = 0f64;
-        for (c, m) in centres.iter_mut().zip(&moments) {
+        let mut step = vec![0f64; centres.len()];
+        for ((c, m), d) in centres.iter_mut().zip(&moments).zip(&mut step) {
             if m.length_squared() > 0.0 {
                 let next = m.normalize();
                 moved = moved.max(1.0 - next.dot(*c));
+                *d = angle_above(next.dot(*c));
                 *c = next;
             }
         }
+        steps = Some(step);
         ran += 1;
         if moved < STILL {
             break;
         }
     }
-    let sums = sweep(grid, &tiles, &centres, &sides, |s: &mut RegionSums, p, _| s.add(p.radiance, p.dw, p.w), |s| *s);
-    Relaxed { sums, directions: centres, iterations: ran }
+    let (sums, labels) = exact_cells(grid, &atoms, &centres, &sides);
+    let cells = atoms.cell_map(&labels, &centres, &sides);
+    Relaxed { sums, directions: centres, iterations: ran, cells }
 }
 
-/// For every pixel of the domain, the index of its cell's light among `centres`
-/// (`u32::MAX` outside the domain), in probe pixel order: for pictures of the cells.
-pub fn cell_of_pixels(grid: &EnergyGrid, centres: &[DVec3], upper: Option<&[bool]>) -> Vec<u32> {
-    let (probe, _) = grid.probe();
-    let tiles = tile_rows(grid);
-    let sides = Sides::new(centres.len(), upper);
-    let mut out = vec![u32::MAX; probe.width * probe.height];
-    let assigned: Vec<Vec<(usize, u32)>> = tiles
-        .par_iter()
-        .map(|row| {
-            let mut v = Vec::new();
-            for t in row {
-                let candidates = sides.candidates(t, centres);
-                for_nearest(grid, t, centres, sides.split, &candidates, |x, y, p, slot| {
-                    v.push((y * probe.width + x, candidates[p.side][slot] as u32));
-                });
+/// The blocks' parts on either side of the horizon, with their exact sums, by
+/// tile rows (`TILE_BLOCKS` block rows each), tile by tile within a row.
+struct Atoms {
+    rows: Vec<TileRow>,
+    shape: BlockShape,
+}
+
+/// A tile of atoms and a cone that holds all of their pixels' directions.
+struct Tile {
+    atoms: std::ops::Range<usize>,
+    axis: DVec3,
+    /// The cone's half-angle (radians).
+    radius: f64,
+    /// The moments of the tile's atoms above the horizon and below it: a tile
+    /// side whose atoms can only join one light adds these whole.
+    moment: [DVec3; 2],
+}
+
+/// Pixels per side of a block for a `w x h` image cut for `lights` lights: the
+/// smallest side that keeps the block count within `BLOCKS_PER_LIGHT` blocks a
+/// light (clamped to `MIN_BLOCKS..=MAX_BLOCKS`).
+fn block_side(w: usize, h: usize, lights: usize) -> usize {
+    let max = (lights.saturating_mul(BLOCKS_PER_LIGHT)).clamp(MIN_BLOCKS, MAX_BLOCKS);
+    let mut b = ((w * h) as f64 / max as f64).sqrt().ceil().max(1.0) as usize;
+    while w.div_ceil(b) * h.div_ceil(b) > max {
+        b += 1;
+    }
+    b
+}
+
+/// The atoms of one row of tiles, the atoms of a tile contiguous.
+#[derive(Default)]
+struct TileRow {
+    /// `sum Y dw w` of each atom's pixels.
+    moment: Vec<DVec3>,
+    /// The direction that decides an atom's nearest light: its mean direction
+    /// `normalize(moment)`, or for an atom without energy its pixels' mean direction.
+    dir: Vec<DVec3>,
+    /// A cone around each atom's pixel directions: its axis and half-angle (radians).
+    axis: Vec<DVec3>,
+    radius: Vec<f64>,
+    /// 0 above the horizon, 1 below ([`pixel_side`]).
+    side: Vec<u8>,
+    sums: Vec<RegionSums>,
+    /// The block (row-major) each atom is part of.
+    block_of: Vec<u32>,
+    tiles: Vec<Tile>,
+}
+
+/// One atom's running sums while its pixels are visited.
+#[derive(Clone, Copy, Default)]
+struct Gather {
+    sums: RegionSums,
+    /// `sum dw w`: the direction of an atom without energy.
+    geometric: DVec3,
+    pixels: u32,
+}
+
+impl Gather {
+    fn merge(&mut self, other: &Gather) {
+        self.sums.merge(&other.sums);
+        self.geometric += other.geometric;
+        self.pixels += other.pixels;
+    }
+}
+
+impl Atoms {
+    /// Cut `grid`'s probe into blocks and sum every block's pixels on each side of
+    /// the horizon: one pass over the pixels, tile rows in parallel.
+    fn new(grid: &EnergyGrid, lights: usize) -> Atoms {
+        let (probe, _) = grid.probe();
+        let block = block_side(probe.width, probe.height, lights);
+        let (blocks_x, blocks_y) = (probe.width.div_ceil(block), probe.height.div_ceil(block));
+        let columns = if grid.is_plain_latlong() { latlong_columns(grid) } else { Vec::new() };
+        let shape = BlockShape { block, blocks_x, blocks_y };
+        let rows = (0..blocks_y.div_ceil(TILE_BLOCKS))
+            .into_par_iter()
+            .map_init(Vec::new, |gather, r| tile_row(grid, shape, &columns, r, gather))
+            .collect();
+        Atoms { rows, shape }
+    }
+
+    /// The cell map of `labels` (one list per tile row, in atom order).
+    fn cell_map(&self, labels: &[Vec<u32>], centres: &[DVec3], sides: &Sides) -> CellMap {
+        let BlockShape { block, blocks_x, blocks_y } = self.shape;
+        let mut cells = vec![[u32::MAX; 2]; blocks_x * blocks_y];
+        for (row, labels) in self.rows.iter().zip(labels) {
+            for ((&b, &s), &l) in row.block_of.iter().zip(&row.side).zip(labels) {
+                cells[b as usize][s as usize] = l;
             }
-            v
-        })
-        .collect();
-    for (at, i) in assigned.into_iter().flatten() {
-        out[at] = i;
+        }
+        let light_side = sides.split.then(|| {
+            let mut side = vec![0u8; centres.len()];
+            sides.groups[1].iter().for_each(|&i| side[i] = 1);
+            side
+        });
+        CellMap { block, blocks_x, labels: cells, roll: 0, centres: centres.to_vec(), light_side }
+    }
+}
+
+/// How the image is cut into blocks.
+#[derive(Clone, Copy)]
+struct BlockShape {
+    /// Pixels per side of a block.
+    block: usize,
+    blocks_x: usize,
+    blocks_y: usize,
+}
+
+impl BlockShape {
+    /// The probe pixels of block `b` (row-major): its columns and rows.
+    fn pixels(&self, b: usize, w: usize, h: usize) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
+        let (bx, by) = (b % self.blocks_x, b / self.blocks_x);
+        let s = self.block;
+        (bx * s..((bx + 1) * s).min(w), by * s..((by + 1) * s).min(h))
+    }
+}
+
+/// The atoms of tile row `r` (block rows `r * TILE_BLOCKS ..`), tile by tile;
+/// `columns` is [`latlong_columns`] for a plain lat-long grid (else empty), and
+/// `gather` scratch space, reused from row to row.
+fn tile_row(
+    grid: &EnergyGrid,
+    shape: BlockShape,
+    columns: &[(f64, f64)],
+    r: usize,
+    gather: &mut Vec<[Gather; 2]>,
+) -> TileRow {
+    let (probe, geometry) = grid.probe();
+    let BlockShape { block, blocks_x, blocks_y } = shape;
+    let rows = r * TILE_BLOCKS..((r + 1) * TILE_BLOCKS).min(blocks_y);
+    gather.clear();
+    gather.resize(rows.len() * blocks_x, [Gather::default(); 2]);
+    let pixel_rows = rows.start * block..(rows.end * block).min(probe.height);
+    if grid.is_plain_latlong() {
+        for y in pixel_rows {
+            let Some(side) = pixel_side(grid, 0, y) else { continue };
+            let line = &mut gather[(y / block - rows.start) * blocks_x..][..blocks_x];
+            latlong_row(grid, y, block, columns, |bx, g| line[bx][side].merge(g));
+        }
+    } else {
+        for y in pixel_rows {
+            let line = &mut gather[(y / block - rows.start) * blocks_x..][..blocks_x];
+            for x in 0..probe.width {
+                let Some(side) = pixel_side(grid, x, y) else { continue };
+                let Some((dw, w)) = geometry.at(x, y) else { continue };
+                let g = &mut line[x / block][side];
+                g.sums.add(probe.pixel(x, y), dw, w);
+                g.geometric += dw * w;
+                g.pixels += 1;
+            }
+        }
+    }
+    let most = 2 * rows.len() * blocks_x;
+    let mut out = TileRow {
+        moment: Vec::with_capacity(most),
+        dir: Vec::with_capacity(most),
+        axis: Vec::with_capacity(most),
+        radius: Vec::with_capacity(most),
+        side: Vec::with_capacity(most),
+        sums: Vec::with_capacity(most),
+        block_of: Vec::with_capacity(most),
+        tiles: Vec::new(),
+    };
+    for tx in (0..blocks_x).step_by(TILE_BLOCKS) {
+        let first = out.moment.len();
+        for by in rows.clone() {
+            for bx in tx..(tx + TILE_BLOCKS).min(blocks_x) {
+                for (side, g) in gather[(by - rows.start) * blocks_x + bx].iter().enumerate() {
+                    if g.pixels == 0 {
+                        continue;
+                    }
+                    let b = by * blocks_x + bx;
+                    let m = g.sums.luminance_moment();
+                    let axis = g.geometric.normalize_or(DVec3::Y);
+                    out.moment.push(m);
+                    out.dir.push(if m.length_squared() > 0.0 { m.normalize() } else { axis });
+                    out.axis.push(axis);
+                    out.radius.push(atom_radius(grid, shape, b, side, axis));
+                    out.side.push(side as u8);
+                    out.sums.push(g.sums);
+                    out.block_of.push(b as u32);
+                }
+            }
+        }
+        let atoms = first..out.moment.len();
+        let Some(&any) = out.axis.get(first) else { continue };
+        let axis = out.axis[atoms.clone()].iter().copied().sum::<DVec3>().normalize_or(any);
+        let radius =
+            atoms.clone().map(|a| axis.dot(out.axis[a]).clamp(-1.0, 1.0).acos() + out.radius[a]).fold(0.0, f64::max);
+        let mut moment = [DVec3::ZERO; 2];
+        for a in atoms.clone() {
+            moment[out.side[a] as usize] += out.moment[a];
+        }
+        out.tiles.push(Tile { atoms, axis, radius, moment });
     }
     out
 }
 
-/// Which lights a pixel may join: all of them (one group), or those on its side.
+/// The largest angle between `axis` and the direction of a pixel of block `b` on
+/// `side` (plus slack for rounding). On a plain lat-long map a block's row is an
+/// arc of one polar angle whose azimuths span less than a half turn, and its
+/// pixel farthest from any axis within that span is at one of its ends: two
+/// pixels a row. Elsewhere every pixel is measured.
+fn atom_radius(grid: &EnergyGrid, shape: BlockShape, b: usize, side: usize, axis: DVec3) -> f64 {
+    let (probe, geometry) = grid.probe();
+    let (xs, ys) = shape.pixels(b, probe.width, probe.height);
+    let ends = [xs.start, xs.end - 1];
+    let mut cos_r = 1f64;
+    for y in ys {
+        let mut visit = |x: usize| {
+            if pixel_side(grid, x, y) == Some(side)
+                && let Some((_, w)) = geometry.at(x, y)
+            {
+                cos_r = cos_r.min(axis.dot(w));
+            }
+        };
+        if grid.is_plain_latlong() {
+            ends.iter().for_each(|&x| visit(x));
+        } else {
+            xs.clone().for_each(&mut visit);
+        }
+    }
+    cos_r.clamp(-1.0, 1.0).acos() + BOUND_SLACK
+}
+
+/// A lat-long map's `(sin phi, cos phi)` per column, read back from its pixel
+/// directions (`w = (sin t sin p, cos t, -sin t cos p)`, CONVENTIONS section 1) on
+/// the row nearest the equator.
+fn latlong_columns(grid: &EnergyGrid) -> Vec<(f64, f64)> {
+    let (probe, geometry) = grid.probe();
+    let y = probe.height / 2;
+    (0..probe.width)
+        .map(|x| {
+            let (_, w) = geometry.at(x, y).expect("lat-long pixels all carry light");
+            let st = w.x.hypot(w.z);
+            (w.x / st, -w.z / st)
+        })
+        .collect()
+}
+
+/// Row `y` of a lat-long map over the whole sphere, summed block by block: every
+/// pixel of a row has the same `dw` and polar angle, so a block's part of the row
+/// needs only `sum L`, `sum L sin p` and `sum L cos p` per channel, turned into its
+/// moments once (`sum L dw w = dw (sin t sum L sin p, cos t sum L, -sin t sum L cos p)`).
+/// Calls `f(block column, sums)` for each block of the row.
+fn latlong_row(grid: &EnergyGrid, y: usize, block: usize, columns: &[(f64, f64)], mut f: impl FnMut(usize, &Gather)) {
+    let (probe, geometry) = grid.probe();
+    let (dw, w0) = geometry.at(0, y).expect("lat-long pixels all carry light");
+    let (st, ct) = (w0.x.hypot(w0.z), w0.y);
+    let row = &probe.pixels[y * probe.width..][..probe.width];
+    for (bx, (pixels, trig)) in row.chunks(block).zip(columns.chunks(block)).enumerate() {
+        let (mut l, mut ls, mut lc) = ([0f64; 3], [0f64; 3], [0f64; 3]);
+        let (mut s, mut c) = (0f64, 0f64);
+        for (p, &(sp, cp)) in pixels.iter().zip(trig) {
+            for k in 0..3 {
+                let v = p[k] as f64;
+                l[k] += v;
+                ls[k] += v * sp;
+                lc[k] += v * cp;
+            }
+            s += sp;
+            c += cp;
+        }
+        let n = pixels.len() as f64;
+        let sums = RegionSums {
+            power: l.map(|v| v * dw),
+            moment: [0, 1, 2].map(|k| dw * DVec3::new(st * ls[k], ct * l[k], -st * lc[k])),
+            solid_angle: dw * n,
+        };
+        f(bx, &Gather { sums, geometric: dw * DVec3::new(st * s, ct * n, -st * c), pixels: pixels.len() as u32 });
+    }
+}
+
+/// Which lights an atom may join: all of them (one group), or those on its side.
 struct Sides {
     /// `groups[s]`: indices of the lights of side `s` (0: above or everything, 1: below).
     groups: [Vec<usize>; 2],
@@ -131,7 +395,7 @@ impl Sides {
             None => Sides { groups: [(0..k).collect(), Vec::new()], split: false },
             Some(u) => {
                 let groups: [Vec<usize>; 2] = [(0..k).filter(|&i| u[i]).collect(), (0..k).filter(|&i| !u[i]).collect()];
-                // With every light on one side, the other side's pixels have nowhere else to go.
+                // With every light on one side, the other side's atoms have nowhere else to go.
                 if groups.iter().any(Vec::is_empty) {
                     return Sides::new(k, None);
                 }
@@ -140,190 +404,316 @@ impl Sides {
         }
     }
 
-    /// For each side, the lights that can be nearest to some direction of tile `t`.
-    fn candidates(&self, t: &Tile, centres: &[DVec3]) -> [Vec<usize>; 2] {
+    /// The group an atom of `side` chooses from.
+    #[inline]
+    fn group_of(&self, side: u8) -> usize {
+        if self.split { side as usize } else { 0 }
+    }
+
+    /// For each group, the lights that can be nearest to some direction of tile `t`
+    /// while no light moves farther than `margin` from `centres`.
+    ///
+    /// With `a1` the nearest light's angle from the tile's axis, a light farther than
+    /// `reach = a1 + 2 radius + 2 margin` from it is never nearest: once lights have
+    /// moved by `d <= margin`, it is farther than `reach - d - radius >= a1 + d + radius`
+    /// from every direction of the tile, and the first light is within that.
+    fn candidates(&self, t: &Tile, centres: &[DVec3], margin: f64) -> [Candidates; 2] {
         // In cosines (one acos and one cos a tile, not one per light): a light is a
         // candidate when its angle from the axis is at most `reach`.
-        let pick = |group: &[usize]| -> Vec<usize> {
+        let pick = |group: &[usize]| -> Candidates {
             let dots: Vec<f64> = group.iter().map(|&i| t.axis.dot(centres[i])).collect();
             let nearest = dots.iter().copied().fold(f64::NEG_INFINITY, f64::max).clamp(-1.0, 1.0).acos();
-            let reach = nearest + 2.0 * t.radius + BOUND_SLACK;
+            let reach = nearest + 2.0 * (t.radius + margin) + BOUND_SLACK;
             if reach >= std::f64::consts::PI {
-                return group.to_vec();
+                return Candidates { lights: group.to_vec(), others_beyond: f64::INFINITY };
             }
             let floor = reach.cos();
-            group.iter().zip(&dots).filter(|&(_, &d)| d >= floor).map(|(&i, _)| i).collect()
+            let lights = group.iter().zip(&dots).filter(|&(_, &d)| d >= floor).map(|(&i, _)| i).collect();
+            // A light left out is farther than `reach` from the axis, so farther than
+            // `reach - margin - radius` from every direction of the tile.
+            Candidates { lights, others_beyond: reach - margin - t.radius }
         };
-        [pick(&self.groups[0]), if self.split { pick(&self.groups[1]) } else { Vec::new() }]
+        let none = Candidates { lights: Vec::new(), others_beyond: f64::INFINITY };
+        [pick(&self.groups[0]), if self.split { pick(&self.groups[1]) } else { none }]
     }
 }
 
-/// The position in `candidates` of the light with the largest `c . w` (the
-/// first on ties), if any.
+/// The lights of a group that can be nearest to a direction of a tile, and a
+/// lower bound on the angle from any direction of the tile to every other light
+/// of the group.
+#[derive(Clone)]
+struct Candidates {
+    lights: Vec<usize>,
+    others_beyond: f64,
+}
+
+/// The light among `candidates` with the largest `c . w` (the first on ties), if any.
 #[inline]
 fn nearest(candidates: &[usize], centres: &[DVec3], w: DVec3) -> Option<usize> {
     let mut best: Option<(usize, f64)> = None;
-    for (slot, &i) in candidates.iter().enumerate() {
+    for &i in candidates {
         let d = centres[i].dot(w);
         if best.is_none_or(|(_, b)| d > b) {
-            best = Some((slot, d));
+            best = Some((i, d));
         }
     }
-    best.map(|(slot, _)| slot)
+    best.map(|(i, _)| i)
 }
 
-/// Call `f(x, y, pixel, slot)` for every pixel of tile `t` in the domain, `slot`
-/// being the position of its nearest light in `candidates[pixel.side]`.
+/// Hamerly's bounds ("Making k-means even faster", SDM 2010) for one tile row's
+/// atoms, in angles on the sphere (a metric, so the triangle inequality holds):
+/// each atom's light, an upper bound on its angle to that light and a lower bound
+/// on its angle to every other light it may join. When a step moves light `i` by
+/// `d_i`, the upper bound grows by its light's `d` and the lower one shrinks by the
+/// largest; while `upper < lower` the atom's light cannot have changed, and it is
+/// not compared with any light.
+#[derive(Clone, Default)]
+struct Bounds {
+    light: Vec<u32>,
+    upper: Vec<f64>,
+    lower: Vec<f64>,
+    /// Each tile's candidates, kept while the lights have moved by at most the
+    /// tile's radius since they were found ([`Sides::candidates`]), and how far.
+    tiles: Vec<Option<([Candidates; 2], f64)>>,
+}
+
+/// How far [`fast_acos`] may be from the angle between two unit vectors whose
+/// dot product it is given: the polynomial's error (Abramowitz & Stegun 4.4.46:
+/// `2e-8`) plus what a rounding of `1e-16` in the dot product makes of the angle
+/// near 1 (`acos(1 - e) ~ sqrt(2 e)`: `1.5e-8`), with room to spare.
+const ANGLE_ERROR: f64 = 1e-7;
+
+/// `acos(x)` to within `2e-8` (Abramowitz & Stegun 4.4.46: `sqrt(1 - x)` times a
+/// polynomial of degree 7 on `[0, 1]`, and `acos(x) = pi - acos(-x)` below 0):
+/// a square root and eight multiply-adds instead of a library `acos`.
 #[inline]
-fn for_nearest(
-    grid: &EnergyGrid,
-    t: &Tile,
-    centres: &[DVec3],
-    split: bool,
-    candidates: &[Vec<usize>; 2],
-    mut f: impl FnMut(usize, usize, &Pixel, usize),
-) {
-    for_pixels(grid, t, split, |x, y, p| {
-        if let Some(slot) = nearest(&candidates[p.side], centres, p.w) {
-            f(x, y, p, slot);
-        }
-    });
+fn fast_acos(x: f64) -> f64 {
+    const A: [f64; 8] = [
+        1.5707963050,
+        -0.2145988016,
+        0.0889789874,
+        -0.0501743046,
+        0.0308918810,
+        -0.0170881256,
+        0.0066700901,
+        -0.0012624911,
+    ];
+    let t = x.abs().min(1.0);
+    let p = A.iter().rev().fold(0.0, |acc, &a| acc * t + a);
+    let r = (1.0 - t).sqrt() * p;
+    if x < 0.0 { std::f64::consts::PI - r } else { r }
 }
 
-/// One pixel of the domain as the relaxation sees it.
-struct Pixel {
-    radiance: [f32; 3],
-    dw: f64,
-    w: DVec3,
-    /// 0 above the horizon (or when sides are not split), 1 below.
-    side: usize,
-}
-
-/// Call `f(x, y, pixel)` for every pixel of tile `t` inside the grid's domain,
-/// with its side of the horizon if `split` (else side 0 for all).
+/// An upper bound and a lower bound on the angle between two unit vectors whose
+/// dot product is `d`.
 #[inline]
-fn for_pixels(grid: &EnergyGrid, t: &Tile, split: bool, mut f: impl FnMut(usize, usize, &Pixel)) {
-    let (probe, geometry) = grid.probe();
-    let row = if split { horizon_row(grid) } else { usize::MAX };
-    for y in t.y.clone() {
-        for x in t.x.clone() {
-            let Some((dw, w)) = geometry.at(x, y) else { continue };
-            if !grid.domain.contains(w) {
-                continue;
-            }
-            let Some(cell) = grid.source_cell(x, y) else { continue };
-            let side = (cell / grid.width >= row) as usize;
-            f(x, y, &Pixel { radiance: probe.pixel(x, y), dw, w, side });
-        }
-    }
+fn angle_above(d: f64) -> f64 {
+    fast_acos(d) + ANGLE_ERROR
 }
 
-/// One pass over the pixels: each joins its nearest allowed light, and `add`
-/// accumulates it (with its energy `Y dw`) into that light's `T`; a tile side
-/// whose pixels can only join one light adds `whole` of its sums instead. Tile
-/// rows run in parallel into sparse per-tile sums, folded in tile order.
-fn sweep<T: Clone + Default + Send + Sync + Merge>(
-    grid: &EnergyGrid,
-    tiles: &[Vec<Tile>],
+#[inline]
+fn angle_below(d: f64) -> f64 {
+    fast_acos(d) - ANGLE_ERROR
+}
+
+/// One assignment step: each atom joins its nearest allowed light (the first on
+/// ties), and each light's `sum M` of its atoms is returned. `moved` holds how far
+/// each light moved in the previous step (`None` on the first: every atom is then
+/// searched). Tile rows run in parallel into their own sums, folded in row order,
+/// so the result does not depend on the thread count.
+fn moments(
+    atoms: &Atoms,
     centres: &[DVec3],
     sides: &Sides,
-    add: impl Fn(&mut T, &Pixel, f64) + Sync,
-    whole: impl Fn(&RegionSums) -> T + Sync,
-) -> Vec<T> {
-    let partial: Vec<Vec<(usize, T)>> = tiles
+    bounds: &mut [Bounds],
+    moved: Option<&[f64]>,
+) -> Vec<DVec3> {
+    let most = moved.map_or(0.0, |m| m.iter().copied().fold(0.0, f64::max));
+    let partial: Vec<Vec<DVec3>> = atoms
+        .rows
         .par_iter()
-        .map(|row| {
-            let mut out = Vec::new();
-            for t in row {
-                let candidates = sides.candidates(t, centres);
-                // Sides whose pixels all go to one light (without split, side 0 is every pixel).
-                let single = [candidates[0].len() == 1, sides.split && candidates[1].len() == 1];
-                for side in 0..2 {
-                    let light = if sides.split { side } else { 0 };
-                    if single[light] {
-                        out.push((candidates[light][0], whole(&t.sums[side])));
+        .zip(bounds.par_iter_mut())
+        .map(|(row, b)| {
+            if b.light.is_empty() {
+                let n = row.dir.len();
+                let tiles = (0..row.tiles.len()).map(|_| None).collect();
+                *b = Bounds { light: vec![u32::MAX; n], upper: vec![0.0; n], lower: vec![0.0; n], tiles };
+            }
+            let mut sums = vec![DVec3::ZERO; centres.len()];
+            for (t, cache) in row.tiles.iter().zip(&mut b.tiles) {
+                // The lights have moved by at most `most` since the last step.
+                let stale = match cache {
+                    Some((_, drift)) => {
+                        *drift += most;
+                        *drift > 0.25 * t.radius
                     }
+                    None => false,
+                };
+                if stale {
+                    *cache = None;
                 }
-                if single[0] && (single[1] || !sides.split) {
-                    continue;
-                }
-                // Local sums for this tile's candidates, indexed by position in the list.
-                let mut local: [Vec<T>; 2] =
-                    [vec![T::default(); candidates[0].len()], vec![T::default(); candidates[1].len()]];
-                for_nearest(grid, t, centres, sides.split, &candidates, |_, _, p, slot| {
-                    if !single[p.side] {
-                        add(&mut local[p.side][slot], p, pixel_luminance(p.radiance) * p.dw);
-                    }
+                let (candidates, _) = cache.get_or_insert_with(|| (sides.candidates(t, centres, 0.25 * t.radius), 0.0));
+                // A side whose atoms can only join one light: its moment whole. Its
+                // atoms' bounds are forgotten (searched afresh when next needed).
+                let single = [0u8, 1].map(|side| match &candidates[sides.group_of(side)].lights[..] {
+                    [only] => Some(*only),
+                    _ => None,
                 });
-                for (side, (list, sums)) in candidates.iter().zip(local).enumerate() {
-                    if !single[side] {
-                        out.extend(list.iter().copied().zip(sums));
+                for (side, light) in single.iter().enumerate() {
+                    if let Some(light) = *light {
+                        sums[light] += t.moment[side];
                     }
+                }
+                for a in t.atoms.clone() {
+                    let (dir, l) = (row.dir[a], b.light[a]);
+                    if single[row.side[a] as usize].is_some() {
+                        b.light[a] = u32::MAX;
+                        continue;
+                    }
+                    if let Some(moved) = moved.filter(|_| l != u32::MAX) {
+                        b.upper[a] += moved[l as usize];
+                        b.lower[a] -= most;
+                        if b.upper[a] < b.lower[a] {
+                            sums[l as usize] += row.moment[a];
+                            continue;
+                        }
+                        b.upper[a] = angle_above(centres[l as usize].dot(dir));
+                        if b.upper[a] < b.lower[a] {
+                            sums[l as usize] += row.moment[a];
+                            continue;
+                        }
+                    }
+                    let group = &candidates[sides.group_of(row.side[a])];
+                    let Some((light, second)) = nearest_two(&group.lights, centres, dir) else { continue };
+                    b.light[a] = light as u32;
+                    b.upper[a] = angle_above(centres[light].dot(dir));
+                    b.lower[a] = second.map_or(f64::INFINITY, angle_below).min(group.others_beyond);
+                    sums[light] += row.moment[a];
                 }
             }
-            out
+            sums
         })
         .collect();
-    let mut total = vec![T::default(); centres.len()];
-    for (i, s) in partial.into_iter().flatten() {
-        total[i].merge(&s);
+    let mut total = vec![DVec3::ZERO; centres.len()];
+    for row in partial {
+        total.iter_mut().zip(&row).for_each(|(t, s)| *t += *s);
     }
     total
 }
 
-/// Adding one light's partial sums into another's.
-trait Merge {
-    fn merge(&mut self, other: &Self);
-}
-
-impl Merge for DVec3 {
-    fn merge(&mut self, other: &Self) {
-        *self += *other;
+/// The light among `candidates` with the largest `c . w` (the first on ties) and
+/// the second largest dot product, if any.
+#[inline]
+fn nearest_two(candidates: &[usize], centres: &[DVec3], w: DVec3) -> Option<(usize, Option<f64>)> {
+    let (mut best, mut second): (Option<(usize, f64)>, Option<f64>) = (None, None);
+    for &i in candidates {
+        let d = centres[i].dot(w);
+        match best {
+            Some((_, b)) if d <= b => second = Some(second.map_or(d, |s: f64| s.max(d))),
+            _ => {
+                second = best.map(|(_, b)| b);
+                best = Some((i, d));
+            }
+        }
     }
+    best.map(|(i, _)| (i, second))
 }
 
-impl Merge for RegionSums {
-    fn merge(&mut self, other: &Self) {
-        RegionSums::merge(self, other);
-    }
-}
-
-/// The probe's pixels in `TILE x TILE` tiles, by rows of tiles, each with its
-/// cone; tiles with no pixel in the domain are left out.
-fn tile_rows(grid: &EnergyGrid) -> Vec<Vec<Tile>> {
+/// The final, pixel-exact cells of `centres`: an atom whose cone lies wholly in
+/// one light's cell ([`whole_light`]) joins it with its sums; the pixels of the
+/// other atoms (those a cell boundary crosses) each join their own nearest
+/// allowed light. Returns each light's sums and each atom's light per tile row
+/// (`CellMap::MIXED` for an atom split pixel by pixel). Deterministic as [`moments`].
+fn exact_cells(grid: &EnergyGrid, atoms: &Atoms, centres: &[DVec3], sides: &Sides) -> (Vec<RegionSums>, Vec<Vec<u32>>) {
     let (probe, geometry) = grid.probe();
-    (0..probe.height)
-        .into_par_iter()
-        .step_by(TILE)
-        .map(|ty| {
-            let ys = ty..(ty + TILE).min(probe.height);
-            (0..probe.width)
-                .step_by(TILE)
-                .filter_map(|tx| {
-                    let xs = tx..(tx + TILE).min(probe.width);
-                    let dirs: Vec<DVec3> = ys
-                        .clone()
-                        .flat_map(|y| xs.clone().map(move |x| (x, y)))
-                        .filter_map(|(x, y)| geometry.at(x, y).map(|(_, w)| w))
-                        .filter(|w| grid.domain.contains(*w))
-                        .collect();
-                    let sum: DVec3 = dirs.iter().copied().sum();
-                    let axis = if sum.length_squared() > 0.0 { sum.normalize() } else { *dirs.first()? };
-                    let cos_r = dirs.iter().map(|w| axis.dot(*w)).fold(1.0f64, f64::min).clamp(-1.0, 1.0);
-                    let mut tile = Tile { x: xs, y: ys.clone(), axis, radius: cos_r.acos(), sums: Default::default() };
-                    let mut sums: [RegionSums; 2] = Default::default();
-                    for_pixels(grid, &tile, true, |_, _, p| sums[p.side].add(p.radiance, p.dw, p.w));
-                    tile.sums = sums;
-                    Some(tile)
-                })
-                .collect()
+    let rows: Vec<(Vec<RegionSums>, Vec<u32>)> = atoms
+        .rows
+        .par_iter()
+        .map(|row| {
+            let mut sums = vec![RegionSums::default(); centres.len()];
+            let mut labels = vec![u32::MAX; row.dir.len()];
+            for t in &row.tiles {
+                let candidates = sides.candidates(t, centres, 0.0);
+                for a in t.atoms.clone() {
+                    let side = row.side[a] as usize;
+                    let group = &candidates[sides.group_of(row.side[a])].lights;
+                    if let Some(light) = whole_light(group, centres, row.axis[a], row.radius[a]) {
+                        sums[light].merge(&row.sums[a]);
+                        labels[a] = light as u32;
+                        continue;
+                    }
+                    labels[a] = CellMap::MIXED;
+                    let near = near_cone(group, centres, row.axis[a], row.radius[a]);
+                    let (xs, ys) = atoms.shape.pixels(row.block_of[a] as usize, probe.width, probe.height);
+                    for y in ys {
+                        // A plain lat-long row lies on one side of the horizon.
+                        let row_side = grid.is_plain_latlong().then(|| pixel_side(grid, xs.start, y));
+                        for x in xs.clone() {
+                            if row_side.unwrap_or_else(|| pixel_side(grid, x, y)) != Some(side) {
+                                continue;
+                            }
+                            let Some((dw, w)) = geometry.at(x, y) else { continue };
+                            if let Some(light) = nearest(&near, centres, w) {
+                                sums[light].add(probe.pixel(x, y), dw, w);
+                            }
+                        }
+                    }
+                }
+            }
+            (sums, labels)
         })
-        .collect()
+        .collect();
+    let mut total = vec![RegionSums::default(); centres.len()];
+    let mut labels = Vec::with_capacity(rows.len());
+    for (sums, l) in rows {
+        total.iter_mut().zip(&sums).for_each(|(t, s)| t.merge(s));
+        labels.push(l);
+    }
+    (total, labels)
+}
+
+/// The lights of `group` (in its order) that can be nearest to a direction within
+/// `radius` of `axis`: those within `a1 + 2 radius` of the axis, `a1` the nearest's
+/// angle (a farther one is farther than `a1 + radius` from every such direction).
+fn near_cone(group: &[usize], centres: &[DVec3], axis: DVec3, radius: f64) -> Vec<usize> {
+    let nearest = group.iter().map(|&i| centres[i].dot(axis)).fold(f64::NEG_INFINITY, f64::max);
+    let reach = angle_above(nearest) + 2.0 * radius + BOUND_SLACK;
+    if reach >= std::f64::consts::PI {
+        return group.to_vec();
+    }
+    let floor = reach.cos();
+    group.iter().copied().filter(|&i| centres[i].dot(axis) >= floor).collect()
+}
+
+/// The light of `group` nearest to every direction within `radius` of `axis`, if
+/// one is: the nearest light to the axis at angle `a1` and the next at `a2`, with
+/// `a2 - a1 > 2 radius` (by the triangle inequality every such direction is then
+/// within `a1 + radius` of the first and farther than that from every other).
+fn whole_light(group: &[usize], centres: &[DVec3], axis: DVec3, radius: f64) -> Option<usize> {
+    let (mut best, mut second) = ((usize::MAX, f64::NEG_INFINITY), f64::NEG_INFINITY);
+    for &i in group {
+        let d = centres[i].dot(axis);
+        if d > best.1 {
+            second = best.1;
+            best = (i, d);
+        } else if d > second {
+            second = d;
+        }
+    }
+    if best.0 == usize::MAX {
+        return None;
+    }
+    if group.len() == 1 {
+        return Some(best.0);
+    }
+    let angle = |d: f64| d.clamp(-1.0, 1.0).acos();
+    (angle(second) - angle(best.1) > 2.0 * radius).then_some(best.0)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::partition::horizon::horizon_row;
     use crate::partition::{Domain, median_cut};
     use crate::probe::{Layout, PixelGeometry, Probe};
     use crate::synthetic::sky_with_suns;
@@ -343,27 +733,43 @@ mod tests {
         sums.iter().map(|s| s.luminance_moment().normalize()).collect()
     }
 
-    /// Every pixel joins its nearest light (checked against a scan of all lights),
-    /// and the cells' power adds up to the probe's.
+    /// Every pixel of the domain is in the cell of its nearest light (checked
+    /// against a scan of all lights), the pixels the cell map gives a cell sum to
+    /// its light, and the cells' power adds up to the probe's. The images are large
+    /// enough for blocks of several pixels.
     #[test]
     fn cells_are_nearest_light_cells_with_exact_books() {
         for layout in [Layout::LatLong, Layout::Angular] {
-            let probe = if layout == Layout::LatLong { textured(96, 48, layout) } else { textured(64, 64, layout) };
+            let probe =
+                if layout == Layout::LatLong { textured(1024, 512, layout) } else { textured(640, 640, layout) };
             for domain in [Domain::Sphere, Domain::Hemisphere(DVec3::new(0.1, 1.0, 0.2).normalize())] {
                 let grid = EnergyGrid::new(&probe, domain);
                 let start = starts(&grid, 12);
                 let r = relax(&grid, &start, None, 5);
-                let cells = cell_of_pixels(&grid, &r.directions, None);
+                assert!(Atoms::new(&grid, start.len()).shape.block > 1, "{layout:?}: blocks of one pixel test nothing");
                 let geometry = PixelGeometry::new(&probe);
+                let mut by_pixels = vec![[0f64; 3]; start.len()];
                 for y in 0..probe.height {
                     for x in 0..probe.width {
-                        let c = cells[y * probe.width + x];
-                        let Some((_, w)) = geometry.at(x, y).filter(|(_, w)| domain.contains(*w)) else {
-                            assert_eq!(c, u32::MAX);
+                        let cell = r.cells.cell_of_pixel(&grid, x, y);
+                        let Some((dw, _)) = geometry.at(x, y).filter(|(_, w)| domain.contains(*w)) else {
+                            assert_eq!(cell, None, "{layout:?} ({x}, {y})");
                             continue;
                         };
+                        let p = probe.pixel(x, y).map(|v| v as f64 * dw);
+                        let c = cell.expect("every pixel of the domain is in a cell") as usize;
+                        let w = geometry.at(x, y).unwrap().1;
                         let best = r.directions.iter().map(|d| d.dot(w)).fold(f64::MIN, f64::max);
-                        assert!(r.directions[c as usize].dot(w) >= best - 1e-15, "{layout:?} ({x}, {y})");
+                        assert!(
+                            r.directions[c].dot(w) >= best - 1e-15,
+                            "{layout:?} ({x}, {y}) not in its nearest cell"
+                        );
+                        by_pixels[c] = crate::color::add(by_pixels[c], p);
+                    }
+                }
+                for (got, s) in by_pixels.iter().zip(&r.sums) {
+                    for (g, want) in got.iter().zip(s.power) {
+                        assert!((g - want).abs() <= 1e-12 * want.max(1e-300), "{layout:?}: {g} vs {want}");
                     }
                 }
                 let power = r.sums.iter().fold([0.0; 3], |a, s| crate::color::add(a, s.power));
@@ -374,24 +780,18 @@ mod tests {
         }
     }
 
-    /// Each step lowers the energy-weighted spread `sum E |w - c|^2`, and the
-    /// result does not depend on the thread count.
+    /// Each step lowers the energy-weighted spread `sum_a (E_a - M_a . c(a))` over
+    /// the atoms, and the result does not depend on the thread count.
     #[test]
     fn relaxation_lowers_the_spread_and_is_deterministic() {
-        let probe = textured(128, 64, Layout::LatLong);
+        let probe = textured(1024, 512, Layout::LatLong);
         let grid = EnergyGrid::new(&probe, Domain::Sphere);
         let start = starts(&grid, 16);
+        let atoms = Atoms::new(&grid, start.len());
         let spread = |dirs: &[DVec3]| {
-            let geometry = PixelGeometry::new(&probe);
-            let mut s = 0.0;
-            for y in 0..probe.height {
-                for x in 0..probe.width {
-                    let (dw, w) = geometry.at(x, y).unwrap();
-                    let e = pixel_luminance(probe.pixel(x, y)) * dw;
-                    s += e * dirs.iter().map(|c| (w - *c).length_squared()).fold(f64::MAX, f64::min);
-                }
-            }
-            s
+            let atom =
+                |(s, m): (&RegionSums, &DVec3)| dirs.iter().map(|c| s.energy() - m.dot(*c)).fold(f64::MAX, f64::min);
+            atoms.rows.iter().flat_map(|row| row.sums.iter().zip(&row.moment).map(atom)).sum::<f64>()
         };
         let mut last = spread(&start);
         for k in 1..5 {
@@ -404,13 +804,13 @@ mod tests {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             pool.install(|| {
                 let r = relax(&grid, &start, None, 4);
-                r.sums.iter().map(|s| s.power.map(f64::to_bits)).collect::<Vec<_>>()
+                (r.sums.iter().map(|s| s.power.map(f64::to_bits)).collect::<Vec<_>>(), r.cells)
             })
         };
         assert_eq!(bits(1), bits(3));
     }
 
-    /// With sides, no pixel crosses the horizon: every light stays on its side.
+    /// With sides, no atom crosses the horizon: every light stays on its side.
     #[test]
     fn sides_keep_lights_on_their_side_of_the_horizon() {
         let probe = textured(96, 48, Layout::LatLong);
@@ -422,6 +822,30 @@ mod tests {
         let r = relax(&grid, &start, Some(&upper), 8);
         for (d, &u) in r.directions.iter().zip(&upper) {
             assert_eq!(d.y > 0.0, u, "{d:?}");
+        }
+    }
+
+    /// The fast `acos` is within its stated error everywhere on [-1, 1].
+    #[test]
+    fn fast_acos_is_within_its_error() {
+        let worst = (0..=200_000)
+            .map(|i| -1.0 + i as f64 * 1e-5)
+            .chain([-1.0, -1.0 + 1e-16, 1.0 - 1e-16, 1.0, 0.0])
+            .map(|x: f64| (fast_acos(x) - x.clamp(-1.0, 1.0).acos()).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 3e-8, "{worst}");
+    }
+
+    /// The block grid stays within its bound whatever the image size.
+    #[test]
+    fn blocks_stay_within_the_bound() {
+        for (w, h) in [(1, 1), (96, 48), (1024, 512), (3000, 1500), (1001, 1001), (8192, 4096)] {
+            for lights in [1, 64, 300, 100_000] {
+                let most = (lights * BLOCKS_PER_LIGHT).clamp(MIN_BLOCKS, MAX_BLOCKS);
+                let b = block_side(w, h, lights);
+                assert!(w.div_ceil(b) * h.div_ceil(b) <= most, "{w}x{h}: {b}");
+                assert!(b == 1 || w.div_ceil(b - 1) * h.div_ceil(b - 1) > most, "{w}x{h}: {b} is not the smallest");
+            }
         }
     }
 }

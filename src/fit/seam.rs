@@ -87,6 +87,9 @@ pub fn unroll(conversion: &mut Conversion, k: usize, w: usize) {
         shift(&mut l.region);
     }
     conversion.partition.regions.iter_mut().for_each(shift);
+    if let Some(cells) = &mut conversion.cells {
+        cells.roll = k;
+    }
 }
 
 #[cfg(test)]

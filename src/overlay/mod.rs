@@ -1,9 +1,12 @@
-//! Debug overlays: the probe, tone-mapped, with every region's box and every
-//! light's centroid drawn on it, so that a conversion can be checked by eye.
+//! Debug overlays: the probe, tone-mapped, with every region's box (or, after a
+//! refinement, every cell's boundary) and every light's centroid drawn on it, so
+//! that a conversion can be checked by eye.
 //!
 //! - Region boundaries are magenta lines on a black halo (visible on sky, sun and
 //!   shadow alike). Regions live in lat-long grid cells; on an angular image their
-//!   straight edges become curves, traced by adaptive subdivision.
+//!   straight edges become curves, traced by adaptive subdivision. Lloyd's cells
+//!   (`Conversion::cells`) are drawn as the output pixels where the cell changes
+//!   ([`cells`]).
 //! - Each light is a disc on a black outline with a black centre pixel: the centre
 //!   is the pixel its direction falls in; the disc's area grows with the light's
 //!   energy relative to the brightest, and its colour says how its energy compares
@@ -13,6 +16,7 @@
 //! Nothing is drawn outside an angular map's circle: those pixels carry no light
 //! (the beach probe has its copyright text there) and are left as they are.
 
+pub mod cells;
 pub mod draw;
 pub mod resample;
 pub mod tonemap;
@@ -200,13 +204,20 @@ pub fn render_overlay(probe: &Probe, grid: &EnergyGrid, conversion: &Conversion,
     let mut canvas = Canvas::new(image, layout == Layout::Angular);
     let style = Style::new(w, h, conversion.lights.len());
     let mapping = Mapping { layout, w, h, gw: grid.width, gh: grid.height };
-    let lines: Vec<Vec<(f64, f64)>> = conversion
-        .partition
-        .regions
-        .iter()
-        .flat_map(|r| r.wrapped_parts(grid.width))
-        .flat_map(|r| mapping.box_outline(&r))
-        .collect();
+    let lines: Vec<Vec<(f64, f64)>> = match &conversion.cells {
+        // A cell's boundary pixels, each a point (a segment of no length).
+        Some(cells) => cells::boundary_pixels(&cells::cell_image(probe, grid, cells, layout, w, h), w, layout)
+            .into_iter()
+            .map(|(x, y)| vec![(x as f64 + 0.5, y as f64 + 0.5); 2])
+            .collect(),
+        None => conversion
+            .partition
+            .regions
+            .iter()
+            .flat_map(|r| r.wrapped_parts(grid.width))
+            .flat_map(|r| mapping.box_outline(&r))
+            .collect(),
+    };
     // All halos before all cores, so that no halo cuts through a neighbour's line.
     for (radius, colour) in [(style.line_radius + style.halo, DARK), (style.line_radius, LINE)] {
         for line in &lines {

@@ -16,6 +16,7 @@
 //! non-zero cell. Fewer than `n` lights therefore means the map has fewer than `n`
 //! non-zero cells, and [`Partition::shortfall`] says so.
 
+pub mod cells;
 pub mod grid;
 pub mod horizon;
 mod variance;
@@ -28,6 +29,7 @@ pub use grid::{CellBox, Domain, EnergyGrid};
 pub enum Method {
     /// Debevec 2005: across the longest side, at half the energy.
     #[default]
+    #[value(alias = "median")]
     MedianCut,
     /// Viriyothai & Debevec 2009: the cut, along either axis, that minimises the
     /// larger of the two halves' energy-weighted variances of direction.

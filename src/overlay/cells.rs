@@ -1,0 +1,72 @@
+//! Cell boundaries: after a refinement (`fit::refine`) the regions are cells, unions
+//! of blocks split pixel by pixel along their edges, not boxes; their boundaries are
+//! found in the output image itself, as the pixels whose cell differs from the cell
+//! of the pixel right of them or below them.
+
+use crate::partition::EnergyGrid;
+use crate::partition::cells::CellMap;
+use crate::probe::{Layout, Probe};
+use rayon::prelude::*;
+
+/// The cell of every output pixel of a `w x h` image in `layout` (the probe pixel
+/// its centre's direction falls in decides), `None` where no cell is: outside an
+/// angular image's circle or outside the domain.
+pub fn cell_image(
+    probe: &Probe,
+    grid: &EnergyGrid,
+    cells: &CellMap,
+    layout: Layout,
+    w: usize,
+    h: usize,
+) -> Vec<Option<u32>> {
+    (0..h)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            (0..w).map(move |x| {
+                let d = layout.direction_at(x as f64 + 0.5, y as f64 + 0.5, w, h)?;
+                let (px, py) = probe.layout.pixel_of(d, probe.width, probe.height);
+                cells.cell_of_pixel(grid, px, py)
+            })
+        })
+        .collect()
+}
+
+/// The pixels of `image` (`w` wide) on a boundary between two cells: whose cell
+/// differs from the right neighbour's (across the seam of a lat-long image, whose
+/// left and right edges meet) or from the one below. Pixels without a cell are no
+/// boundary.
+pub fn boundary_pixels(image: &[Option<u32>], w: usize, layout: Layout) -> Vec<(usize, usize)> {
+    let h = image.len() / w.max(1);
+    let at = |x: usize, y: usize| image[y * w + x];
+    let mut out = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let Some(c) = at(x, y) else { continue };
+            let right = match (x + 1 < w, layout) {
+                (true, _) => Some(at(x + 1, y)),
+                (false, Layout::LatLong) => Some(at(0, y)),
+                (false, Layout::Angular) => None,
+            };
+            let below = (y + 1 < h).then(|| at(x, y + 1));
+            if [right, below].into_iter().flatten().any(|n| n.is_some_and(|n| n != c)) {
+                out.push((x, y));
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn boundaries_are_where_the_cell_changes_and_wrap_in_lat_long() {
+        // Two cells in a 4x2 lat-long image: columns 0-1 and 2-3.
+        let image: Vec<Option<u32>> = [0, 0, 1, 1, 0, 0, 1, 1].map(Some).to_vec();
+        assert_eq!(boundary_pixels(&image, 4, Layout::LatLong), vec![(1, 0), (3, 0), (1, 1), (3, 1)]);
+        // An angular image does not wrap, and a pixel without a cell is no boundary.
+        let image = vec![Some(0), Some(1), None, Some(1)];
+        assert_eq!(boundary_pixels(&image, 2, Layout::Angular), vec![(0, 0)]);
+    }
+}

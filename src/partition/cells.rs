@@ -1,0 +1,74 @@
+//! The cells a refinement made (`fit::refine`): which cell each probe pixel
+//! belongs to, kept block by block (a cell is a union of whole blocks of pixels,
+//! each block split at the horizon into at most two parts), so that the overlay
+//! can draw the cells' boundaries instead of the boxes they started from.
+
+use super::EnergyGrid;
+use super::horizon::horizon_row;
+use glam::DVec3;
+
+/// Which cell every pixel of the domain went to, by blocks of pixels.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CellMap {
+    /// Pixels per side of a block.
+    pub block: usize,
+    /// Blocks per row of the (rolled) map.
+    pub blocks_x: usize,
+    /// Per block (row-major), the cell of its pixels above the horizon and of those
+    /// below it ([`pixel_side`]): `u32::MAX` for a part with no pixel, [`CellMap::MIXED`]
+    /// for a part a cell boundary crosses, whose pixels each belong to their nearest
+    /// allowed centre. A cell is named by the index of the region it started from,
+    /// not by the light's place in the sorted list.
+    pub labels: Vec<[u32; 2]>,
+    /// Columns the map was rolled left by before the cells were made (`fit::seam`):
+    /// probe column `x` is column `(x + W - roll) mod W` of the blocks, and the
+    /// centres are in the rolled map's frame.
+    pub roll: usize,
+    /// The directions the cells are the nearest-light cells of...
+    pub centres: Vec<DVec3>,
+    /// ...and the side each may take pixels on (0 above the horizon, 1 below), or
+    /// `None` when any light may take any pixel.
+    pub light_side: Option<Vec<u8>>,
+}
+
+impl CellMap {
+    /// The label of a block part split pixel by pixel.
+    pub const MIXED: u32 = u32::MAX - 1;
+
+    /// The cell of probe pixel `(x, y)` of `grid`'s probe, `None` outside the domain.
+    pub fn cell_of_pixel(&self, grid: &EnergyGrid, x: usize, y: usize) -> Option<u32> {
+        let side = pixel_side(grid, x, y)?;
+        let (probe, geometry) = grid.probe();
+        let xr = (x + probe.width - self.roll % probe.width) % probe.width;
+        let cell = self.labels.get((y / self.block) * self.blocks_x + xr / self.block)?[side];
+        if cell != Self::MIXED {
+            return (cell != u32::MAX).then_some(cell);
+        }
+        // The nearest allowed centre (the first on ties), from the direction of the
+        // pixel in the frame the cells were made in.
+        let (_, w) = geometry.at(xr, y)?;
+        let allowed = |i: usize| self.light_side.as_ref().is_none_or(|s| s[i] as usize == side);
+        let mut best: Option<(usize, f64)> = None;
+        for (i, c) in self.centres.iter().enumerate().filter(|&(i, _)| allowed(i)) {
+            let d = c.dot(w);
+            if best.is_none_or(|(_, b)| d > b) {
+                best = Some((i, d));
+            }
+        }
+        best.map(|(i, _)| i as u32)
+    }
+}
+
+/// The side of the horizon probe pixel `(x, y)` is on, as the horizon cut sees it
+/// (its grid cell's row: 0 above [`horizon_row`], 1 from it on), or `None` for a
+/// pixel outside the domain (or outside an angular map's circle).
+#[inline]
+pub fn pixel_side(grid: &EnergyGrid, x: usize, y: usize) -> Option<usize> {
+    let (_, geometry) = grid.probe();
+    let (_, w) = geometry.at(x, y)?;
+    if !grid.domain.contains(w) {
+        return None;
+    }
+    let cell = grid.source_cell(x, y)?;
+    Some((cell / grid.width >= horizon_row(grid)) as usize)
+}
