@@ -13,7 +13,7 @@ mod common;
 
 use probecut::fit::{self, Options};
 use probecut::lights::Intensity;
-use probecut::partition::{self, Domain, EnergyGrid, Method};
+use probecut::partition::{Domain, EnergyGrid, Method};
 use probecut::probe::read::{LayoutChoice, read_probe};
 use probecut::render::check::{compare, default_cache_dir, reference};
 use probecut::render::{Progress, scene::Scene};

@@ -190,8 +190,9 @@ fn lloyd_cells_carry_their_solid_angle() {
     }
 }
 
-/// `--max-error`: on every shared probe the error reached is under the bound and
-/// the count is at most 1.5 times the smallest count of a full sweep that meets it.
+/// `--max-error` with the default options: on every shared probe the error
+/// reached is under the bound and the count is at most 1.5 times the smallest
+/// count of a full sweep (with the same options) that meets it.
 #[test]
 fn max_error_finds_a_count_near_the_smallest() {
     use probecut::render::check::IrradianceTarget;
@@ -200,12 +201,12 @@ fn max_error_finds_a_count_near_the_smallest() {
     probes.extend(quarry_pair().into_iter().map(|p| ("quarry".to_string(), p)));
     for (name, probe) in &probes {
         let grid = EnergyGrid::new(probe, Domain::Sphere);
-        let chosen = fewest_lights(&grid, 256, Intensity::Sum, &Options::MEDIAN_CUT, bound, CHECK_NORMALS);
+        let chosen = fewest_lights(&grid, 256, Intensity::Sum, &Options::DEFAULT, bound, CHECK_NORMALS);
         assert!(chosen.met && chosen.error.rel_rms < bound, "{name}: {:?}", chosen.error);
         assert_eq!(chosen.conversion.partition.requested, chosen.n);
         let target = IrradianceTarget::new(probe, CHECK_NORMALS, Domain::Sphere);
         let smallest = (1..=chosen.n)
-            .find(|&n| target.error(&lights::convert(&grid, n, Intensity::Sum).lights).rel_rms < bound)
+            .find(|&n| target.error(&fit::convert(&grid, n, Intensity::Sum, &Options::DEFAULT).lights).rel_rms < bound)
             .unwrap();
         eprintln!(
             "{name}: chose {} ({:.3}%), smallest {smallest}, {} tried",
@@ -218,7 +219,7 @@ fn max_error_finds_a_count_near_the_smallest() {
     // A bound no count within the budget meets: the budget, marked as not met.
     let quarry = quarry_pair().remove(0);
     let grid = EnergyGrid::new(&quarry, Domain::Sphere);
-    let chosen = fewest_lights(&grid, 4, Intensity::Sum, &Options::MEDIAN_CUT, 1e-6, CHECK_NORMALS);
+    let chosen = fewest_lights(&grid, 4, Intensity::Sum, &Options::DEFAULT, 1e-6, CHECK_NORMALS);
     assert!(!chosen.met);
     assert_eq!(chosen.n, 4);
 }
@@ -312,4 +313,26 @@ fn convert_flags_reach_the_outputs() {
             assert!(rel(got.as_f64().unwrap(), want) < 1e-12, "median cut's lights");
         }
     }
+}
+
+/// `sun-on-seam` with the default and `--seam` (issue 12: one light holds the
+/// sun from n = 1 on): the roll keeps the two-pixel sun in one region, and Lloyd's
+/// cells, which know no seam, keep it in one cell at every count. Without the roll
+/// the seam is a cut from n = 3 on (the horizon cut comes first): two half lights.
+#[test]
+fn sun_on_seam_is_one_light_with_the_default_and_the_seam_roll() {
+    let probe = case("sun-on-seam");
+    let grid = EnergyGrid::new(&probe, Domain::Sphere);
+    let sun = (probe.layout.direction_at(0.5, 100.5, 512, 256).unwrap()
+        + probe.layout.direction_at(511.5, 100.5, 512, 256).unwrap())
+    .normalize();
+    let rolled = Options { seam: true, ..Options::DEFAULT };
+    for n in [1, 2, 3, 4, 5, 7, 8, 16, 33, 64] {
+        let c = fit::convert(&grid, n, Intensity::Sum, &rolled);
+        assert!(c.lights[0].energy_fraction > 0.999, "n={n}: {}", c.lights[0].energy_fraction);
+        assert!(angle_deg(c.lights[0].direction, sun) < 0.5, "n={n}");
+        assert_books(&c, &probe, &format!("sun-on-seam n={n}"));
+    }
+    let c = fit::convert(&grid, 3, Intensity::Sum, &Options::DEFAULT);
+    assert!(c.lights[0].energy_fraction < 0.51, "{}", c.lights[0].energy_fraction);
 }
