@@ -322,7 +322,8 @@ fn a_failed_output_writes_none_of_the_others() {
     fails_with(&["convert", p.to_str().unwrap(), "--pbrt", "-", "--json", "-"], "standard output");
 }
 
-/// Options that change the lights change the default names, and are written down.
+/// Options that change the lights (from the default: variance cuts since issue 12,
+/// so `--method median-cut` is the change) change the default names, and are written down.
 #[test]
 fn settings_name_and_describe_the_outputs() {
     let dir = tempfile::tempdir().unwrap();
@@ -335,7 +336,7 @@ fn settings_name_and_describe_the_outputs() {
             "-n",
             "64",
             "--method",
-            "variance",
+            "median-cut",
             "--min-energy",
             "0.01",
         ])
@@ -345,15 +346,15 @@ fn settings_name_and_describe_the_outputs() {
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stderr).contains("folded into their nearest kept light"));
-    let stem = dir.path().join("quarry_01_latlong-64-variance-folded");
+    let stem = dir.path().join("quarry_01_latlong-64-median-cut-folded");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(stem.with_extension("json")).unwrap()).unwrap();
-    assert_eq!(json["settings"]["method"], "variance");
+    assert_eq!(json["settings"]["method"], "median-cut");
     assert_eq!(json["settings"]["min_energy"], 0.01);
     assert_eq!(json["settings"]["fold"], true);
     assert_eq!(json["frame"], "mitsuba");
     // The pbrt snippet stays in pbrt's frame whatever --frame says.
     let pbrt = std::fs::read_to_string(stem.with_extension("pbrt")).unwrap();
-    assert!(pbrt.contains("# frame: pbrt") && pbrt.contains("# settings: --method variance"));
+    assert!(pbrt.contains("# frame: pbrt") && pbrt.contains("# settings: --method median-cut"));
     assert!(!pbrt.contains("Sum"));
 }

@@ -54,11 +54,14 @@ fn illuminance_puts_the_upward_plane_at_the_lux_asked() {
     let dir = tempfile::tempdir().unwrap();
     let probe = shipped("quarry_01_latlong.hdr");
     let out = dir.path().join("lights.gltf");
+    let json = dir.path().join("lights.json");
     probecut()
         .args(["convert", probe.to_str().unwrap(), "-n", "16", "--no-check", "--illuminance", "100000", "--out-dir"])
         .arg(dir.path())
         .arg("--format")
         .arg(format!("gltf={}", out.display()))
+        .arg("--json")
+        .arg(&json)
         .assert()
         .success();
     let gltf: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
@@ -66,19 +69,28 @@ fn illuminance_puts_the_upward_plane_at_the_lux_asked() {
     let upward = map_irradiance(&decoded, DVec3::Y);
     let k = gltf["asset"]["extras"]["lux_per_unit"].as_f64().unwrap();
     assert!(rel(k * upward, 1e5) < 1e-9, "{k} lux per unit, probe {upward} upwards");
-    // The lights themselves: sum Y(intensity * color) max(0, d.y) is close to the
-    // probe's (exactly so only where each region lies above the horizon).
+    // The lights themselves. With the default's horizon cut every region lies on
+    // one side of the horizon: a region above it has `sum Y dw max(0, w.y) = M.y`
+    // (`M = sum Y dw w`), and its light, of luminance `Y = |M| / c` (`c` the JSON's
+    // concentration) in the direction `M / |M|`, gives `Y d.y = M.y / c`; a region
+    // below gives 0 both ways. So `sum c Y max(0, d.y)` is the probe's upward
+    // illuminance, and `sum Y max(0, d.y)` exceeds it by the regions' `1 / c`.
     let lights = gltf["extensions"]["KHR_lights_punctual"]["lights"].as_array().unwrap();
+    let listed = serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let listed = listed["lights"].as_array().unwrap();
+    assert_eq!(lights.len(), listed.len());
     let nodes = gltf["nodes"].as_array().unwrap();
-    let mut lux = 0.0;
-    for (i, l) in lights.iter().enumerate() {
+    let (mut lux, mut kept) = (0.0, 0.0);
+    for (i, (l, j)) in lights.iter().zip(listed).enumerate() {
         let c: Vec<f64> = l["color"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
         let y = probecut::color::luminance([c[0], c[1], c[2]]) * l["intensity"].as_f64().unwrap();
         let q: Vec<f64> = nodes[i + 1]["rotation"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
         let towards = -(glam::DQuat::from_xyzw(q[0], q[1], q[2], q[3]) * DVec3::NEG_Z);
         lux += y * towards.y.max(0.0);
+        kept += j["concentration"].as_f64().unwrap() * y * towards.y.max(0.0);
     }
-    assert!(rel(lux, 1e5) < 0.02, "the lights give {lux} lux on an upward plane");
+    assert!(rel(kept, 1e5) < 1e-6, "the lights' regions give {kept} lux on an upward plane");
+    assert!(lux > kept && rel(lux, 1e5) < 0.05, "the lights give {lux} lux on an upward plane");
     assert!(std::fs::read_to_string(&out).unwrap().contains("--illuminance 100000 lux"));
 }
 

@@ -239,15 +239,19 @@ fn convert_writes_the_overlay_png_and_the_overlay_command_draws_the_same() {
     let input = dir.path().join("spots.pfm");
     write_pfm(&input, &probe);
     let (from_convert, from_command) = (dir.path().join("a.png"), dir.path().join("b.png"));
-    Command::cargo_bin("probecut")
-        .unwrap()
-        .args(["convert", "-n", "16", "--out-dir"])
-        .arg(dir.path())
-        .arg(&input)
-        .arg("--overlay")
-        .arg(&from_convert)
-        .assert()
-        .success();
+    let overlay_of_convert = |png: &Path, extra: &[&str]| {
+        Command::cargo_bin("probecut")
+            .unwrap()
+            .args(["convert", "-n", "16", "--out-dir"])
+            .arg(dir.path())
+            .arg(&input)
+            .arg("--overlay")
+            .arg(png)
+            .args(extra)
+            .assert()
+            .success();
+    };
+    overlay_of_convert(&from_convert, &[]);
     Command::cargo_bin("probecut")
         .unwrap()
         .args(["overlay", "-n", "16", "-o"])
@@ -259,10 +263,42 @@ fn convert_writes_the_overlay_png_and_the_overlay_command_draws_the_same() {
     let b = read_png(&from_command);
     assert_eq!((a.width, a.height), (128, 64));
     assert!(a == b, "convert --overlay and overlay differ");
-    // The PNG read back carries the lines and markers of the library's conversion.
+    // The PNG read back carries the cell boundaries and markers of the library's
+    // default conversion (Lloyd's cells)...
+    let outcome = probecut::convert::Options { lights: 16, ..Default::default() }.run(&probe).unwrap();
+    assert!(assert_cell_edges(&outcome.conversion, &outcome.grid, &a) > 200);
+    assert_markers(&outcome.conversion, Layout::LatLong, &a);
+    // ...and with every refinement off, median cut's boxes.
+    let boxes = dir.path().join("c.png");
+    overlay_of_convert(&boxes, &["--method", "median-cut", "--horizon", "off", "--lloyd", "0"]);
+    let c = read_png(&boxes);
     let (grid, conversion) = convert(&probe, 16);
-    assert!(assert_latlong_edges(&conversion, &grid, &a) > 200);
-    assert_markers(&conversion, Layout::LatLong, &a);
+    assert!(assert_latlong_edges(&conversion, &grid, &c) > 200);
+    assert_markers(&conversion, Layout::LatLong, &c);
+}
+
+/// Lat-long overlay at the probe's size: every pixel whose cell (as the
+/// conversion's cell map says) differs from its right neighbour's (across the
+/// seam too) or from the one below is the line colour, away from markers.
+fn assert_cell_edges(conversion: &Conversion, grid: &EnergyGrid, image: &Picture) -> usize {
+    let (w, h) = (image.width, image.height);
+    assert_eq!((w, h), (grid.width, grid.height), "drawn at the probe's own size");
+    let cells = conversion.cells.as_ref().expect("the default's regions are cells");
+    let style = Style::new(w, h, conversion.lights.len());
+    let cs = centres(conversion, Layout::LatLong, image);
+    let cell = |x: usize, y: usize| cells.cell_of_pixel(grid, x, y);
+    let mut checked = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let edge = cell(x, y) != cell((x + 1) % w, y) || (y + 1 < h && cell(x, y) != cell(x, y + 1));
+            if !edge || near_a_marker((x as i64, y as i64), &cs, &style) {
+                continue;
+            }
+            assert_eq!(image.pixel(x, y), LINE, "cell edge at pixel ({x}, {y})");
+            checked += 1;
+        }
+    }
+    checked
 }
 
 #[test]
