@@ -226,10 +226,10 @@ fn latlong_sums_by_rows(probe: &Probe, geometry: &PixelGeometry, regions: &[Cell
 }
 
 /// One row segment's `S = sum L`, `S_sin = sum L sin p`, `S_cos = sum L cos p` per channel.
-type RowSum = [[f64; 3]; 3];
+pub(crate) type RowSum = [[f64; 3]; 3];
 
 #[inline]
-fn row_sums(pixels: &[[f32; 3]], columns: &[(f64, f64)]) -> RowSum {
+pub(crate) fn row_sums(pixels: &[[f32; 3]], columns: &[(f64, f64)]) -> RowSum {
     let (mut s, mut s_sin, mut s_cos) = ([0f64; 3], [0f64; 3], [0f64; 3]);
     for (p, &(sp, cp)) in pixels.iter().zip(columns) {
         for c in 0..3 {
@@ -247,7 +247,7 @@ fn row_sums(pixels: &[[f32; 3]], columns: &[(f64, f64)]) -> RowSum {
 /// constant along a row, the row contributes `dw (sin t S_sin, cos t S, -sin t S_cos)`
 /// to the moment.
 #[inline]
-fn fold_row(sums: &mut RegionSums, (st, ct, dw): (f64, f64, f64), width: usize, row: &RowSum) {
+pub(crate) fn fold_row(sums: &mut RegionSums, (st, ct, dw): (f64, f64, f64), width: usize, row: &RowSum) {
     let [s, s_sin, s_cos] = row;
     for c in 0..3 {
         sums.power[c] += dw * s[c];

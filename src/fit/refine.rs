@@ -34,9 +34,9 @@
 //! in parallel; their sums are folded in row order, so the result does not
 //! depend on the thread count.
 
-use crate::lights::RegionSums;
+use crate::lights::{RegionSums, fold_row, row_sums};
 use crate::partition::EnergyGrid;
-use crate::partition::cells::{CellMap, pixel_side};
+use crate::partition::cells::{CellMap, nearest_centre, pixel_side};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -181,11 +181,11 @@ impl Atoms {
         let (probe, _) = grid.probe();
         let block = block_side(probe.width, probe.height, lights);
         let (blocks_x, blocks_y) = (probe.width.div_ceil(block), probe.height.div_ceil(block));
-        let columns = if grid.is_plain_latlong() { latlong_columns(grid) } else { Vec::new() };
+        let trig = if grid.is_plain_latlong() { block_column_trig(grid, block) } else { Vec::new() };
         let shape = BlockShape { block, blocks_x, blocks_y };
         let rows = (0..blocks_y.div_ceil(TILE_BLOCKS))
             .into_par_iter()
-            .map_init(Vec::new, |gather, r| tile_row(grid, shape, &columns, r, gather))
+            .map_init(Vec::new, |gather, r| tile_row(grid, shape, &trig, r, gather))
             .collect();
         Atoms { rows, shape }
     }
@@ -227,12 +227,12 @@ impl BlockShape {
 }
 
 /// The atoms of tile row `r` (block rows `r * TILE_BLOCKS ..`), tile by tile;
-/// `columns` is [`latlong_columns`] for a plain lat-long grid (else empty), and
+/// `trig` is [`block_column_trig`] for a plain lat-long grid (else empty), and
 /// `gather` scratch space, reused from row to row.
 fn tile_row(
     grid: &EnergyGrid,
     shape: BlockShape,
-    columns: &[(f64, f64)],
+    trig: &[(f64, f64)],
     r: usize,
     gather: &mut Vec<[Gather; 2]>,
 ) -> TileRow {
@@ -246,7 +246,7 @@ fn tile_row(
         for y in pixel_rows {
             let Some(side) = pixel_side(grid, 0, y) else { continue };
             let line = &mut gather[(y / block - rows.start) * blocks_x..][..blocks_x];
-            latlong_row(grid, y, block, columns, |bx, g| line[bx][side].merge(g));
+            latlong_row(grid, y, block, trig, |bx, g| line[bx][side].merge(g));
         }
     } else {
         for y in pixel_rows {
@@ -334,50 +334,33 @@ fn atom_radius(grid: &EnergyGrid, shape: BlockShape, b: usize, side: usize, axis
     cos_r.clamp(-1.0, 1.0).acos() + BOUND_SLACK
 }
 
-/// A lat-long map's `(sin phi, cos phi)` per column, read back from its pixel
-/// directions (`w = (sin t sin p, cos t, -sin t cos p)`, CONVENTIONS section 1) on
-/// the row nearest the equator.
-fn latlong_columns(grid: &EnergyGrid) -> Vec<(f64, f64)> {
-    let (probe, geometry) = grid.probe();
-    let y = probe.height / 2;
-    (0..probe.width)
-        .map(|x| {
-            let (_, w) = geometry.at(x, y).expect("lat-long pixels all carry light");
-            let st = w.x.hypot(w.z);
-            (w.x / st, -w.z / st)
-        })
+/// A lat-long map's `(sum sin p, sum cos p)` over the columns of each block
+/// column (`w = (sin t sin p, cos t, -sin t cos p)`, CONVENTIONS section 1): with a
+/// row's polar angle, the sum of its pixel directions in the block.
+fn block_column_trig(grid: &EnergyGrid, block: usize) -> Vec<(f64, f64)> {
+    let (_, geometry) = grid.probe();
+    geometry
+        .latlong_columns()
+        .chunks(block)
+        .map(|c| c.iter().fold((0.0, 0.0), |(s, k), &(sp, cp)| (s + sp, k + cp)))
         .collect()
 }
 
 /// Row `y` of a lat-long map over the whole sphere, summed block by block: every
 /// pixel of a row has the same `dw` and polar angle, so a block's part of the row
-/// needs only `sum L`, `sum L sin p` and `sum L cos p` per channel, turned into its
-/// moments once (`sum L dw w = dw (sin t sum L sin p, cos t sum L, -sin t sum L cos p)`).
-/// Calls `f(block column, sums)` for each block of the row.
-fn latlong_row(grid: &EnergyGrid, y: usize, block: usize, columns: &[(f64, f64)], mut f: impl FnMut(usize, &Gather)) {
+/// needs only `sum L`, `sum L sin p` and `sum L cos p` per channel
+/// (`lights::row_sums`, turned into sums by `lights::fold_row`, as a region's row is).
+/// Calls `f(block column, sums)` for each block of the row; `trig` is
+/// [`block_column_trig`].
+fn latlong_row(grid: &EnergyGrid, y: usize, block: usize, trig: &[(f64, f64)], mut f: impl FnMut(usize, &Gather)) {
     let (probe, geometry) = grid.probe();
-    let (dw, w0) = geometry.at(0, y).expect("lat-long pixels all carry light");
-    let (st, ct) = (w0.x.hypot(w0.z), w0.y);
+    let (st, ct, dw) = geometry.latlong_row(y);
     let row = &probe.pixels[y * probe.width..][..probe.width];
-    for (bx, (pixels, trig)) in row.chunks(block).zip(columns.chunks(block)).enumerate() {
-        let (mut l, mut ls, mut lc) = ([0f64; 3], [0f64; 3], [0f64; 3]);
-        let (mut s, mut c) = (0f64, 0f64);
-        for (p, &(sp, cp)) in pixels.iter().zip(trig) {
-            for k in 0..3 {
-                let v = p[k] as f64;
-                l[k] += v;
-                ls[k] += v * sp;
-                lc[k] += v * cp;
-            }
-            s += sp;
-            c += cp;
-        }
+    let columns = geometry.latlong_columns().chunks(block);
+    for (bx, ((pixels, columns), &(s, c))) in row.chunks(block).zip(columns).zip(trig).enumerate() {
+        let mut sums = RegionSums::default();
+        fold_row(&mut sums, (st, ct, dw), pixels.len(), &row_sums(pixels, columns));
         let n = pixels.len() as f64;
-        let sums = RegionSums {
-            power: l.map(|v| v * dw),
-            moment: [0, 1, 2].map(|k| dw * DVec3::new(st * ls[k], ct * l[k], -st * lc[k])),
-            solid_angle: dw * n,
-        };
         f(bx, &Gather { sums, geometric: dw * DVec3::new(st * s, ct * n, -st * c), pixels: pixels.len() as u32 });
     }
 }
@@ -445,19 +428,6 @@ impl Sides {
 struct Candidates {
     lights: Vec<usize>,
     others_beyond: f64,
-}
-
-/// The light among `candidates` with the largest `c . w` (the first on ties), if any.
-#[inline]
-fn nearest(candidates: &[usize], centres: &[DVec3], w: DVec3) -> Option<usize> {
-    let mut best: Option<(usize, f64)> = None;
-    for &i in candidates {
-        let d = centres[i].dot(w);
-        if best.is_none_or(|(_, b)| d > b) {
-            best = Some((i, d));
-        }
-    }
-    best.map(|(i, _)| i)
 }
 
 /// Hamerly's bounds ("Making k-means even faster", SDM 2010) for one tile row's
@@ -653,7 +623,7 @@ fn exact_cells(grid: &EnergyGrid, atoms: &Atoms, centres: &[DVec3], sides: &Side
                                 continue;
                             }
                             let Some((dw, w)) = geometry.at(x, y) else { continue };
-                            if let Some(light) = nearest(&near, centres, w) {
+                            if let Some(light) = nearest_centre(near.iter().copied(), centres, w) {
                                 sums[light].add(probe.pixel(x, y), dw, w);
                             }
                         }

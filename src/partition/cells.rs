@@ -47,16 +47,24 @@ impl CellMap {
         // The nearest allowed centre (the first on ties), from the direction of the
         // pixel in the frame the cells were made in.
         let (_, w) = geometry.at(xr, y)?;
-        let allowed = |i: usize| self.light_side.as_ref().is_none_or(|s| s[i] as usize == side);
-        let mut best: Option<(usize, f64)> = None;
-        for (i, c) in self.centres.iter().enumerate().filter(|&(i, _)| allowed(i)) {
-            let d = c.dot(w);
-            if best.is_none_or(|(_, b)| d > b) {
-                best = Some((i, d));
-            }
-        }
-        best.map(|(i, _)| i as u32)
+        let allowed = |i: &usize| self.light_side.as_ref().is_none_or(|s| s[*i] as usize == side);
+        nearest_centre((0..self.centres.len()).filter(allowed), &self.centres, w).map(|i| i as u32)
     }
+}
+
+/// The centre among `candidates` (indices into `centres`) with the largest
+/// `c . w`, the first on ties: the cell a direction `w` belongs to. Any list that
+/// holds the nearest centre, in index order, gives the same answer.
+#[inline]
+pub fn nearest_centre(candidates: impl Iterator<Item = usize>, centres: &[DVec3], w: DVec3) -> Option<usize> {
+    let mut best: Option<(usize, f64)> = None;
+    for i in candidates {
+        let d = centres[i].dot(w);
+        if best.is_none_or(|(_, b)| d > b) {
+            best = Some((i, d));
+        }
+    }
+    best.map(|(i, _)| i)
 }
 
 /// The side of the horizon probe pixel `(x, y)` is on, as the horizon cut sees it
