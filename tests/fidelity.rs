@@ -18,8 +18,8 @@ fn case(name: &str) -> Probe {
     stability_cases().into_iter().find(|c| c.name == name).unwrap().probe
 }
 
-/// The recommended options of docs/fidelity.md.
-const BEST: Options = Options { method: Method::Variance, horizon: true, seam: false, lloyd: 16 };
+/// The default options (docs/fidelity.md).
+const BEST: Options = Options::DEFAULT;
 
 /// Every combination of the options (Lloyd with few iterations, to keep it quick).
 fn every_option() -> Vec<Options> {
@@ -190,8 +190,9 @@ fn lloyd_cells_carry_their_solid_angle() {
     }
 }
 
-/// `--max-error`: on every shared probe the error reached is under the bound and
-/// the count is at most 1.5 times the smallest count of a full sweep that meets it.
+/// `--max-error` with the default options: on every shared probe the error
+/// reached is under the bound and the count is at most 1.5 times the smallest
+/// count of a full sweep (with the same options) that meets it.
 #[test]
 fn max_error_finds_a_count_near_the_smallest() {
     use probecut::render::check::IrradianceTarget;
@@ -200,12 +201,12 @@ fn max_error_finds_a_count_near_the_smallest() {
     probes.extend(quarry_pair().into_iter().map(|p| ("quarry".to_string(), p)));
     for (name, probe) in &probes {
         let grid = EnergyGrid::new(probe, Domain::Sphere);
-        let chosen = fewest_lights(&grid, 256, Intensity::Sum, &Options::MEDIAN_CUT, bound, CHECK_NORMALS);
+        let chosen = fewest_lights(&grid, 256, Intensity::Sum, &Options::DEFAULT, bound, CHECK_NORMALS);
         assert!(chosen.met && chosen.error.rel_rms < bound, "{name}: {:?}", chosen.error);
         assert_eq!(chosen.conversion.partition.requested, chosen.n);
         let target = IrradianceTarget::new(probe, CHECK_NORMALS, Domain::Sphere);
         let smallest = (1..=chosen.n)
-            .find(|&n| target.error(&lights::convert(&grid, n, Intensity::Sum).lights).rel_rms < bound)
+            .find(|&n| target.error(&fit::convert(&grid, n, Intensity::Sum, &Options::DEFAULT).lights).rel_rms < bound)
             .unwrap();
         eprintln!(
             "{name}: chose {} ({:.3}%), smallest {smallest}, {} tried",
@@ -218,7 +219,7 @@ fn max_error_finds_a_count_near_the_smallest() {
     // A bound no count within the budget meets: the budget, marked as not met.
     let quarry = quarry_pair().remove(0);
     let grid = EnergyGrid::new(&quarry, Domain::Sphere);
-    let chosen = fewest_lights(&grid, 4, Intensity::Sum, &Options::MEDIAN_CUT, 1e-6, CHECK_NORMALS);
+    let chosen = fewest_lights(&grid, 4, Intensity::Sum, &Options::DEFAULT, 1e-6, CHECK_NORMALS);
     assert!(!chosen.met);
     assert_eq!(chosen.n, 4);
 }
@@ -250,9 +251,11 @@ fn recommended_options_render_no_worse_than_median_cut() {
     }
 }
 
-/// The flags: `--method variance --horizon --lloyd K --max-error E` make the
-/// lights, name the outputs, record the settings and say what count was chosen;
-/// without them the settings carry none of the new fields.
+/// The flags: `--lloyd K --max-error E` make the lights, name the outputs (by
+/// what differs from the default), record the settings and say what count was
+/// chosen; without flags the settings record the default (variance, horizon,
+/// Lloyd 16), and `--method median-cut --horizon off --lloyd 0` is today's
+/// median cut, named and recorded as such.
 #[test]
 fn convert_flags_reach_the_outputs() {
     let dir = tempfile::tempdir().unwrap();
@@ -272,21 +275,64 @@ fn convert_flags_reach_the_outputs() {
     };
     let stderr = run(&["--method", "variance", "--horizon", "--lloyd", "8", "--max-error", "0.05"]);
     assert!(stderr.contains("--max-error 0.05: "), "{stderr}");
-    let j = json("quarry_01_latlong-64-variance-horizon-cut-lloyd8-max-error");
+    let j = json("quarry_01_latlong-64-lloyd8-max-error");
     assert_eq!(j["settings"]["horizon"], true);
     assert_eq!(j["settings"]["lloyd"], 8);
     assert!(j["settings"].get("seam").is_none());
     let n = j["lights"].as_array().unwrap().len();
     assert!((1..64).contains(&n), "{n} lights");
-    let pbrt =
-        std::fs::read_to_string(dir.path().join("quarry_01_latlong-64-variance-horizon-cut-lloyd8-max-error.pbrt"))
-            .unwrap();
-    assert!(pbrt.contains("# settings: --method variance --intensity sum --horizon --lloyd 8"), "{pbrt}");
+    let pbrt = std::fs::read_to_string(dir.path().join("quarry_01_latlong-64-lloyd8-max-error.pbrt")).unwrap();
+    assert!(pbrt.contains("# settings: --method variance --intensity sum --horizon on --lloyd 8"), "{pbrt}");
     run(&["--seam"]);
     assert_eq!(json("quarry_01_latlong-64-seam")["settings"]["seam"], true);
     run(&[]);
-    let plain = json("quarry_01_latlong-64");
+    let default = json("quarry_01_latlong-64");
+    assert_eq!(default["settings"]["method"], "variance");
+    assert_eq!(default["settings"]["horizon"], true);
+    assert_eq!(default["settings"]["lloyd"], 16);
+    assert!(default["settings"].get("seam").is_none());
+    // Each refinement off by its own flag; all off is Debevec's median cut.
+    run(&["--method", "median", "--horizon", "off", "--lloyd", "0"]);
+    let median = json("quarry_01_latlong-64-median-cut-no-horizon-cut-lloyd0");
+    assert_eq!(median["settings"]["method"], "median-cut");
     for key in ["horizon", "seam", "lloyd"] {
-        assert!(plain["settings"].get(key).is_none(), "{key} in the default's settings");
+        assert!(median["settings"].get(key).is_none(), "{key} in median cut's settings");
     }
+    let pbrt =
+        std::fs::read_to_string(dir.path().join("quarry_01_latlong-64-median-cut-no-horizon-cut-lloyd0.pbrt")).unwrap();
+    assert!(pbrt.contains("# settings: --method median-cut --intensity sum --horizon off --lloyd 0"), "{pbrt}");
+    let probe = read_probe(&p, LayoutChoice::Auto).unwrap().0;
+    let today = lights::convert(&EnergyGrid::new(&probe, Domain::Sphere), 64, Intensity::Sum);
+    let written = median["lights"].as_array().unwrap();
+    assert_eq!(written.len(), today.lights.len());
+    for (w, l) in written.iter().zip(&today.lights) {
+        // The flags reach Options::MEDIAN_CUT (bit for bit against lights::convert: no_options_is_todays_median_cut).
+        assert_eq!(w["region"]["x0"], l.region.x0);
+        assert_eq!(w["region"]["y1"], l.region.y1);
+        for (got, want) in w["rgb"].as_array().unwrap().iter().zip(l.rgb) {
+            assert!(rel(got.as_f64().unwrap(), want) < 1e-12, "median cut's lights");
+        }
+    }
+}
+
+/// `sun-on-seam` with the default and `--seam` (issue 12: one light holds the
+/// sun from n = 1 on): the roll keeps the two-pixel sun in one region, and Lloyd's
+/// cells, which know no seam, keep it in one cell at every count. Without the roll
+/// the seam is a cut from n = 3 on (the horizon cut comes first): two half lights.
+#[test]
+fn sun_on_seam_is_one_light_with_the_default_and_the_seam_roll() {
+    let probe = case("sun-on-seam");
+    let grid = EnergyGrid::new(&probe, Domain::Sphere);
+    let sun = (probe.layout.direction_at(0.5, 100.5, 512, 256).unwrap()
+        + probe.layout.direction_at(511.5, 100.5, 512, 256).unwrap())
+    .normalize();
+    let rolled = Options { seam: true, ..Options::DEFAULT };
+    for n in [1, 2, 3, 4, 5, 7, 8, 16, 33, 64] {
+        let c = fit::convert(&grid, n, Intensity::Sum, &rolled);
+        assert!(c.lights[0].energy_fraction > 0.999, "n={n}: {}", c.lights[0].energy_fraction);
+        assert!(angle_deg(c.lights[0].direction, sun) < 0.5, "n={n}");
+        assert_books(&c, &probe, &format!("sun-on-seam n={n}"));
+    }
+    let c = fit::convert(&grid, 3, Intensity::Sum, &Options::DEFAULT);
+    assert!(c.lights[0].energy_fraction < 0.51, "{}", c.lights[0].energy_fraction);
 }
