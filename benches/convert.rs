@@ -37,10 +37,7 @@ fn bench(c: &mut Criterion) {
             // The partition options of issue 12 (docs/fidelity.md).
             for (label, options) in [
                 ("variance", Options { method: Method::Variance, ..Options::MEDIAN_CUT }),
-                (
-                    "variance_horizon_lloyd16",
-                    Options { method: Method::Variance, horizon: true, seam: false, lloyd: 16 },
-                ),
+                ("default", Options::DEFAULT),
             ] {
                 group.bench_function(format!("cut_{n}_{label}"), |b| {
                     b.iter(|| {

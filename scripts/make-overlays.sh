@@ -22,7 +22,7 @@ mkdir -p "$out"
 # shows the default's Lloyd cells.
 lights="$(mktemp -d)"
 trap 'rm -rf "$lights"' EXIT
-median=(--method median-cut --horizon off --lloyd 0)
+median=(--method median-cut --horizon off --seam off --lloyd 0)
 while read -r name file flags; do
     # shellcheck disable=SC2086
     "$bin" convert "$probes/$name.hdr" -n "$n" --no-check --out-dir "$lights" --overlay "$out/$file.png" $flags

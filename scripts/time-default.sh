@@ -9,7 +9,7 @@ med() { sort -n | awk '{a[NR]=$0} END{print a[int((NR+1)/2)]}'; }
 for p in "$@"; do for n in 64 256; do
   : > "$out/old"; : > "$out/new"
   for i in $(seq $R); do
-    $B convert $p -n $n --no-check --out-dir "$out" --method median-cut --horizon off --lloyd 0 2>&1 | head -1 | sed -E 's/.*decode ([0-9.]+) ms, cut ([0-9.]+) ms.*/\1 \2/' | awk '{print $1+$2, $1, $2}' >> "$out/old"
+    $B convert $p -n $n --no-check --out-dir "$out" --method median-cut --horizon off --seam off --lloyd 0 2>&1 | head -1 | sed -E 's/.*decode ([0-9.]+) ms, cut ([0-9.]+) ms.*/\1 \2/' | awk '{print $1+$2, $1, $2}' >> "$out/old"
     $B convert $p -n $n --no-check --out-dir "$out" 2>&1 | head -1 | sed -E 's/.*decode ([0-9.]+) ms, cut ([0-9.]+) ms.*/\1 \2/' | awk '{print $1+$2, $1, $2}' >> "$out/new"
   done
   o=$(cut -d' ' -f1 "$out/old" | med); nw=$(cut -d' ' -f1 "$out/new" | med)

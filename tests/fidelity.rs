@@ -273,34 +273,39 @@ fn convert_flags_reach_the_outputs() {
     let json = |stem: &str| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(dir.path().join(format!("{stem}.json"))).unwrap()).unwrap()
     };
-    let stderr = run(&["--method", "variance", "--horizon", "--lloyd", "8", "--max-error", "0.05"]);
+    let stderr = run(&["--method", "variance", "--horizon", "--seam", "off", "--lloyd", "8", "--max-error", "0.05"]);
     assert!(stderr.contains("--max-error 0.05: "), "{stderr}");
-    let j = json("quarry_01_latlong-64-lloyd8-max-error");
+    let j = json("quarry_01_latlong-64-no-seam-lloyd8-max-error");
     assert_eq!(j["settings"]["horizon"], true);
     assert_eq!(j["settings"]["lloyd"], 8);
     assert!(j["settings"].get("seam").is_none());
     let n = j["lights"].as_array().unwrap().len();
     assert!((1..64).contains(&n), "{n} lights");
-    let pbrt = std::fs::read_to_string(dir.path().join("quarry_01_latlong-64-lloyd8-max-error.pbrt")).unwrap();
-    assert!(pbrt.contains("# settings: --method variance --intensity sum --horizon on --lloyd 8"), "{pbrt}");
+    let pbrt = std::fs::read_to_string(dir.path().join("quarry_01_latlong-64-no-seam-lloyd8-max-error.pbrt")).unwrap();
+    assert!(pbrt.contains("# settings: --method variance --intensity sum --horizon on --seam off --lloyd 8"), "{pbrt}");
+    // A bare --seam is the default's on.
     run(&["--seam"]);
-    assert_eq!(json("quarry_01_latlong-64-seam")["settings"]["seam"], true);
+    assert_eq!(json("quarry_01_latlong-64")["settings"]["seam"], true);
     run(&[]);
     let default = json("quarry_01_latlong-64");
     assert_eq!(default["settings"]["method"], "variance");
     assert_eq!(default["settings"]["horizon"], true);
     assert_eq!(default["settings"]["lloyd"], 16);
-    assert!(default["settings"].get("seam").is_none());
+    assert_eq!(default["settings"]["seam"], true);
     // Each refinement off by its own flag; all off is Debevec's median cut.
-    run(&["--method", "median", "--horizon", "off", "--lloyd", "0"]);
-    let median = json("quarry_01_latlong-64-median-cut-no-horizon-cut-lloyd0");
+    run(&["--method", "median", "--horizon", "off", "--seam", "off", "--lloyd", "0"]);
+    let median = json("quarry_01_latlong-64-median-cut-no-horizon-cut-no-seam-lloyd0");
     assert_eq!(median["settings"]["method"], "median-cut");
     for key in ["horizon", "seam", "lloyd"] {
         assert!(median["settings"].get(key).is_none(), "{key} in median cut's settings");
     }
     let pbrt =
-        std::fs::read_to_string(dir.path().join("quarry_01_latlong-64-median-cut-no-horizon-cut-lloyd0.pbrt")).unwrap();
-    assert!(pbrt.contains("# settings: --method median-cut --intensity sum --horizon off --lloyd 0"), "{pbrt}");
+        std::fs::read_to_string(dir.path().join("quarry_01_latlong-64-median-cut-no-horizon-cut-no-seam-lloyd0.pbrt"))
+            .unwrap();
+    assert!(
+        pbrt.contains("# settings: --method median-cut --intensity sum --horizon off --seam off --lloyd 0"),
+        "{pbrt}"
+    );
     let probe = read_probe(&p, LayoutChoice::Auto).unwrap().0;
     let today = lights::convert(&EnergyGrid::new(&probe, Domain::Sphere), 64, Intensity::Sum);
     let written = median["lights"].as_array().unwrap();
@@ -315,10 +320,11 @@ fn convert_flags_reach_the_outputs() {
     }
 }
 
-/// `sun-on-seam` with the default and `--seam` (issue 12: one light holds the
-/// sun from n = 1 on): the roll keeps the two-pixel sun in one region, and Lloyd's
-/// cells, which know no seam, keep it in one cell at every count. Without the roll
-/// the seam is a cut from n = 3 on (the horizon cut comes first): two half lights.
+/// `sun-on-seam` with the default, which rolls the seam away (issue 12: one light
+/// holds the sun from n = 1 on): the roll keeps the two-pixel sun in one region, and
+/// Lloyd's cells, which know no seam, keep it in one cell at every count. Without
+/// the roll (`--seam off`) the seam is a cut from n = 3 on (the horizon cut comes
+/// first): two half lights.
 #[test]
 fn sun_on_seam_is_one_light_with_the_default_and_the_seam_roll() {
     let probe = case("sun-on-seam");
@@ -326,13 +332,14 @@ fn sun_on_seam_is_one_light_with_the_default_and_the_seam_roll() {
     let sun = (probe.layout.direction_at(0.5, 100.5, 512, 256).unwrap()
         + probe.layout.direction_at(511.5, 100.5, 512, 256).unwrap())
     .normalize();
-    let rolled = Options { seam: true, ..Options::DEFAULT };
+    let rolled = Options::DEFAULT;
+    assert!(rolled.seam, "the default rolls the seam away");
     for n in [1, 2, 3, 4, 5, 7, 8, 16, 33, 64] {
         let c = fit::convert(&grid, n, Intensity::Sum, &rolled);
         assert!(c.lights[0].energy_fraction > 0.999, "n={n}: {}", c.lights[0].energy_fraction);
         assert!(angle_deg(c.lights[0].direction, sun) < 0.5, "n={n}");
         assert_books(&c, &probe, &format!("sun-on-seam n={n}"));
     }
-    let c = fit::convert(&grid, 3, Intensity::Sum, &Options::DEFAULT);
+    let c = fit::convert(&grid, 3, Intensity::Sum, &Options { seam: false, ..Options::DEFAULT });
     assert!(c.lights[0].energy_fraction < 0.51, "{}", c.lights[0].energy_fraction);
 }

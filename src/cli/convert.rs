@@ -33,8 +33,8 @@ pub struct ConvertArgs {
     #[arg(long, value_enum, default_value_t)]
     pub intensity: Intensity,
     /// How regions are cut: Debevec's median cut, or variance minimisation (Viriyothai & Debevec 2009).
-    /// The default is variance cuts with --horizon on and --lloyd 16 (docs/fidelity.md); Debevec's
-    /// median cut alone is `--method median-cut --horizon off --lloyd 0`.
+    /// The default is variance cuts with --horizon on, --seam on and --lloyd 16 (docs/fidelity.md);
+    /// Debevec's median cut alone is `--method median-cut --horizon off --seam off --lloyd 0`.
     #[arg(long, value_enum, default_value_t = fit::Options::DEFAULT.method)]
     pub method: Method,
     /// Axes of the output directions.
@@ -88,8 +88,11 @@ pub struct ConvertArgs {
     #[arg(long, value_name = "on|off", num_args = 0..=1, default_value = "on", default_missing_value = "on",
           value_parser = parse_switch)]
     pub horizon: bool,
-    /// Partition a lat-long map rolled so that its seam falls on its darkest column.
-    #[arg(long)]
+    /// Partition a lat-long map rolled so that its seam falls on its darkest column (and roll the
+    /// lights back), so that a source across the u = 0/1 edge is not cut in two. On by default;
+    /// `--seam off` cuts the map as it is stored.
+    #[arg(long, value_name = "on|off", num_args = 0..=1, default_value = "on", default_missing_value = "on",
+          value_parser = parse_switch)]
     pub seam: bool,
     /// After the cut, K Lloyd iterations: each block of pixels joins its nearest light, each
     /// light moves to its cell's energy-weighted mean direction (Kollig & Keller 2003); the final

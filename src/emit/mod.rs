@@ -156,11 +156,9 @@ impl Settings {
         if let Some(t) = &self.pbrt_transform {
             flags.push(format!("--pbrt-transform {:?}", t.split_whitespace().collect::<Vec<_>>().join(" ")));
         }
-        // Stated either way: the horizon cut and Lloyd are on by default.
+        // Stated either way: the horizon cut, the seam roll and Lloyd are on by default.
         flags.push(format!("--horizon {}", if self.horizon { "on" } else { "off" }));
-        if self.seam {
-            flags.push("--seam".into());
-        }
+        flags.push(format!("--seam {}", if self.seam { "on" } else { "off" }));
         flags.push(format!("--lloyd {}", self.lloyd));
         flags.join(" ")
     }

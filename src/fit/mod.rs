@@ -39,10 +39,12 @@ impl Options {
     /// Debevec's median cut with nothing around it.
     pub const MEDIAN_CUT: Options = Options { method: Method::MedianCut, horizon: false, seam: false, lloyd: 0 };
 
-    /// The default: variance cuts with the horizon cut first, then Lloyd
-    /// relaxation (the options that met issue 12's error targets, docs/fidelity.md).
+    /// The default: variance cuts with the horizon cut first, on a lat-long map rolled
+    /// so that its seam falls on its darkest column, then Lloyd relaxation (the
+    /// options that met issue 12's error targets, sun-on-seam's one light included:
+    /// docs/fidelity.md).
     pub const DEFAULT: Options =
-        Options { method: Method::Variance, horizon: true, seam: false, lloyd: refine::DEFAULT_ITERATIONS };
+        Options { method: Method::Variance, horizon: true, seam: true, lloyd: refine::DEFAULT_ITERATIONS };
 
     /// The options in words: the method's name, then `+horizon`, `+seam`, `+lloydK`.
     pub fn label(&self) -> String {
