@@ -88,9 +88,10 @@ pub struct ConvertArgs {
     #[arg(long, value_name = "on|off", num_args = 0..=1, default_value = "on", default_missing_value = "on",
           value_parser = parse_switch)]
     pub horizon: bool,
-    /// Partition a lat-long map rolled so that its seam falls on its darkest column (and roll the
-    /// lights back), so that a source across the u = 0/1 edge is not cut in two. On by default;
-    /// `--seam off` cuts the map as it is stored.
+    /// Where the lat-long seam holds light (a column there over 4x the median column's energy),
+    /// partition the map rolled so that its seam falls on its darkest column (and roll the lights
+    /// back), so that a source across the u = 0/1 edge is not cut in two. On by default;
+    /// `--seam off` always cuts the map as it is stored.
     #[arg(long, value_name = "on|off", num_args = 0..=1, default_value = "on", default_missing_value = "on",
           value_parser = parse_switch)]
     pub seam: bool,

@@ -40,9 +40,9 @@ impl Options {
     pub const MEDIAN_CUT: Options = Options { method: Method::MedianCut, horizon: false, seam: false, lloyd: 0 };
 
     /// The default: variance cuts with the horizon cut first, on a lat-long map rolled
-    /// so that its seam falls on its darkest column, then Lloyd relaxation (the
-    /// options that met issue 12's error targets, sun-on-seam's one light included:
-    /// docs/fidelity.md).
+    /// so that its seam falls on its darkest column where the seam holds light
+    /// ([`seam::roll_needed`]), then Lloyd relaxation (the options that met issue 12's
+    /// error targets, sun-on-seam's one light included: docs/fidelity.md).
     pub const DEFAULT: Options =
         Options { method: Method::Variance, horizon: true, seam: true, lloyd: refine::DEFAULT_ITERATIONS };
 
@@ -66,7 +66,7 @@ impl Options {
 /// the lights plus what the domain left out sum to the probe.
 pub fn convert(grid: &EnergyGrid, n: usize, intensity: Intensity, options: &Options) -> Conversion {
     if options.seam
-        && let Some(k) = seam::darkest_column(grid).filter(|&k| k > 0)
+        && let Some(k) = seam::roll_needed(grid)
     {
         let (probe, _) = grid.probe();
         let rolled = seam::rolled(probe, k);

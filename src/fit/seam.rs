@@ -21,6 +21,30 @@ use glam::DVec3;
 /// `None` for a grid that is not the probe itself (an angular probe's
 /// resampling) or has nothing to roll.
 pub fn darkest_column(grid: &EnergyGrid) -> Option<usize> {
+    column_energies(grid).map(|columns| darkest(&columns))
+}
+
+/// How much brighter than the median column a column at the seam must be for the
+/// roll to be worth its cost (a rolled copy of the map and of its tables): a source
+/// across the seam makes its columns many times the median, an ordinary sky's seam
+/// columns are within a few times of it.
+pub const SEAM_RATIO: f64 = 4.0;
+
+/// The roll [`convert`](super::convert) makes by default: to the darkest column, and
+/// only when the seam holds light worth keeping whole (a seam column above
+/// [`SEAM_RATIO`] times the median column's energy) and is not itself the darkest.
+pub fn roll_needed(grid: &EnergyGrid) -> Option<usize> {
+    let columns = column_energies(grid)?;
+    let k = darkest(&columns);
+    let mut sorted = columns.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let seam = columns[0].max(columns[columns.len() - 1]);
+    (k > 0 && seam > SEAM_RATIO * median).then_some(k)
+}
+
+/// Each column's energy, or `None` for a grid that cannot be rolled.
+fn column_energies(grid: &EnergyGrid) -> Option<Vec<f64>> {
     if grid.is_resampled() || grid.width < 2 {
         return None;
     }
@@ -32,13 +56,18 @@ pub fn darkest_column(grid: &EnergyGrid) -> Option<usize> {
             *c += grid.cell_energy(x, y);
         }
     }
+    Some(columns)
+}
+
+/// The first column with the least energy.
+fn darkest(columns: &[f64]) -> usize {
     let mut best = 0;
     for (x, &e) in columns.iter().enumerate() {
         if e < columns[best] {
             best = x;
         }
     }
-    Some(best)
+    best
 }
 
 /// `probe` rolled left by `k` columns: column `x` of the result is column
@@ -95,6 +124,34 @@ pub fn unroll(conversion: &mut Conversion, k: usize, w: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::partition::Domain;
+
+    /// The default rolls only a map whose seam holds light: a sun across it, not an
+    /// even sky, nor a map whose seam is already its darkest column.
+    #[test]
+    fn the_roll_is_made_only_where_the_seam_holds_light() {
+        let (w, h) = (64, 32);
+        let sky = |x: usize| 1.0 + 0.5 * (x as f32 / w as f32 * 6.283).cos();
+        let mut probe = Probe {
+            width: w,
+            height: h,
+            layout: Layout::LatLong,
+            pixels: (0..w * h).map(|i| [sky(i % w); 3]).collect(),
+        };
+        let grid = EnergyGrid::new(&probe, Domain::Sphere);
+        assert_eq!(roll_needed(&grid), None, "an even sky keeps its seam");
+        probe.pixels[10 * w] = [5000.0; 3];
+        probe.pixels[10 * w + w - 1] = [5000.0; 3];
+        let grid = EnergyGrid::new(&probe, Domain::Sphere);
+        assert_eq!(roll_needed(&grid), darkest_column(&grid));
+        assert!(roll_needed(&grid).is_some_and(|k| k > 0));
+        // The same sun in the middle of the map: nothing to keep whole at the seam.
+        probe.pixels[10 * w] = [sky(0); 3];
+        probe.pixels[10 * w + w - 1] = [sky(w - 1); 3];
+        probe.pixels[10 * w + w / 2] = [5000.0; 3];
+        let grid = EnergyGrid::new(&probe, Domain::Sphere);
+        assert_eq!(roll_needed(&grid), None);
+    }
 
     /// Rolling the map by `k` columns turns every pixel's direction by `roll_angle`.
     #[test]
