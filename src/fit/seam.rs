@@ -131,7 +131,7 @@ mod tests {
     #[test]
     fn the_roll_is_made_only_where_the_seam_holds_light() {
         let (w, h) = (64, 32);
-        let sky = |x: usize| 1.0 + 0.5 * (x as f32 / w as f32 * 6.283).cos();
+        let sky = |x: usize| 1.0 + 0.5 * (x as f32 / w as f32 * std::f32::consts::TAU).cos();
         let mut probe = Probe {
             width: w,
             height: h,
