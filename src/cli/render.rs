@@ -5,7 +5,7 @@ use super::{lit_grid, load};
 use anyhow::{Context, bail};
 use clap::ValueEnum;
 use probecut::convert::Loaded;
-use probecut::lights;
+use probecut::fit;
 use probecut::partition::Domain;
 use probecut::render::check::{self, default_cache_dir};
 use probecut::render::environment::EnvironmentLight;
@@ -14,7 +14,7 @@ use std::path::PathBuf;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum EstimatorArg {
-    /// Sum over the N median-cut lights, one shadow ray each (deterministic).
+    /// Sum over the N lights `convert` makes by default (variance + horizon + Lloyd), one shadow ray each (deterministic).
     Lights,
     /// The full probe: map and BSDF sampling combined by MIS.
     Probe,
@@ -95,7 +95,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let result = match args.estimator {
         EstimatorArg::Lights => {
             let grid = lit_grid(&probe, Domain::Sphere, &args.probe)?;
-            let conversion = lights::convert(&grid, args.n as usize, args.intensity);
+            let conversion = fit::convert(&grid, args.n as usize, args.intensity, &fit::Options::DEFAULT);
             let r = render(&scene, &probe, &LightsEstimator { lights: &conversion.lights }, &progress);
             progress.finish();
             eprintln!(
