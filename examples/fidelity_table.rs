@@ -67,7 +67,7 @@ fn main() {
                 let e =
                     compare(&probe, &c.lights, &scene, reference.clone(), Domain::Sphere, &progress, Vec::new()).image;
                 noise = e.noise_rel_rmse;
-                pair[slot] = (e.rel_rmse.powi(2) - e.noise_rel_rmse.powi(2)).max(0.0).sqrt();
+                pair[slot] = e.denoised();
             }
             errors.push(pair);
         }

@@ -333,7 +333,7 @@ fn diffuse(dir: &std::path::Path, names: &[String], replicas: usize) {
         for lights in [&split_lights, &disc, &plain] {
             let test = render(&scene, &probe, &LightsEstimator { lights }, &progress);
             let e = image_error(&test.image, &r.image, &r.noise, &r.hit);
-            let clean = (e.rel_rmse.powi(2) - e.noise_rel_rmse.powi(2)).max(0.0).sqrt();
+            let clean = e.denoised();
             cells.push(format!(
                 "{:.2}%, max {:.1}% at ({}, {})",
                 100.0 * clean,

@@ -27,11 +27,6 @@ fn lights(probe: &Probe, n: usize) -> Vec<Light> {
     common::convert(probe, n).lights
 }
 
-/// `sqrt(max(0, e^2 - s^2))`, the error with the reference's noise taken out.
-fn denoised(e: &check::ImageError) -> f64 {
-    (e.rel_rmse.powi(2) - e.noise_rel_rmse.powi(2)).max(0.0).sqrt()
-}
-
 #[test]
 fn converged_reference_measures_the_error_a_converged_one_does() {
     let probe = grace();
@@ -47,8 +42,8 @@ fn converged_reference_measures_the_error_a_converged_one_does() {
         &Progress::hidden(),
     );
     let truth = image_error(&lit.image, &truth_render.image, &truth_render.noise, &truth_render.hit);
-    assert!(truth.noise_rel_rmse < denoised(&truth) / 6.0, "{truth:?}");
-    let truth = denoised(&truth);
+    assert!(truth.noise_rel_rmse < truth.denoised() / 6.0, "{truth:?}");
+    let truth = truth.denoised();
 
     let budget = Budget { first_spp: 256, max_spp: 1 << 16, seconds: 60.0 };
     let mut notes = Vec::new();
@@ -58,7 +53,7 @@ fn converged_reference_measures_the_error_a_converged_one_does() {
     let adaptive = image_error(&lit.image, &r.render.image, &r.render.noise, &r.render.hit);
     let fixed = check::reference(&probe, &scene, 256, 0, None, &Progress::hidden(), &mut notes);
     let fixed = image_error(&lit.image, &fixed.render.image, &fixed.render.noise, &fixed.render.hit);
-    assert!((denoised(&adaptive) / truth - 1.0).abs() < 0.1, "adaptive {adaptive:?} against {truth}");
+    assert!((adaptive.denoised() / truth - 1.0).abs() < 0.1, "adaptive {adaptive:?} against {truth}");
     // What the fixed count prints raw is far from the truth: the test can fail.
     assert!(fixed.rel_rmse / truth - 1.0 > 0.2, "fixed {fixed:?} against {truth}");
 }

@@ -118,9 +118,7 @@ fn hemisphere_lights_render_better_on_the_ground_plane_scene() {
     (scene.camera.width, scene.camera.height) = (64, 48);
     let progress = Progress::hidden();
     let up = Domain::Hemisphere(DVec3::Y);
-    let mut names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
-    names.sort();
-    for name in names.into_iter().filter(|n| !n.to_string_lossy().ends_with(".md")) {
+    for name in shared_probe_names() {
         let (probe, _) = read_probe(&dir.join(&name), LayoutChoice::Auto).unwrap();
         let mut notes = Vec::new();
         let reference = reference(&probe, &scene, 256, 0, default_cache_dir().as_deref(), &progress, &mut notes);

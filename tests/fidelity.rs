@@ -45,13 +45,10 @@ fn quarry_pair() -> Vec<Probe> {
 
 fn shared() -> Vec<(String, Probe)> {
     let dir = shared_probes();
-    let mut names: Vec<String> = std::fs::read_dir(&dir)
-        .unwrap()
-        .filter_map(|e| e.ok()?.file_name().into_string().ok())
-        .filter(|n| !n.ends_with(".md"))
-        .collect();
-    names.sort();
-    names.into_iter().map(|n| (n.clone(), read_probe(&dir.join(&n), LayoutChoice::Auto).unwrap().0)).collect()
+    shared_probe_names()
+        .into_iter()
+        .map(|n| (n.clone(), read_probe(&dir.join(&n), LayoutChoice::Auto).unwrap().0))
+        .collect()
 }
 
 /// The lights plus what was left out equal a plain pixel sum of the probe.
@@ -242,7 +239,7 @@ fn recommended_options_render_no_worse_than_median_cut() {
             let error = |o: &Options| {
                 let c = fit::convert(&grid, n, Intensity::Sum, o);
                 let e = compare(&probe, &c.lights, &scene, reference.clone(), Domain::Sphere, &progress, vec![]).image;
-                (e.rel_rmse.powi(2) - e.noise_rel_rmse.powi(2)).max(0.0).sqrt()
+                e.denoised()
             };
             let (today, best) = (error(&Options::MEDIAN_CUT), error(&BEST));
             eprintln!("{name} n={n}: median cut {:.2}%, {} {:.2}%", 100.0 * today, BEST.label(), 100.0 * best);

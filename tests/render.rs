@@ -211,7 +211,7 @@ fn both_estimators_converge_to_the_same_image_on_a_real_probe() {
         let by_lights = lights_render(&scene, &probe, &lights);
         let by_probe = probe_render(&scene, &probe, 1024, 4);
         let e = image_error(&by_lights.image, &by_probe.image, &by_probe.noise, &by_probe.hit);
-        let bias = (e.rel_rmse.powi(2) - e.noise_rel_rmse.powi(2)).max(0.0).sqrt();
+        let bias = e.denoised();
         eprintln!("{preset}: {e:?} bias {bias}");
         assert!(bias < tolerance && e.noise_rel_rmse < 0.02, "{preset}: {e:?}");
     }

@@ -474,13 +474,7 @@ fn interiors_give_lamps_or_nothing() {
 #[test]
 #[ignore]
 fn sky_table() {
-    let dir = shared_probes();
-    let mut names: Vec<String> = std::fs::read_dir(&dir)
-        .unwrap()
-        .filter_map(|e| e.ok()?.file_name().into_string().ok())
-        .filter(|n| !n.ends_with(".md"))
-        .collect();
-    names.sort();
+    let names = shared_probe_names();
     println!("| probe | sources | shares | diameters (deg) | clipped | SH9 full | SH9 residual |");
     println!("|---|---|---|---|---|---|---|");
     for name in names {

@@ -25,7 +25,7 @@ fn error(probe: &probecut::probe::Probe, lights: &[Light]) -> f64 {
     let mut notes = Vec::new();
     let reference = reference(probe, &scene, 256, 0, default_cache_dir().as_deref(), &progress, &mut notes);
     let e = compare(probe, lights, &scene, reference, Domain::Sphere, &progress, notes).image;
-    (e.rel_rmse.powi(2) - e.noise_rel_rmse.powi(2)).max(0.0).sqrt()
+    e.denoised()
 }
 
 #[test]

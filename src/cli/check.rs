@@ -100,41 +100,24 @@ pub fn run(
     let Plan { label, scene, spp, budget } = plan?;
     let progress = Progress::new("check", scene.camera.height as u64, show_progress);
     let mut notes = Vec::new();
-    let cache_dir = check::default_cache_dir();
-    if residual.is_none()
-        && let Some(budget) = budget
-    {
-        // The lights first: the reference's samples are spent until it can judge them.
-        let lit = check::render_lights(probe, lights, &scene, &progress);
-        let reference = converge::converged_reference(
-            probe,
-            &scene,
-            SEED,
-            &lit.image,
-            budget,
-            cache_dir.as_deref(),
-            &progress,
-            &mut notes,
-        );
-        let report = check::compare_rendered(probe, lights, lit, reference, domain, notes);
-        progress.finish();
-        return Some(Checked { label, scene, report });
-    }
-    let reference = check::reference(probe, &scene, spp, SEED, cache_dir.as_deref(), &progress, &mut notes);
-    let report = match residual {
-        Some(sky) => check::compare_with_residual(
-            probe,
-            lights,
-            sky,
-            spp,
-            &scene,
-            reference,
-            domain,
-            cache_dir.as_deref(),
-            &progress,
-            notes,
-        ),
-        None => check::compare(probe, lights, &scene, reference, domain, &progress, notes),
+    let cache = check::default_cache_dir();
+    let cache = cache.as_deref();
+    let report = match (residual, budget) {
+        (Some(sky), _) => {
+            let reference = check::reference(probe, &scene, spp, SEED, cache, &progress, &mut notes);
+            check::compare_with_residual(probe, lights, sky, spp, &scene, reference, domain, cache, &progress, notes)
+        }
+        (None, Some(budget)) => {
+            // The lights first: the reference's samples are spent until it can judge them.
+            let lit = check::render_lights(probe, lights, &scene, &progress);
+            let reference =
+                converge::converged_reference(probe, &scene, SEED, &lit.image, budget, cache, &progress, &mut notes);
+            check::compare_rendered(probe, lights, lit, reference, domain, notes)
+        }
+        (None, None) => {
+            let reference = check::reference(probe, &scene, spp, SEED, cache, &progress, &mut notes);
+            check::compare(probe, lights, &scene, reference, domain, &progress, notes)
+        }
     };
     progress.finish();
     Some(Checked { label, scene, report })
@@ -180,7 +163,7 @@ pub fn report_lines(label: &str, scene: &Scene, r: &CheckReport, written: &[Stri
     let (e, irr, reference) = (&r.image, &r.irradiance, &r.reference);
     // The reference's own noise adds to the error measured against it (in quadrature,
     // for independent noise): take it out to estimate the error against a converged one.
-    let denoised = (e.rel_rmse.powi(2) - e.noise_rel_rmse.powi(2)).max(0.0).sqrt();
+    let denoised = e.denoised();
     let mut lines = vec![
         format!(
             "check ({label}, {}x{}): lights vs reference: rel RMSE {} (reference noise {}; {} with that noise taken out), largest pixel error {} at ({}, {}) (noise there {})",

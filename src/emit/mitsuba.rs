@@ -46,19 +46,26 @@ fn joined(v: [f64; 3], separator: &str) -> String {
     v.map(format_exact).join(separator)
 }
 
-impl Emitter for MitsubaXml {
-    fn writes_residual_map(&self) -> bool {
-        true
-    }
+/// Both Mitsuba formats: Mitsuba's frame and units, the residual sky as an `envmap`.
+macro_rules! mitsuba_emitter {
+    ($($format:ty),*) => {$(
+        impl Emitter for $format {
+            fn writes_residual_map(&self) -> bool {
+                true
+            }
 
-    fn frame(&self, _: &Document) -> Frame {
-        Frame::Mitsuba
-    }
+            fn frame(&self, _: &Document) -> Frame {
+                Frame::Mitsuba
+            }
 
-    fn units(&self) -> &'static str {
-        UNITS
-    }
+            fn units(&self) -> &'static str {
+                UNITS
+            }
+        }
+    )*};
 }
+
+mitsuba_emitter!(MitsubaXml, MitsubaPython);
 
 impl Format<Document<'_>> for MitsubaXml {
     fn name(&self) -> &'static str {
@@ -100,13 +107,13 @@ impl Format<Document<'_>> for MitsubaXml {
     }
 }
 
-/// `s` as the text of an XML comment, which may not hold `--` (the settings' flags
-/// do) and must not end in `-`; `&` and `<` are plain text there.
 /// `s` inside a double-quoted XML attribute.
 fn xml_attribute(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('"', "&quot;")
 }
 
+/// `s` as the text of an XML comment, which may not hold `--` (the settings' flags
+/// do) and must not end in `-`; `&` and `<` are plain text there.
 fn xml_comment_text(s: &str) -> String {
     let mut t = s.to_string();
     while t.contains("--") {
@@ -116,20 +123,6 @@ fn xml_comment_text(s: &str) -> String {
         t.push(' ');
     }
     t
-}
-
-impl Emitter for MitsubaPython {
-    fn writes_residual_map(&self) -> bool {
-        true
-    }
-
-    fn frame(&self, _: &Document) -> Frame {
-        Frame::Mitsuba
-    }
-
-    fn units(&self) -> &'static str {
-        UNITS
-    }
 }
 
 impl Format<Document<'_>> for MitsubaPython {

@@ -35,6 +35,14 @@ pub struct ImageError {
     pub pixels: usize,
 }
 
+impl ImageError {
+    /// The error with the reference's own noise taken out, `sqrt(max(0, e^2 - s^2))`:
+    /// for independent noise the measured error is `sqrt(t^2 + s^2)` of the true one `t`.
+    pub fn denoised(&self) -> f64 {
+        (self.rel_rmse.powi(2) - self.noise_rel_rmse.powi(2)).max(0.0).sqrt()
+    }
+}
+
 /// Per-pixel relative error `|test - ref| / max(|ref|, floor)` of the hit pixels
 /// (`None` elsewhere), and its floor. One definition for the summary and the map.
 pub fn relative_errors(test: &HdrImage, reference: &HdrImage, hit: &[bool]) -> (Vec<Option<f64>>, f64) {
@@ -466,6 +474,27 @@ pub(super) fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> st
     })
 }
 
+/// Store `render` in the cache `dir` under `key` and keep the cache within its limit;
+/// the directory it went to, or `None` with a note when it could not be written.
+pub(super) fn cache_reference(
+    dir: &Path,
+    key: u64,
+    render: &Render,
+    spp: u32,
+    notes: &mut Vec<String>,
+) -> Option<PathBuf> {
+    match store_reference(&cache_path(dir, key), key, render, spp) {
+        Ok(()) => {
+            prune_cache(dir, CACHE_MAX_BYTES);
+            Some(dir.to_path_buf())
+        }
+        Err(e) => {
+            notes.push(format!("could not cache the reference in {}: {e:#}", dir.display()));
+            None
+        }
+    }
+}
+
 /// The reference for `scene` under `probe`: from `cache_dir` if there, else rendered
 /// (and stored there). A cache that cannot be written is reported in `notes`.
 pub fn reference(
@@ -486,17 +515,8 @@ pub fn reference(
     progress.reset(&format!("reference ({spp} spp)"), scene.camera.height as u64);
     let estimator = ProbeEstimator { environment: EnvironmentLight::new(probe), spp, seed };
     let r = render(scene, probe, &estimator, progress);
-    let stored = cache_dir.filter(|dir| match store_reference(&cache_path(dir, key), key, &r, spp) {
-        Ok(()) => {
-            prune_cache(dir, CACHE_MAX_BYTES);
-            true
-        }
-        Err(e) => {
-            notes.push(format!("could not cache the reference in {}: {e:#}", dir.display()));
-            false
-        }
-    });
-    Reference { render: r, spp, cached: false, cache: stored.map(Path::to_path_buf), stopped: None }
+    let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &r, spp, notes));
+    Reference { render: r, spp, cached: false, cache, stopped: None }
 }
 
 /// Everything one check found.

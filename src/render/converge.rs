@@ -16,7 +16,7 @@
 //! reference of the same spp, bit for bit.
 
 use super::Progress;
-use super::check::{Reference, cache_path, image_error, load_reference, prune_cache, reference, store_reference};
+use super::check::{Reference, cache_path, cache_reference, image_error, load_reference, reference};
 use super::environment::EnvironmentLight;
 use super::estimate::{ProbeEstimator, Render, render};
 use super::scene::Scene;
@@ -70,8 +70,7 @@ impl Stopped {
 /// `sqrt(max(0, e^2 - s^2))`, for the error `e` of `test` against `reference`.
 pub fn noise_under_a_third(test: &HdrImage, reference: &Render) -> bool {
     let error = image_error(test, &reference.image, &reference.noise, &reference.hit);
-    let denoised = (error.rel_rmse.powi(2) - error.noise_rel_rmse.powi(2)).max(0.0).sqrt();
-    error.noise_rel_rmse <= denoised / 3.0
+    error.noise_rel_rmse <= error.denoised() / 3.0
 }
 
 /// The total samples per pixel after each round: `first`, then growing by [`GROWTH`].
@@ -158,17 +157,8 @@ pub fn converged_reference(
         let part = render(scene, probe, &*estimator, progress);
         rendered_seconds += clock.elapsed().as_secs_f64() - t0;
         let render = fold(&current.render, current.spp, &part, batch);
-        let stored = cache_dir.filter(|dir| match store_reference(&cache_path(dir, key), key, &render, total) {
-            Ok(()) => {
-                prune_cache(dir, super::check::CACHE_MAX_BYTES);
-                true
-            }
-            Err(e) => {
-                notes.push(format!("could not cache the reference in {}: {e:#}", dir.display()));
-                false
-            }
-        });
-        current = Reference { render, spp: total, cached: false, cache: stored.map(Path::to_path_buf), stopped: None };
+        let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &render, total, notes));
+        current = Reference { render, spp: total, cached: false, cache, stopped: None };
     }
     unreachable!("round_totals never ends")
 }

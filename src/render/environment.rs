@@ -21,9 +21,9 @@ pub struct EnvironmentLight<'a> {
 /// must hold to be used: less is rounding around a constant map's mean.
 const COMPENSATED_MIN: f64 = 1e-6;
 
-/// The map's mean luminance over the sphere, `sum Y dw / sum dw` (over the pixels
-/// that see a direction: an angular map's circle).
-fn mean_luminance(probe: &Probe, geometry: &PixelGeometry) -> f64 {
+/// The map's `(sum Y dw, sum dw)` over the pixels that see a direction (an angular
+/// map's circle): its luminance power and solid angle.
+fn luminance_power(probe: &Probe, geometry: &PixelGeometry) -> (f64, f64) {
     let (mut power, mut solid_angle) = (0.0, 0.0);
     for y in 0..probe.height {
         for x in 0..probe.width {
@@ -33,7 +33,7 @@ fn mean_luminance(probe: &Probe, geometry: &PixelGeometry) -> f64 {
             }
         }
     }
-    if solid_angle > 0.0 { power / solid_angle } else { 0.0 }
+    (power, solid_angle)
 }
 
 /// A direction chosen by [`EnvironmentLight::sample_li`].
@@ -56,14 +56,17 @@ impl<'a> EnvironmentLight<'a> {
     /// direction the light never picks is one the BSDF can.
     pub fn new(probe: &'a Probe) -> Self {
         let geometry = PixelGeometry::new(probe);
-        let mean = mean_luminance(probe, &geometry);
-        let plain = Self::with_floor(probe, &geometry, 0.0);
+        let (power, solid_angle) = luminance_power(probe, &geometry);
+        let mean = if solid_angle > 0.0 { power / solid_angle } else { 0.0 };
         let compensated = Self::with_floor(probe, &geometry, mean);
-        // A map within rounding of constant leaves only rounding above its mean.
-        if compensated.distribution.integral() > COMPENSATED_MIN * plain.distribution.integral() {
+        // A map within rounding of constant leaves only rounding above its mean. The
+        // plain distribution's integral is `sum Y dw / (w h)` (PiecewiseConstant2D
+        // averages over its cells), so it is only built when it is used.
+        let plain_integral = power / (probe.width * probe.height) as f64;
+        if compensated.distribution.integral() > COMPENSATED_MIN * plain_integral {
             compensated
         } else {
-            plain
+            Self::with_floor(probe, &geometry, 0.0)
         }
     }
 
@@ -170,7 +173,8 @@ mod tests {
         for (layout, w, h) in [(Layout::LatLong, 32, 16), (Layout::Angular, 32, 32)] {
             let probe = gradient_probe(layout, w, h);
             let geometry = PixelGeometry::new(&probe);
-            let mean = mean_luminance(&probe, &geometry);
+            let (power_y, solid_angle) = luminance_power(&probe, &geometry);
+            let mean = power_y / solid_angle;
             let above = |p: [f32; 3]| (pixel_luminance(p) - mean).max(0.0);
             let mut exact_above = 0.0;
             for y in 0..h {
@@ -211,8 +215,13 @@ mod tests {
     fn a_constant_map_falls_back_to_the_plain_distribution() {
         let probe = Probe { width: 16, height: 8, layout: Layout::LatLong, pixels: vec![[0.5; 3]; 128] };
         let env = EnvironmentLight::new(&probe);
-        let plain = EnvironmentLight::with_floor(&probe, &PixelGeometry::new(&probe), 0.0);
+        let geometry = PixelGeometry::new(&probe);
+        let plain = EnvironmentLight::with_floor(&probe, &geometry, 0.0);
         assert!(env.distribution.integral() > 0.0);
+        // What new() compares the compensated integral with, without building `plain`.
+        let (power, _) = luminance_power(&probe, &geometry);
+        let expected = power / (probe.width * probe.height) as f64;
+        assert!((plain.distribution.integral() / expected - 1.0).abs() < 1e-12);
         for u in [[0.3, 0.7], [0.01, 0.99], [0.5, 0.5]] {
             let (a, b) = (env.sample_li(u).unwrap(), plain.sample_li(u).unwrap());
             assert_eq!((a.wi, a.pdf), (b.wi, b.pdf));

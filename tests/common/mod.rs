@@ -23,6 +23,18 @@ pub fn shared_probes() -> PathBuf {
     dir
 }
 
+/// The shared probes' file names (everything but the folder's notes), sorted.
+pub fn shared_probe_names() -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(shared_probes())
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| !n.ends_with(".md"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 23, "the shared probes are incomplete: {names:?}");
+    names
+}
+
 /// The probes shipped in the repository.
 pub fn shipped(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("probes").join(name)
