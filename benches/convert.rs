@@ -1,4 +1,4 @@
-//! Decode alone, cut alone (grid + median cut + lights) and both, on the shipped
+//! Decode alone, cut alone (grid + median cut + lights) and both, and `--sun`'s steps, on the shipped
 //! 1024x512 quarry probe and the 3000x1500 studio probe of ../shared/probes.
 //! Run: `cargo bench --bench convert`. Figures go in docs/performance.md.
 
@@ -54,6 +54,17 @@ fn bench(c: &mut Criterion) {
                 })
             });
         }
+        // `convert --sun`'s own steps (issue 11): the sources and the residual, the
+        // residual's pbrt-v4 equal-area map at its default size, its SH9.
+        use probecut::sky::{equal_area, sh, sources};
+        group.bench_function("sun_extract", |b| {
+            b.iter(|| black_box(sources::extract(&probe, &sources::Options::default())))
+        });
+        let residual = sources::extract(&probe, &sources::Options::default()).residual;
+        let size = equal_area::default_size(&residual);
+        let k = equal_area::default_supersampling(&residual, size);
+        group.bench_function("sun_equal_area", |b| b.iter(|| black_box(equal_area::resample(&residual, size, k))));
+        group.bench_function("sun_sh9", |b| b.iter(|| black_box(sh::Irradiance::of(&residual))));
         group.finish();
     }
 }

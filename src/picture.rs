@@ -28,6 +28,16 @@ pub struct HdrImage {
     pub data: Vec<[f32; 3]>,
 }
 
+/// How [`HdrImage::stage_exr_with`] compresses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExrCompression {
+    /// ZIP in blocks of 16 scan lines: lossless, for images with structure.
+    Zip,
+    /// None: for pixels whose f32 mantissas are all significant (a resampled map),
+    /// which ZIP shrinks by a few percent at the cost of most of the write.
+    Uncompressed,
+}
+
 impl HdrImage {
     /// A black image.
     pub fn new(width: usize, height: usize) -> Self {
@@ -43,6 +53,11 @@ impl HdrImage {
     /// [`crate::output::stage`]). A size that does not match the pixels, or a
     /// non-finite value (named by its pixel), is refused: no NaN/Inf reaches a file.
     pub fn stage_exr(&self, path: &Path) -> io::Result<Staged> {
+        self.stage_exr_with(path, ExrCompression::Zip)
+    }
+
+    /// [`HdrImage::stage_exr`] with a choice of compression.
+    pub fn stage_exr_with(&self, path: &Path, compression: ExrCompression) -> io::Result<Staged> {
         use exr::prelude::*;
         let (w, h) = (self.width, self.height);
         if w == 0 || h == 0 || self.data.len() != w * h {
@@ -61,7 +76,11 @@ impl HdrImage {
             let p = self.data[y * w + x];
             (p[0], p[1], p[2])
         });
-        let image = exr::image::Image::from_encoded_channels((w, h), Encoding::SMALL_LOSSLESS, channels);
+        let encoding = match compression {
+            ExrCompression::Zip => Encoding::SMALL_LOSSLESS,
+            ExrCompression::Uncompressed => Encoding::UNCOMPRESSED,
+        };
+        let image = exr::image::Image::from_encoded_channels((w, h), encoding, channels);
         let mut buf = io::Cursor::new(Vec::new());
         image.write().to_buffered(&mut buf).map_err(|e| io::Error::other(format!("encoding EXR: {e}")))?;
         crate::output::stage(path, |out| out.write_all(buf.get_ref()))

@@ -401,3 +401,110 @@ fn blender_renders_the_sun_on_a_diffuse_sphere_analytically() {
     }
     assert!(r["worst_pixel"].as_f64().unwrap() < 0.1, "{r}");
 }
+
+/// A smooth sky with a broad warm glow (30 degrees) and a one-pixel sun 10^4 times
+/// the sky, as a 256 x 128 lat-long PFM; the glow and the sun are placed where the
+/// Blender sphere test's camera sees them, in different quadrants.
+fn sun_and_glow_probe(dir: &Path) -> (PathBuf, DVec3) {
+    let (w, h) = (256, 128);
+    let probe_axes = |b: DVec3| DVec3::new(-b.y, b.z, -b.x).normalize(); // inverse of blender_axes
+    let glow = probe_axes(DVec3::new(0.6, -0.5, 0.4));
+    let sun = probe_axes(DVec3::new(-0.5, -0.6, 0.6));
+    let (sx, sy) = Layout::LatLong.pixel_of(sun, w, h);
+    let cos_edge = 30f64.to_radians().cos();
+    let mut pixels = vec![[0.0f32; 3]; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let d = Layout::LatLong.pixel_direction(x, y, w, h).unwrap();
+            let lobe = ((d.dot(glow) - cos_edge) / (1.0 - cos_edge)).max(0.0);
+            let sky = [0.3, 0.4, 0.6].map(|c| c * (1.0 + 0.5 * d.y));
+            let warm = [2.0, 1.2, 0.5].map(|c| c * lobe);
+            pixels[y * w + x] = [0, 1, 2].map(|c| (sky[c] + warm[c]) as f32);
+        }
+    }
+    pixels[sy * w + sx] = [1e4, 9e3, 8e3];
+    let path = dir.join("sun-and-glow.pfm");
+    write_pfm(&path, w, h, &pixels);
+    (path, Layout::LatLong.pixel_direction(sx, sy, w, h).unwrap())
+}
+
+/// `convert --sun --format blender`: the script makes the sun lamp and a world of the
+/// residual sky. Cycles renders a diffuse sphere under both; every quadrant of the
+/// sphere must match albedo / pi * (E_sun max(0, n.w) + E_residual(n)), the second
+/// from probecut's exact irradiance of the residual file at each pixel's normal
+/// taken back to the probe frame through CONVENTIONS section 8, within 1%. The same sums with
+/// the sky turned half a turn about the vertical must miss by more than 10%: the
+/// quadrants can tell the world's orientation.
+#[test]
+fn blender_world_is_the_residual_sky_in_the_lights_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let (probe, sun_pixel) = sun_and_glow_probe(dir.path());
+    Command::cargo_bin("probecut")
+        .unwrap()
+        .args(["convert", probe.to_str().unwrap(), "--sun", "--frame", "probe", "--no-check", "--format", "blender"])
+        .arg("--out-dir")
+        .arg(dir.path())
+        .assert()
+        .success();
+    let stem = dir.path().join("sun-and-glow-64-sun");
+    let json: Value = serde_json::from_str(&std::fs::read_to_string(stem.with_extension("json")).unwrap()).unwrap();
+    let lights = json["lights"].as_array().unwrap();
+    assert_eq!(lights.len(), 1, "one source: the sun");
+    let (sun, e_sun) = (vec3(&lights[0]["direction"]), rgb(&lights[0]["rgb"]));
+    assert!(angle_deg(sun, sun_pixel) < 1.0);
+    let script = dir.path().join("sun-and-glow-64-sun.blender.py");
+    let text = std::fs::read_to_string(&script).unwrap();
+    assert!(text.contains("RESIDUAL_SKY = \"sun-and-glow-64-sun-residual-latlong.exr\""), "{text}");
+    assert!(!text.contains("is not in this file"), "the script carries the sky");
+
+    let expected = dir.path().join("expected.json");
+    let sun_lamp = serde_json::json!([{ "towards": blender_axes(sun).to_array(), "irradiance": e_sun }]);
+    std::fs::write(&expected, sun_lamp.to_string()).unwrap();
+    let out = dir.path().join("world.exr");
+    let r = client(python("blender"), "blender_render.py", &[&script, &expected, &out, Path::new("64")]);
+    let albedo = r["albedo"].as_f64().unwrap();
+    let pixels: Vec<(DVec3, [f64; 3])> = r["pixels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            let v: Vec<f64> = p.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+            (DVec3::new(v[0], v[1], v[2]), [v[3], v[4], v[5]])
+        })
+        .collect();
+    assert!(pixels.len() > 800, "{} inner pixels", pixels.len());
+
+    let (residual, _) = probecut::probe::read::read_probe(
+        &stem.with_file_name("sun-and-glow-64-sun-residual-latlong.exr"),
+        probecut::probe::read::LayoutChoice::Auto,
+    )
+    .unwrap();
+    let probe_axes = |b: DVec3| DVec3::new(-b.y, b.z, -b.x);
+    // Luminance sums of rendered and expected per quadrant (signs of the normal's x and z).
+    let sums = |turn: bool| {
+        let normals: Vec<DVec3> = pixels
+            .iter()
+            .map(|(n, _)| {
+                let d = probe_axes(*n);
+                if turn { DVec3::new(-d.x, d.y, -d.z) } else { d }
+            })
+            .collect();
+        let sky = probecut::sky::sh::exact_irradiance(&residual, &normals);
+        let mut q = [[0.0f64; 2]; 4];
+        for ((n, got), e_sky) in pixels.iter().zip(&sky) {
+            let cos = n.dot(blender_axes(sun)).max(0.0);
+            let want: [f64; 3] = [0, 1, 2].map(|c| albedo / std::f64::consts::PI * (e_sun[c] * cos + e_sky[c]));
+            let k = usize::from(n.x > 0.0) + 2 * usize::from(n.z > 0.0);
+            q[k][0] += luminance(*got);
+            q[k][1] += luminance(want);
+        }
+        q.map(|[got, want]| got / want)
+    };
+    let ratios = sums(false);
+    let turned = sums(true);
+    eprintln!("Cycles / expected by quadrant: {ratios:?}; with the sky turned half a turn: {turned:?}");
+    for (k, r) in ratios.iter().enumerate() {
+        assert!((r - 1.0).abs() < 0.01, "quadrant {k}: Cycles renders {r} times the expected shading");
+    }
+    assert!(turned.iter().any(|r| (r - 1.0).abs() > 0.1), "the test cannot tell the orientation: {turned:?}");
+}

@@ -109,7 +109,11 @@ impl ResidualFiles {
         let (path, image) = &self.latlong;
         let latlong = image.stage_exr(path).with_context(|| format!("cannot write {}", path.display()))?;
         let (path_ea, square) = &self.equal_area;
-        let square = square.stage_exr(path_ea).with_context(|| format!("cannot write {}", path_ea.display()))?;
+        // Every cell is a sum of f64 shares: its f32 mantissa is noise to ZIP, which
+        // saved 3% of quarry's 12 MB map for 80% of the time spent writing it.
+        let square = square
+            .stage_exr_with(path_ea, probecut::picture::ExrCompression::Uncompressed)
+            .with_context(|| format!("cannot write {}", path_ea.display()))?;
         Ok(vec![(latlong, path.display().to_string()), (square, path_ea.display().to_string())])
     }
 }

@@ -5,8 +5,12 @@
 //! irradiance in W/m^2, applied per channel through `color`: the script writes
 //! `energy` = the luminance `Y(E)` and `color` = `E / Y(E)` (luminance 1), so that
 //! `energy * color` = E. Running the script again replaces the rig (idempotent).
-//! A world of a residual sky would be set by the same script, with the Environment
-//! Texture's mapping rotated into these axes.
+//! With `convert --sun` the residual sky becomes the scene's world: an Environment
+//! Texture of the lat-long residual into a Background of strength 1 (texels are
+//! radiance in the probe's units, as the suns' energy is irradiance in them). The
+//! texture needs no rotation: Blender puts an equirectangular image's centre at +X,
+//! u = 0.75 at -Y and the top row at +Z (CONVENTIONS section 8), which is where
+//! `(-d.z, -d.x, d.y)` puts the probe's -Z, +X and +Y.
 
 use super::{Document, Emitter, format_exact, header, quoted};
 use crate::color::{Rgb, luminance};
@@ -21,6 +25,9 @@ pub struct Blender;
 /// The collection that holds the rig: the script replaces whatever it holds.
 pub const COLLECTION: &str = "probecut lights";
 
+/// The world the script makes of a residual sky (reused and rebuilt on a rerun).
+pub const WORLD: &str = "probecut residual sky";
+
 /// `E` as a sun's `energy` (W/m^2, the luminance `Y(E)`) and `color` (`E / Y(E)`).
 /// Black is energy 0 and white.
 pub fn strength_and_colour(e: Rgb) -> (f64, Rgb) {
@@ -31,6 +38,10 @@ pub fn strength_and_colour(e: Rgb) -> (f64, Rgb) {
 impl Emitter for Blender {
     fn frame(&self, _: &Document) -> Frame {
         Frame::Blender
+    }
+
+    fn writes_residual_map(&self) -> bool {
+        true
     }
 
     fn units(&self) -> &'static str {
@@ -59,9 +70,17 @@ impl Format<Document<'_>> for Blender {
             out,
             "\"\"\"probecut's lights as Blender sun lamps, in one collection; build() (re)makes the rig.\"\"\"\n"
         )?;
+        writeln!(out, "import os\n")?;
         writeln!(out, "import bpy")?;
         writeln!(out, "from mathutils import Vector\n")?;
         writeln!(out, "COLLECTION = {}", quoted(COLLECTION))?;
+        writeln!(out, "WORLD = {}", quoted(WORLD))?;
+        // The residual sky (`convert --sun`), named as for the pbrt snippet beside this
+        // script; a relative name is taken from the script's folder.
+        match doc.residual.as_ref().filter(|r| r.given_as == "map") {
+            Some(r) => writeln!(out, "RESIDUAL_SKY = {}  # lat-long EXR, radiance", quoted(&r.latlong_file))?,
+            None => writeln!(out, "RESIDUAL_SKY = None")?,
+        }
         writeln!(out, "# (name, world direction towards the light, energy in W/m^2, color, angle in radians)")?;
         writeln!(out, "LIGHTS = [")?;
         for (i, l) in doc.conversion.lights.iter().enumerate() {
@@ -97,9 +116,42 @@ def remove_rig():
     bpy.data.collections.remove(old)
 
 
+def residual_sky_path():
+    """RESIDUAL_SKY as an absolute path: a relative one is beside this script."""
+    if os.path.isabs(RESIDUAL_SKY):
+        return RESIDUAL_SKY
+    try:
+        here = os.path.dirname(os.path.abspath(__file__))
+    except NameError:  # pasted into Blender's text editor: the working directory
+        here = os.getcwd()
+    return os.path.join(here, RESIDUAL_SKY)
+
+
+def set_world(scene):
+    """Make `scene`'s world the residual sky: Environment Texture -> Background (strength 1)."""
+    world = bpy.data.worlds.get(WORLD) or bpy.data.worlds.new(WORLD)
+    world.use_nodes = True
+    nodes, links = world.node_tree.nodes, world.node_tree.links
+    nodes.clear()
+    texture = nodes.new("ShaderNodeTexEnvironment")
+    texture.image = bpy.data.images.load(residual_sky_path(), check_existing=True)
+    # The texels are linear radiance already: no colour conversion.
+    texture.image.colorspace_settings.name = "Non-Color"
+    background = nodes.new("ShaderNodeBackground")
+    background.inputs["Strength"].default_value = 1.0
+    output = nodes.new("ShaderNodeOutputWorld")
+    links.new(texture.outputs["Color"], background.inputs["Color"])
+    links.new(background.outputs["Background"], output.inputs["Surface"])
+    scene.world = world
+    return world
+
+
 def build(scene=None):
-    """Make the rig in `scene` (default: the current scene), replacing an earlier one."""
+    """Make the rig in `scene` (default: the current scene), replacing an earlier one;
+    with a residual sky, make it the scene's world too."""
     scene = scene or bpy.context.scene
+    if RESIDUAL_SKY is not None:
+        set_world(scene)
     remove_rig()
     rig = bpy.data.collections.new(COLLECTION)
     scene.collection.children.link(rig)

@@ -6,6 +6,7 @@
 use crate::picture::HdrImage;
 use crate::probe::{Layout, Probe};
 use glam::DVec3;
+use rayon::prelude::*;
 
 /// Supersamples per axis when the view's layout differs from the probe's.
 const SUPERSAMPLES: usize = 3;
@@ -22,24 +23,22 @@ pub fn resample(probe: &Probe, layout: Layout, width: usize, height: usize) -> H
         box_filter(probe, width, height)
     } else {
         let n = SUPERSAMPLES;
-        let mut out = Vec::with_capacity(width * height);
-        for y in 0..height {
-            for x in 0..width {
-                let mut sum = [0f64; 3];
-                for j in 0..n {
-                    for i in 0..n {
-                        let px = x as f64 + (i as f64 + 0.5) / n as f64;
-                        let py = y as f64 + (j as f64 + 0.5) / n as f64;
-                        if let Some(d) = layout.direction_at(px, py, width, height) {
-                            let p = lookup(probe, d);
-                            (0..3).for_each(|c| sum[c] += p[c] as f64);
-                        }
+        // Every output pixel is its own lookups: rows in parallel, the same bits.
+        let pixel = |x: usize, y: usize| {
+            let mut sum = [0f64; 3];
+            for j in 0..n {
+                for i in 0..n {
+                    let px = x as f64 + (i as f64 + 0.5) / n as f64;
+                    let py = y as f64 + (j as f64 + 0.5) / n as f64;
+                    if let Some(d) = layout.direction_at(px, py, width, height) {
+                        let p = lookup(probe, d);
+                        (0..3).for_each(|c| sum[c] += p[c] as f64);
                     }
                 }
-                out.push(sum.map(|s| (s / (n * n) as f64) as f32));
             }
-        }
-        out
+            sum.map(|s| (s / (n * n) as f64) as f32)
+        };
+        (0..height).into_par_iter().flat_map_iter(|y| (0..width).map(move |x| pixel(x, y))).collect()
     };
     HdrImage { width, height, data }
 }

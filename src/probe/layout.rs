@@ -126,8 +126,12 @@ impl Layout {
 /// `d = (sin t sin p, cos t, -sin t cos p)`: azimuth `phi` from the image centre (-Z)
 /// towards +X, polar angle `theta` from +Y.
 pub fn latlong_direction(phi: f64, theta: f64) -> DVec3 {
-    let (sp, cp) = phi.sin_cos();
-    let (st, ct) = theta.sin_cos();
+    latlong_direction_from(theta.sin_cos(), phi.sin_cos())
+}
+
+/// [`latlong_direction`] from `(sin, cos)` of `theta` and of `phi`.
+#[inline]
+pub fn latlong_direction_from((st, ct): (f64, f64), (sp, cp): (f64, f64)) -> DVec3 {
     DVec3::new(st * sp, ct, -st * cp)
 }
 
@@ -148,7 +152,7 @@ fn square(w: usize, h: usize) -> usize {
 }
 
 /// Angular-map coordinates `a, b` in [-1, 1] (b up) of continuous image position `(px, py)`.
-fn angular_ab(px: f64, py: f64, w: usize, h: usize) -> (f64, f64) {
+pub fn angular_ab(px: f64, py: f64, w: usize, h: usize) -> (f64, f64) {
     (2.0 * px / w as f64 - 1.0, 1.0 - 2.0 * py / h as f64)
 }
 
@@ -158,16 +162,25 @@ fn angular_direction(a: f64, b: f64) -> Option<DVec3> {
     if r > 1.0 {
         return None;
     }
-    if r == 0.0 {
-        return Some(DVec3::NEG_Z);
-    }
-    let (sa, ca) = (PI * r).sin_cos();
-    Some(DVec3::new(a / r * sa, b / r * sa, -ca))
+    Some(angular_direction_from(a, b, r, (PI * r).sin_cos()))
+}
+
+/// The direction at angular-map coordinates `(a, b)` at radius `r = |(a, b)| <= 1`,
+/// from `(sin, cos)` of `alpha = pi r`.
+#[inline]
+pub fn angular_direction_from(a: f64, b: f64, r: f64, (sa, ca): (f64, f64)) -> DVec3 {
+    if r == 0.0 { DVec3::NEG_Z } else { DVec3::new(a / r * sa, b / r * sa, -ca) }
 }
 
 /// `d omega / d(a, b) = pi sin(pi r) / r`, with its limit pi^2 at r = 0.
 fn angular_jacobian(r: f64) -> f64 {
-    if r < 1e-12 { PI * PI } else { PI * (PI * r).sin() / r }
+    angular_jacobian_from(r, (PI * r).sin())
+}
+
+/// [`angular_jacobian`] from `sin(pi r)`.
+#[inline]
+pub fn angular_jacobian_from(r: f64, sin_alpha: f64) -> f64 {
+    if r < 1e-12 { PI * PI } else { PI * sin_alpha / r }
 }
 
 #[cfg(test)]

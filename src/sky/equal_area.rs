@@ -3,7 +3,7 @@
 //!
 //! The mapping is Clarberg's "Fast Equal-Area Mapping of the (Hemi)Sphere" as pbrt-v4
 //! uses it (`EqualAreaSquareToSphere` / `EqualAreaSphereToSquare` in `util/math`),
-//! with the exact `atan` in place of pbrt's polynomial. Its local frame is pbrt's
+//! with an `atan` as exact as the library's ([`atan_unit`]) in place of pbrt's polynomial. Its local frame is pbrt's
 //! lat-long frame, so a probe-frame direction `d` is mapped as
 //! `(d.z, -d.x, d.y)` (CONVENTIONS sections 4 and 8); pixel `(i, j)` of an N x N map
 //! (column `i`, row `j` = the `j`-th row of the file) covers
@@ -15,6 +15,7 @@ use crate::probe::{Layout, PixelGeometry, Probe};
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_4, PI};
+use std::sync::OnceLock;
 
 /// `EqualAreaSquareToSphere`: a point of `[0, 1]^2` to a unit direction in the map's
 /// local (pbrt) frame. `+z` is the square's centre, `-z` its four corners.
@@ -39,7 +40,7 @@ pub fn equal_area_sphere_to_square(d: DVec3) -> DVec2 {
     let (a, b) = (x.max(y), x.min(y));
     let b = if a == 0.0 { 0.0 } else { b / a };
     // phi in [0, 1] over the first octant's 0..45 degrees, extended to 90.
-    let mut phi = b.atan() * 2.0 / PI;
+    let mut phi = atan_unit(b) * 2.0 / PI;
     if x < y {
         phi = 1.0 - phi;
     }
@@ -112,7 +113,10 @@ impl EqualAreaMap {
 /// The cell of an `n x n` equal-area map that probe-frame direction `d` falls in.
 fn cell_of(d: DVec3, n: usize) -> (usize, usize) {
     let p = equal_area_sphere_to_square(probe_to_pbrt(d));
-    let clamp = |v: f64| ((v * n as f64).floor().max(0.0) as usize).min(n - 1);
+    // `as usize` truncates, which is the floor for v >= 0 and saturates below (NaN
+    // gives 0): no call to the library's floor (x86-64's baseline has no rounding
+    // instruction), which cost a tenth of the resampler.
+    let clamp = |v: f64| ((v * n as f64) as usize).min(n - 1);
     (clamp(p.x), clamp(p.y))
 }
 
@@ -177,26 +181,35 @@ pub fn resample(probe: &Probe, size: usize, k: usize) -> EqualAreaMap {
 /// Rows whose sub-pixel contributions are computed at once by [`resample`].
 const RESAMPLE_BAND_ROWS: usize = 8;
 
-/// Row `y`'s contributions to an `n x n` map, in pixel then sub-pixel order: the map
-/// cell each sub-point's direction falls in and its share of the pixel's `L dw`.
+/// Row `y`'s contributions to an `n x n` map, in pixel order: for each pixel carrying
+/// light, the cells its sub-points fall in (each once, in the order first met) and
+/// the summed shares of its `L dw`. Merging a pixel's sub-points per cell keeps the
+/// list a few entries per pixel rather than `k^2` (fewer fresh pages than the sums).
 fn row_contributions(probe: &Probe, geometry: &PixelGeometry, y: usize, n: usize, k: usize) -> Vec<(usize, [f64; 3])> {
-    let (w, h) = (probe.width, probe.height);
-    let mut shares = Vec::with_capacity(k * k);
-    let mut out = Vec::with_capacity(w * k * k);
-    for x in 0..w {
+    let mut points = Vec::with_capacity(k * k);
+    let mut cells: Vec<(usize, f64)> = Vec::with_capacity(k * k);
+    let mut out = Vec::with_capacity(4 * probe.width);
+    for x in 0..probe.width {
         // dw and a direction for every pixel carrying light, rim slivers included
         // (whose centre, and maybe every sub-point, lies outside the circle).
         let Some((dw, centre)) = geometry.at(x, y) else { continue };
         let l = probe.pixel(x, y);
-        sub_pixel_shares(probe, x, y, k, &mut shares);
-        for &(px, py, share) in &shares {
-            // A sub-point outside an angular circle has a zero share, unless all of
-            // the pixel's are outside: then the whole L dw goes to the pixel's own
-            // direction, so none is dropped.
-            let d = probe.layout.direction_at(px, py, w, h).unwrap_or(centre);
-            let (i, j) = cell_of(d, n);
-            out.push((j * n + i, [0, 1, 2].map(|c| l[c] as f64 * dw * share)));
+        if l == [0.0; 3] {
+            continue;
         }
+        sub_points(probe, x, y, k, centre, &mut points);
+        cells.clear();
+        for &(d, share) in &points {
+            let cell = {
+                let (i, j) = cell_of(d, n);
+                j * n + i
+            };
+            match cells.iter_mut().find(|c| c.0 == cell) {
+                Some(c) => c.1 += share,
+                None => cells.push((cell, share)),
+            }
+        }
+        out.extend(cells.iter().map(|&(cell, share)| (cell, [0, 1, 2].map(|c| l[c] as f64 * dw * share))));
     }
     out
 }
@@ -212,45 +225,111 @@ fn jitter(x: usize, y: usize, i: usize, j: usize, axis: u64) -> f64 {
     0.1 + 0.8 * (v >> 11) as f64 / (1u64 << 53) as f64
 }
 
-/// Positions and solid-angle fractions (summing to 1) of the `k x k` sub-pixels of
-/// pixel `(x, y)`. Each sub-pixel's point sits at a fixed pseudo-random place inside
-/// it (stratified jitter): on a regular grid the counts of points per map cell beat
-/// against the cell grid into a visible moire; jittered, they are noise. The shares
-/// are the sub-pixels' own, wherever their point sits.
-fn sub_pixel_shares(probe: &Probe, x: usize, y: usize, k: usize, out: &mut Vec<(f64, f64, f64)>) {
+/// Directions and solid-angle fractions (summing to 1) of the `k x k` sub-pixels of
+/// pixel `(x, y)`, whose direction is `centre`. Each sub-pixel's point sits at a
+/// fixed pseudo-random place inside it (stratified jitter): on a regular grid the
+/// counts of points per map cell beat against the cell grid into a visible moire;
+/// jittered, they are noise. The shares are the sub-pixels' own, wherever their
+/// point sits.
+///
+/// The trigonometry is done once per pixel: a sub-point's angles differ from the
+/// pixel's by less than a pixel, so their sines and cosines come from the pixel's by
+/// the sum formulas ([`sin_cos_offset`]), to within a few ulp of the library's.
+fn sub_points(probe: &Probe, x: usize, y: usize, k: usize, centre: DVec3, out: &mut Vec<(DVec3, f64)>) {
     out.clear();
     let (w, h) = (probe.width, probe.height);
     let at =
         |i: usize, j: usize, axis: u64| (if axis == 0 { i } else { j } as f64 + jitter(x, y, i, j, axis)) / k as f64;
     match probe.layout {
         Layout::LatLong => {
+            // theta = pi (y + a) / h and phi = 2 pi ((x + b) / w - 1/2) (Layout::direction_at),
+            // from the pixel's corner angles.
+            let theta0 = PI * y as f64 / h as f64;
+            let phi0 = 2.0 * PI * (x as f64 / w as f64 - 0.5);
+            let (corner_t, corner_p) = (theta0.sin_cos(), phi0.sin_cos());
             // Exact band fractions: (cos t0 - cos t1) of each sub-row over the row's.
-            let theta = |j: f64| PI * (y as f64 + j / k as f64) / h as f64;
+            let theta = |j: f64| theta0 + PI * (j / k as f64) / h as f64;
             let row = theta(0.0).cos() - theta(k as f64).cos();
             for j in 0..k {
                 let band = theta(j as f64).cos() - theta(j as f64 + 1.0).cos();
                 let share = if row > 0.0 { band / row } else { 1.0 / k as f64 } / k as f64;
                 for i in 0..k {
-                    out.push((x as f64 + at(i, j, 0), y as f64 + at(i, j, 1), share));
+                    let st = sin_cos_offset(corner_t, PI * at(i, j, 1) / h as f64);
+                    let sp = sin_cos_offset(corner_p, 2.0 * PI * at(i, j, 0) / w as f64);
+                    out.push((crate::probe::layout::latlong_direction_from(st, sp), share));
                 }
             }
         }
         Layout::Angular => {
+            use crate::probe::layout::{angular_ab, angular_direction_from, angular_jacobian_from};
+            // alpha = pi r from -Z; the sub-points' alpha from the pixel centre's.
+            let (ac, bc) = angular_ab(x as f64 + 0.5, y as f64 + 0.5, w, h);
+            let rc = (ac * ac + bc * bc).sqrt();
+            let base = (PI * rc).sin_cos();
             for j in 0..k {
                 for i in 0..k {
-                    let (px, py) = (x as f64 + at(i, j, 0), y as f64 + at(i, j, 1));
-                    out.push((px, py, probe.layout.jacobian_at(px, py, w, h)));
+                    let (a, b) = angular_ab(x as f64 + at(i, j, 0), y as f64 + at(i, j, 1), w, h);
+                    let r = (a * a + b * b).sqrt();
+                    if r > 1.0 {
+                        // Outside the circle: no share (the layout's Jacobian is 0 there).
+                        continue;
+                    }
+                    let alpha = sin_cos_offset(base, PI * (r - rc));
+                    out.push((angular_direction_from(a, b, r, alpha), angular_jacobian_from(r, alpha.0)));
                 }
             }
-            let total: f64 = out.iter().map(|s| s.2).sum();
+            let total: f64 = out.iter().map(|s| s.1).sum();
             if total > 0.0 {
-                out.iter_mut().for_each(|s| s.2 /= total);
+                out.iter_mut().for_each(|s| s.1 /= total);
             } else {
+                // Every sub-point is outside: the whole L dw goes to the pixel's own
+                // direction, so none is dropped.
                 out.clear();
-                out.push((x as f64 + 0.5, y as f64 + 0.5, 1.0));
+                out.push((centre, 1.0));
             }
         }
     }
+}
+
+/// `(sin, cos)` of `base + delta` from `base`'s `(sin, cos)`, by the sum formulas.
+#[inline]
+fn sin_cos_offset((s, c): (f64, f64), delta: f64) -> (f64, f64) {
+    let (sd, cd) = small_sin_cos(delta);
+    (s * cd + c * sd, c * cd - s * sd)
+}
+
+/// `(sin d, cos d)`: the Taylor series through `d^9` and `d^10` for `|d| <= 0.1`
+/// (the first terms left out are under 3e-19 and 2e-21), the library beyond.
+#[inline]
+fn small_sin_cos(d: f64) -> (f64, f64) {
+    if d.abs() > 0.1 {
+        return d.sin_cos();
+    }
+    // Horner's rule on the coefficients 1/n!, multiplied (a division per term would
+    // be a chain of long-latency divisions on every sub-point).
+    const S: [f64; 5] = [1.0, -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0];
+    const C: [f64; 6] = [1.0, -1.0 / 2.0, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0, -1.0 / 3628800.0];
+    let d2 = d * d;
+    let s = d * S.iter().rev().fold(0.0, |acc, &k| acc * d2 + k);
+    let c = C.iter().rev().fold(0.0, |acc, &k| acc * d2 + k);
+    (s, c)
+}
+
+/// `atan b` for `b` in `[0, 1]`, as exact as the library's and about 3x faster: the
+/// sum formula `atan b = atan c + atan((b - c) / (1 + b c))` around the nearest `c` of
+/// 65 tabulated points, whose remainder `|t| <= 1/128` takes four terms of the Taylor
+/// series (the first left out, `t^9 / 9`, is under 2e-20).
+#[inline]
+fn atan_unit(b: f64) -> f64 {
+    const STEPS: usize = 64;
+    static TABLE: OnceLock<[f64; STEPS + 1]> = OnceLock::new();
+    let table = TABLE.get_or_init(|| std::array::from_fn(|i| (i as f64 / STEPS as f64).atan()));
+    // Round to nearest by truncation (b >= 0), not the library's round.
+    let i = ((b * STEPS as f64 + 0.5) as usize).min(STEPS);
+    let c = i as f64 / STEPS as f64;
+    let t = (b - c) / (1.0 + b * c);
+    let t2 = t * t;
+    table[i] + t * (1.0 - t2 * (1.0 / 3.0 - t2 * (1.0 / 5.0 - t2 * (1.0 / 7.0))))
 }
 
 #[cfg(test)]
@@ -357,6 +436,50 @@ mod tests {
         }
     }
 
+    /// The resampler's fast trigonometry agrees with the library's to a few ulp.
+    #[test]
+    fn fast_trigonometry_matches_the_library() {
+        let mut worst = [0f64; 3];
+        for i in 0..=200_000 {
+            let b = i as f64 / 200_000.0;
+            worst[0] = worst[0].max((atan_unit(b) - b.atan()).abs());
+            let d = 0.2 * b - 0.1;
+            let (s, c) = small_sin_cos(d);
+            worst[1] = worst[1].max((s - d.sin()).abs()).max((c - d.cos()).abs());
+            let base = 7.0 * b - 3.0;
+            let (s, c) = sin_cos_offset(base.sin_cos(), d);
+            worst[2] = worst[2].max((s - (base + d).sin()).abs()).max((c - (base + d).cos()).abs());
+        }
+        assert!(worst[0] < 4e-16 && worst[1] < 4e-16 && worst[2] < 1e-15, "{worst:?}");
+    }
+
+    /// Each sub-point's direction is the layout's at its jittered position: the sum
+    /// formulas change no direction by more than rounding.
+    #[test]
+    fn sub_points_lie_where_the_layout_puts_them() {
+        let mut out = Vec::new();
+        for (layout, w, h) in [(Layout::LatLong, 64, 32), (Layout::Angular, 64, 64)] {
+            let probe = Probe { width: w, height: h, layout, pixels: vec![[1.0; 3]; w * h] };
+            for (x, y) in [(0, 0), (5, 31), (31, 10), (32, 32), (63, 20)] {
+                let Some(centre) = layout.pixel_direction(x, y, w, h) else { continue };
+                let k = 3;
+                sub_points(&probe, x, y, k, centre, &mut out);
+                let want: Vec<DVec3> = (0..k)
+                    .flat_map(|j| (0..k).map(move |i| (i, j)))
+                    .filter_map(|(i, j)| {
+                        let px = x as f64 + (i as f64 + jitter(x, y, i, j, 0)) / k as f64;
+                        let py = y as f64 + (j as f64 + jitter(x, y, i, j, 1)) / k as f64;
+                        layout.direction_at(px, py, w, h)
+                    })
+                    .collect();
+                assert_eq!(out.len(), want.len(), "{layout:?} ({x},{y})");
+                for (got, want) in out.iter().zip(&want) {
+                    assert!((got.0 - *want).length() < 1e-14, "{layout:?} ({x},{y}): {:?} against {want:?}", got.0);
+                }
+            }
+        }
+    }
+
     /// Sub-pixel shares add up to 1 in both layouts.
     #[test]
     fn shares_sum_to_one() {
@@ -367,8 +490,9 @@ mod tests {
                 if probe.solid_angle(x, y) == 0.0 {
                     continue;
                 }
-                sub_pixel_shares(&probe, x, y, 5, &mut out);
-                let total: f64 = out.iter().map(|s| s.2).sum();
+                let centre = probe.layout.pixel_direction(x, y, w, h).unwrap_or(DVec3::Z);
+                sub_points(&probe, x, y, 5, centre, &mut out);
+                let total: f64 = out.iter().map(|s| s.1).sum();
                 assert!((total - 1.0).abs() < 1e-12, "{layout:?} ({x},{y}): {total}");
             }
         }

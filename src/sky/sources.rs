@@ -786,40 +786,44 @@ impl DiscSamples {
 
     /// `(rho, misfit, R)` for `steps` radii up to the farthest sample, about `centre`.
     fn scan(&self, centre: DVec3, steps: usize) -> Vec<(f64, f64, f64)> {
-        // Per pixel: its samples' angles, sorted, with the running sum of weights.
-        let cumulative: Vec<(f64, Vec<(f64, f64)>)> = self
+        let angles: Vec<Vec<f64>> =
+            self.pixels.iter().map(|(_, subs)| subs.iter().map(|&(d, _)| angle(d, centre)).collect()).collect();
+        let largest = angles.iter().flatten().fold(0.0, |m: f64, &a| m.max(a));
+        // Per pixel, its covered fraction at every radius rho_s = largest s / steps: a
+        // sample at angle a is inside rho_s when s > a steps / largest, so a histogram
+        // of the samples by their first such s, summed, gives every radius at once
+        // (in place of sorting each pixel's thousands of samples per trial centre).
+        let covers: Vec<(f64, Vec<f64>)> = self
             .pixels
             .iter()
-            .map(|(e, subs)| {
-                let mut a: Vec<(f64, f64)> = subs.iter().map(|&(d, wt)| (angle(d, centre), wt)).collect();
-                a.sort_by(|p, q| p.0.total_cmp(&q.0));
-                let mut run = 0.0;
-                a.iter_mut().for_each(|s| {
-                    run += s.1;
-                    s.1 = run;
-                });
-                (*e, a)
+            .zip(&angles)
+            .map(|((e, subs), angles)| {
+                let mut cover = vec![0.0; steps + 1];
+                for (&(_, weight), &a) in subs.iter().zip(angles) {
+                    let first = if largest > 0.0 { (a / largest * steps as f64) as usize + 1 } else { 1 };
+                    if first <= steps {
+                        cover[first] += weight;
+                    }
+                }
+                for s in 1..=steps {
+                    cover[s] += cover[s - 1];
+                }
+                (*e, cover)
             })
             .collect();
-        let largest = cumulative.iter().flat_map(|(_, s)| s.last()).map(|s| s.0).fold(0.0, f64::max);
-        let cover = |subs: &[(f64, f64)], rho: f64| match subs.partition_point(|s| s.0 < rho) {
-            0 => 0.0,
-            n => subs[n - 1].1,
-        };
         (1..=steps)
             .filter_map(|s| {
                 let rho = largest * s as f64 / steps as f64;
                 let (mut ec, mut cc) = (0.0, 0.0);
-                for (e, subs) in &cumulative {
-                    let c = cover(subs, rho);
-                    ec += e * c;
-                    cc += c * c;
+                for (e, cover) in &covers {
+                    ec += e * cover[s];
+                    cc += cover[s] * cover[s];
                 }
                 if cc <= 0.0 || ec <= 0.0 {
                     return None;
                 }
                 let r = ec / cc;
-                let err = cumulative.iter().map(|(e, subs)| (e - r * cover(subs, rho)).powi(2)).sum();
+                let err = covers.iter().map(|(e, cover)| (e - r * cover[s]).powi(2)).sum();
                 Some((rho, err, r))
             })
             .collect()

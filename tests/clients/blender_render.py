@@ -3,9 +3,11 @@ and compare the sphere with the analytic shading of the expected lights,
 albedo / pi * sum_i E_i max(0, n . w_i) per channel (CONVENTIONS section 8: a
 white plane facing a strength-1 sun renders 1/pi). Prints JSON: the ratio of the
 rendered to the analytic sum over the sphere's well-lit inner pixels per channel,
-and the largest per-pixel relative deviation there.
+the largest per-pixel relative deviation there, and every inner pixel as
+[nx, ny, nz, r, g, b] (its normal in Blender's world, its rendered value), for a
+caller whose expected shading is more than lights (a world of a residual sky).
 
-usage: python blender_render.py LIGHTS.py EXPECTED.json OUT.exr
+usage: python blender_render.py LIGHTS.py EXPECTED.json OUT.exr [SAMPLES]
 EXPECTED.json: [{"towards": [x, y, z] (Blender world), "irradiance": [r, g, b]}, ...]
 """
 
@@ -17,6 +19,7 @@ import sys
 import bpy
 
 script, expected_path, out_path = sys.argv[1:4]
+samples = int(sys.argv[4]) if len(sys.argv) > 4 else 16
 expected = json.load(open(expected_path))
 ALBEDO = 0.8
 SIZE = 48
@@ -26,7 +29,7 @@ bpy.ops.wm.read_factory_settings(use_empty=True)
 scene = bpy.context.scene
 scene.render.engine = "CYCLES"
 scene.cycles.device = "CPU"
-scene.cycles.samples = 16
+scene.cycles.samples = samples
 scene.cycles.use_denoising = False
 scene.cycles.max_bounces = 0  # direct light only, as the analytic sum
 scene.render.resolution_x = scene.render.resolution_y = SIZE
@@ -34,7 +37,7 @@ scene.render.resolution_percentage = 100
 scene.render.image_settings.file_format = "OPEN_EXR"
 scene.render.image_settings.color_depth = "32"
 scene.view_settings.view_transform = "Standard"
-scene.world = None  # a new world's Background node emits 0.05: none is black
+scene.world = None  # a new world's Background node emits 0.05: none is black (the script may set one)
 scene.render.dither_intensity = 0.0
 
 bpy.ops.mesh.primitive_uv_sphere_add(segments=128, ring_count=64, radius=1.0)
@@ -65,7 +68,7 @@ bpy.ops.render.render(write_still=True)
 image = bpy.data.images.load(out_path)
 pixels = list(image.pixels)  # rows bottom first, RGBA
 
-rendered, analytic, worst = [0.0] * 3, [0.0] * 3, 0.0
+rendered, analytic, worst, inner = [0.0] * 3, [0.0] * 3, 0.0, []
 peak = sum(max(e["irradiance"]) for e in expected) * ALBEDO / math.pi
 for row in range(SIZE):
     for col in range(SIZE):
@@ -75,6 +78,8 @@ for row in range(SIZE):
         if r2 > 0.85 ** 2:
             continue  # the rim: facets and the filter's reach over the edge
         n = (x, -math.sqrt(1 - r2), z)
+        got = pixels[4 * (row * SIZE + col): 4 * (row * SIZE + col) + 3]
+        inner.append(list(n) + list(got))
         want = [0.0] * 3
         for e in expected:
             cos = max(0.0, sum(a * b for a, b in zip(n, e["towards"])))
@@ -82,13 +87,15 @@ for row in range(SIZE):
                 want[c] += ALBEDO / math.pi * e["irradiance"][c] * cos
         if max(want) < 0.2 * peak:
             continue  # near the terminator the mesh's normals are least exact
-        got = pixels[4 * (row * SIZE + col): 4 * (row * SIZE + col) + 3]
         for c in range(3):
             rendered[c] += got[c]
             analytic[c] += want[c]
-            worst = max(worst, abs(got[c] - want[c]) / want[c])
+            if want[c] > 0:
+                worst = max(worst, abs(got[c] - want[c]) / want[c])
 
 print("PROBECUT-JSON " + json.dumps({
     "ratio": [rendered[c] / analytic[c] if analytic[c] > 0 else 0.0 for c in range(3)],
     "worst_pixel": worst,
+    "albedo": ALBEDO,
+    "pixels": inner,
 }))
