@@ -35,11 +35,14 @@ pub struct Sh9 {
     pub frame: &'static str,
     /// The coefficients' order.
     pub order: [&'static str; 9],
-    /// Windowed radiance coefficients `[coefficient][channel]`; irradiance is
+    /// Radiance coefficients `[coefficient][channel]` (windowed, or fitted); irradiance is
     /// `E(n) = sum A_l c_lm Y_lm(n)` with `A = (pi, 2 pi / 3, pi / 4)`.
     pub coefficients: [[f64; 3]; 9],
-    /// The window's strength (0: none was needed to keep irradiance non-negative).
+    /// The window's strength (0: none; the projection, or the fit).
     pub lambda: f64,
+    /// `projection`, `window` or `fit` (the projection gave some normal negative
+    /// irradiance, and the constrained fit beat the window): `sky::sh` explains them.
+    pub method: crate::sky::sh::Method,
 }
 
 impl Sh9 {
@@ -49,6 +52,7 @@ impl Sh9 {
             order: ["L00", "L1-1", "L10", "L11", "L2-2", "L2-1", "L20", "L21", "L22"],
             coefficients: irradiance.coefficients,
             lambda: irradiance.lambda,
+            method: irradiance.method,
         }
     }
 }

@@ -238,24 +238,27 @@ fn jitter(x: usize, y: usize, i: usize, j: usize, axis: u64) -> f64 {
 fn sub_points(probe: &Probe, x: usize, y: usize, k: usize, centre: DVec3, out: &mut Vec<(DVec3, f64)>) {
     out.clear();
     let (w, h) = (probe.width, probe.height);
-    let at =
-        |i: usize, j: usize, axis: u64| (if axis == 0 { i } else { j } as f64 + jitter(x, y, i, j, axis)) / k as f64;
+    let inv_k = 1.0 / k as f64;
+    // A sub-point's offset from the pixel's corner, in pixels (multiplications only:
+    // divisions per sub-point and axis were a fifth of the resampler's time).
+    let at = |i: usize, j: usize, axis: u64| (if axis == 0 { i } else { j } as f64 + jitter(x, y, i, j, axis)) * inv_k;
     match probe.layout {
         Layout::LatLong => {
             // theta = pi (y + a) / h and phi = 2 pi ((x + b) / w - 1/2) (Layout::direction_at),
             // from the pixel's corner angles.
-            let theta0 = PI * y as f64 / h as f64;
-            let phi0 = 2.0 * PI * (x as f64 / w as f64 - 0.5);
+            let (theta_step, phi_step) = (PI / h as f64, 2.0 * PI / w as f64);
+            let theta0 = y as f64 * theta_step;
+            let phi0 = x as f64 * phi_step - PI;
             let (corner_t, corner_p) = (theta0.sin_cos(), phi0.sin_cos());
             // Exact band fractions: (cos t0 - cos t1) of each sub-row over the row's.
-            let theta = |j: f64| theta0 + PI * (j / k as f64) / h as f64;
+            let theta = |j: f64| theta0 + theta_step * (j * inv_k);
             let row = theta(0.0).cos() - theta(k as f64).cos();
             for j in 0..k {
                 let band = theta(j as f64).cos() - theta(j as f64 + 1.0).cos();
-                let share = if row > 0.0 { band / row } else { 1.0 / k as f64 } / k as f64;
+                let share = if row > 0.0 { band / row } else { inv_k } * inv_k;
                 for i in 0..k {
-                    let st = sin_cos_offset(corner_t, PI * at(i, j, 1) / h as f64);
-                    let sp = sin_cos_offset(corner_p, 2.0 * PI * at(i, j, 0) / w as f64);
+                    let st = sin_cos_offset(corner_t, theta_step * at(i, j, 1));
+                    let sp = sin_cos_offset(corner_p, phi_step * at(i, j, 0));
                     out.push((crate::probe::layout::latlong_direction_from(st, sp), share));
                 }
             }

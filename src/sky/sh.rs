@@ -11,12 +11,25 @@
 //! `Y11 ~ x`.
 //!
 //! Three bands cannot follow a sun: truncation rings, and the ringing can make the
-//! irradiance of normals facing away from the sun negative. The coefficients are
-//! therefore windowed by `sigma_l = 1 / (1 + lambda l^2 (l+1)^2)` (the smoothing
-//! window of Sloan's "Stupid Spherical Harmonics Tricks", 2008) with the smallest
-//! `lambda` (bisection) for which no normal of any channel gets negative irradiance;
-//! `lambda = 0`, no window at all, when none does. The minimum over normals is found
-//! on a Fibonacci lattice refined by a local search on the sphere.
+//! irradiance of normals facing away from the sun negative. When the plain
+//! projection gives no normal negative irradiance it is what is written
+//! ([`Method::Projection`]). When it does, two repairs are tried and the one with
+//! the smaller mean relative error over a lattice of normals is kept:
+//!
+//! - [`Method::Window`]: the coefficients windowed by
+//!   `sigma_l = 1 / (1 + lambda l^2 (l+1)^2)` (the smoothing window of Sloan's
+//!   "Stupid Spherical Harmonics Tricks", 2008) with the smallest `lambda`
+//!   (bisection) for which no normal of any channel gets negative irradiance. One
+//!   number for the whole sphere: it damps band 2 everywhere to lift one dark spot.
+//! - [`Method::Fit`]: the nine irradiance coefficients of each channel fitted to the
+//!   map's irradiance at 4096 normals by least squares in relative error, with the
+//!   weight of every normal still negative raised until none is (a penalty method
+//!   for the constraint `E(n) >= 0`). On dark interiors it is the better repair by
+//!   far (grace_latlong.exr's residual: 23.9% with the window, about 6% fitted;
+//!   docs/sky.md).
+//!
+//! The minimum over normals is found on a Fibonacci lattice refined by a local
+//! search on the sphere, for every method.
 
 use crate::probe::{PixelGeometry, Probe};
 use glam::DVec3;
@@ -45,21 +58,89 @@ pub fn basis(d: DVec3) -> [f64; 9] {
     [K0, K1 * y, K1 * z, K1 * x, K2 * x * y, K2 * y * z, K20 * (3.0 * z * z - 1.0), K2 * x * z, K22 * (x * x - y * y)]
 }
 
-/// A probe's irradiance as 9 windowed SH coefficients per channel.
+/// A probe's irradiance as 9 SH coefficients per channel.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Irradiance {
-    /// Windowed radiance coefficients `sigma_l L_lm`, `[coefficient][channel]`.
+    /// Radiance coefficients `[coefficient][channel]`: `sigma_l L_lm` (projection,
+    /// window) or the fitted irradiance coefficients over `A_l` (fit), so that
+    /// [`Irradiance::evaluate`] is `sum A_l c_lm Y_lm(n)` for every method.
     pub coefficients: [[f64; 3]; 9],
-    /// The window's strength (0: the plain projection).
+    /// The window's strength (0: none).
     pub lambda: f64,
     /// `sigma_l` for l = 0, 1, 2.
     pub window: [f64; 3],
+    /// How the coefficients were made.
+    pub method: Method,
+}
+
+/// How [`Irradiance::of`] made the coefficients (module header).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// The plain projection: no normal was negative.
+    Projection,
+    /// The projection windowed by the smallest `lambda` that leaves none negative.
+    Window,
+    /// Least squares in relative error at 4096 normals, constrained to none negative.
+    Fit,
 }
 
 impl Irradiance {
-    /// Project `probe` and window the result so that no normal gets negative irradiance.
+    /// The 9 coefficients of `probe` that give no normal negative irradiance: the
+    /// projection if it does not, else the better of the window and the fit.
     pub fn of(probe: &Probe) -> Self {
-        Irradiance::windowed(project(probe))
+        let windowed = Irradiance::windowed(project(probe));
+        if windowed.method == Method::Projection {
+            return windowed;
+        }
+        let target = LatticeIrradiance::of(probe);
+        match Irradiance::fitted(&target) {
+            Some(fit) if target.mean_relative_error(&fit) < target.mean_relative_error(&windowed) => fit,
+            _ => windowed,
+        }
+    }
+
+    /// Per channel, the irradiance coefficients `e` minimising
+    /// `sum_n w_n (e . Y(n) - E(n))^2` with `w_n = 1 / max(E(n), floor)^2` (relative
+    /// error), then the weights of lattice normals still negative multiplied by 8 and
+    /// the fit redone, until none is; `None` if 40 rounds do not get there or if
+    /// [`Irradiance::minimum`] then finds a negative normal between them.
+    fn fitted(target: &LatticeIrradiance) -> Option<Self> {
+        let mut weights: Vec<[f64; 3]> = vec![[0.0; 3]; target.normals.len()];
+        for c in 0..3 {
+            let mean = target.values.iter().map(|e| e[c]).sum::<f64>() / target.values.len() as f64;
+            let floor = (1e-2 * mean).max(f64::MIN_POSITIVE);
+            for (w, e) in weights.iter_mut().zip(&target.values) {
+                w[c] = 1.0 / e[c].max(floor).powi(2);
+            }
+        }
+        for _ in 0..40 {
+            let mut coefficients = [[0.0; 3]; 9];
+            for c in 0..3 {
+                let e = weighted_least_squares(
+                    &target.normals,
+                    target.values.iter().map(|v| v[c]),
+                    weights.iter().map(|w| w[c]),
+                )?;
+                (0..9).for_each(|i| coefficients[i][c] = e[i] / A[i]);
+            }
+            let fit = Irradiance { coefficients, lambda: 0.0, window: [1.0; 3], method: Method::Fit };
+            let mut any = false;
+            for (n, w) in target.normals.iter().zip(weights.iter_mut()) {
+                let e = fit.evaluate(*n);
+                for c in 0..3 {
+                    if e[c] < 0.0 {
+                        w[c] *= 8.0;
+                        any = true;
+                    }
+                }
+            }
+            if !any {
+                // None negative on the lattice: the local search between its normals decides.
+                return (fit.minimum() >= 0.0).then_some(fit);
+            }
+        }
+        None
     }
 
     /// Window projected coefficients `l` with the smallest `lambda` that leaves
@@ -101,7 +182,8 @@ impl Irradiance {
         for (i, c) in coefficients.iter_mut().enumerate() {
             c.iter_mut().for_each(|v| *v *= window[BAND[i]]);
         }
-        Irradiance { coefficients, lambda, window }
+        let method = if lambda == 0.0 { Method::Projection } else { Method::Window };
+        Irradiance { coefficients, lambda, window, method }
     }
 
     /// Irradiance `E(n)` per channel at unit normal `n`.
@@ -120,12 +202,123 @@ impl Irradiance {
     /// lattice is built once per process ([`windowed`](Self::windowed)'s bisection
     /// calls this some fifty times).
     pub fn minimum(&self) -> f64 {
-        static LATTICE: LazyLock<Vec<DVec3>> = LazyLock::new(|| crate::frame::fibonacci_sphere(4096));
         let lowest = |n: DVec3| self.evaluate(n).into_iter().fold(f64::INFINITY, f64::min);
-        let mut samples: Vec<(f64, DVec3)> = LATTICE.iter().map(|&n| (lowest(n), n)).collect();
+        let mut samples: Vec<(f64, DVec3)> = lattice().iter().map(|&n| (lowest(n), n)).collect();
         samples.sort_by(|a, b| a.0.total_cmp(&b.0));
         samples.iter().take(16).map(|&(e, n)| refine_minimum(&lowest, n, e)).fold(f64::INFINITY, f64::min)
     }
+}
+
+/// Solve the 9 x 9 normal equations of `sum_n w_n (e . Y(n) - v_n)^2` (Gaussian
+/// elimination with partial pivoting); `None` if they are singular.
+fn weighted_least_squares(
+    normals: &[DVec3],
+    values: impl Iterator<Item = f64>,
+    weights: impl Iterator<Item = f64>,
+) -> Option<[f64; 9]> {
+    let mut m = [[0.0; 10]; 9];
+    for ((n, v), w) in normals.iter().zip(values).zip(weights) {
+        let y = basis(*n);
+        for i in 0..9 {
+            for j in 0..9 {
+                m[i][j] += w * y[i] * y[j];
+            }
+            m[i][9] += w * y[i] * v;
+        }
+    }
+    for col in 0..9 {
+        let pivot = (col..9).max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs()))?;
+        m.swap(col, pivot);
+        if m[col][col] == 0.0 || m[col][col].is_nan() {
+            return None;
+        }
+        let pivot_row = m[col];
+        for (row, r) in m.iter_mut().enumerate() {
+            if row != col {
+                let f = r[col] / pivot_row[col];
+                r.iter_mut().zip(&pivot_row).skip(col).for_each(|(v, p)| *v -= f * p);
+            }
+        }
+    }
+    let e: [f64; 9] = std::array::from_fn(|i| m[i][9] / m[i][i]);
+    e.iter().all(|v| v.is_finite()).then_some(e)
+}
+
+/// A map's irradiance at the 4096 normals of the lattice [`Irradiance::minimum`]
+/// searches, the target of [`Irradiance::fitted`]. The map is first gathered into
+/// 128 x 64 bins by direction, each a point of its pixels' `sum L dw` at their
+/// energy centroid (bins of 2.8 degrees: irradiance, a cosine-weighted integral,
+/// changes by well under 0.1% against the pixels), so that the 4096 sums are cheap
+/// for any probe size.
+struct LatticeIrradiance {
+    normals: Vec<DVec3>,
+    values: Vec<[f64; 3]>,
+}
+
+impl LatticeIrradiance {
+    fn of(probe: &Probe) -> Self {
+        use rayon::prelude::*;
+        const BW: usize = 128;
+        const BH: usize = 64;
+        let geometry = PixelGeometry::new(probe);
+        let mut bins = vec![([0.0f64; 3], DVec3::ZERO); BW * BH];
+        for y in 0..probe.height {
+            for x in 0..probe.width {
+                let Some((dw, w)) = geometry.at(x, y) else { continue };
+                let l = probe.pixel(x, y);
+                let (bx, by) = crate::probe::Layout::LatLong.pixel_of(w, BW, BH);
+                let bin = &mut bins[by * BW + bx];
+                (0..3).for_each(|c| bin.0[c] += l[c] as f64 * dw);
+                bin.1 += w * crate::probe::pixel_luminance(l).max(0.0) * dw;
+            }
+        }
+        let points: Vec<([f64; 3], DVec3)> = bins
+            .into_iter()
+            .filter(|b| b.0.iter().any(|&v| v != 0.0))
+            .map(|(p, m)| (p, m.try_normalize().unwrap_or(DVec3::Y)))
+            .collect();
+        let normals = lattice().clone();
+        let values = normals
+            .par_iter()
+            .map(|n| {
+                let mut e = [0.0; 3];
+                for (p, w) in &points {
+                    let c = n.dot(*w);
+                    if c > 0.0 {
+                        (0..3).for_each(|k| e[k] += p[k] * c);
+                    }
+                }
+                e
+            })
+            .collect();
+        LatticeIrradiance { normals, values }
+    }
+
+    /// Mean over normals and channels of `|E_SH - E| / E`, normals under 1% of the
+    /// channel's mean irradiance left out (as docs/sky.md's table does).
+    fn mean_relative_error(&self, sh: &Irradiance) -> f64 {
+        let mut means = [0.0; 3];
+        for e in &self.values {
+            (0..3).for_each(|c| means[c] += e[c] / self.values.len() as f64);
+        }
+        let (mut sum, mut count) = (0.0, 0usize);
+        for (n, e) in self.normals.iter().zip(&self.values) {
+            let got = sh.evaluate(*n);
+            for c in 0..3 {
+                if e[c] >= 1e-2 * means[c] && e[c] > 0.0 {
+                    sum += (got[c] - e[c]).abs() / e[c];
+                    count += 1;
+                }
+            }
+        }
+        if count == 0 { 0.0 } else { sum / count as f64 }
+    }
+}
+
+/// The 4096-normal Fibonacci lattice, built once per process.
+fn lattice() -> &'static Vec<DVec3> {
+    static LATTICE: LazyLock<Vec<DVec3>> = LazyLock::new(|| crate::frame::fibonacci_sphere(4096));
+    &LATTICE
 }
 
 /// Pattern search on the sphere from `n` (value `e`): try steps along two tangent
@@ -253,12 +446,45 @@ mod tests {
         let probe = latlong(256, 128, |d| if d.dot(sun) > 0.9995 { 1e4 } else { 0.01 });
         let plain = Irradiance::with_lambda(&project(&probe), 0.0);
         assert!(plain.minimum() < 0.0, "the test needs a map that rings");
-        let sh = Irradiance::of(&probe);
-        assert!(sh.lambda > 0.0);
+        let sh = Irradiance::windowed(project(&probe));
+        assert!(sh.lambda > 0.0 && sh.method == Method::Window);
         assert!(sh.minimum() >= 0.0);
         assert_eq!(sh.coefficients[0], plain.coefficients[0]);
         for n in crate::frame::fibonacci_sphere(100_000) {
             assert!(sh.evaluate(n).iter().all(|&e| e >= 0.0), "{n:?}");
         }
+        // What `of` keeps (window or fit) is non-negative too.
+        let kept = Irradiance::of(&probe);
+        assert_ne!(kept.method, Method::Projection);
+        for n in crate::frame::fibonacci_sphere(100_000) {
+            assert!(kept.evaluate(n).iter().all(|&e| e >= 0.0), "{n:?}");
+        }
+    }
+
+    /// A dark room lit through one broad window (a 40-degree bright cap over a dim
+    /// rest): the projection rings negative on the far side; the window must damp
+    /// band 2 everywhere to lift it, the constrained fit only where needed. `of`
+    /// keeps the fit, with no negative normal and a mean relative error (against the
+    /// exact irradiance, 1000 normals) under half the window's.
+    #[test]
+    fn a_dark_room_is_fitted_better_than_windowed() {
+        let window = DVec3::new(0.2, 0.3, -0.9).normalize();
+        let cos_edge = 40f64.to_radians().cos();
+        let probe = latlong(256, 128, |d| if d.dot(window) > cos_edge { 50.0 } else { 0.02 });
+        let windowed = Irradiance::windowed(project(&probe));
+        assert_eq!(windowed.method, Method::Window, "the test needs a map whose projection rings negative");
+        let kept = Irradiance::of(&probe);
+        assert_eq!(kept.method, Method::Fit);
+        for n in crate::frame::fibonacci_sphere(100_000) {
+            assert!(kept.evaluate(n).iter().all(|&e| e >= 0.0), "{n:?}");
+        }
+        let normals = crate::frame::fibonacci_sphere(1000);
+        let exact = exact_irradiance(&probe, &normals);
+        let error = |sh: &Irradiance| {
+            normals.iter().zip(&exact).map(|(n, e)| (sh.evaluate(*n)[0] - e[0]).abs() / e[0]).sum::<f64>()
+                / normals.len() as f64
+        };
+        let (fit, win) = (error(&kept), error(&windowed));
+        assert!(fit < 0.5 * win, "fit {fit} against window {win}");
     }
 }
