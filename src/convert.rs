@@ -105,8 +105,17 @@ impl SourcesOptions {
     pub fn split(&self, probe: &Probe) -> Result<Split, ConvertError> {
         let mut extraction = sources::extract(probe, &self.find);
         let mut notes = extraction.summary();
-        if let Some(how) = self.restore {
-            notes.push(sources::restore_clipped_sun(&mut extraction, how).map_err(ConvertError::Restore)?);
+        match (self.restore, &extraction.clipped) {
+            (Some(how), _) => {
+                notes.push(sources::restore_clipped_sun(&mut extraction, how).map_err(ConvertError::Restore)?)
+            }
+            // Say where the flagged spot is and how to give it a sun's power: a clipped
+            // sun left as it is lights the scene with a fraction of its light.
+            (None, Some(c)) => notes.push(format!(
+                "the flagged spot is towards ({:.4}, {:.4}, {:.4}); to give it a sun's power: --sun-illuminance LUX (e.g. 100000 for a clear midday sun) or --sun-sky-ratio R",
+                c.direction.x, c.direction.y, c.direction.z
+            )),
+            (None, None) => {}
         }
         Ok(Split { extraction, notes })
     }

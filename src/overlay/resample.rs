@@ -7,6 +7,7 @@ use crate::picture::HdrImage;
 use crate::probe::{Layout, Probe};
 use glam::DVec3;
 use rayon::prelude::*;
+use std::f64::consts::PI;
 
 /// Supersamples per axis when the view's layout differs from the probe's.
 const SUPERSAMPLES: usize = 3;
@@ -23,14 +24,27 @@ pub fn resample(probe: &Probe, layout: Layout, width: usize, height: usize) -> H
         box_filter(probe, width, height)
     } else {
         let n = SUPERSAMPLES;
+        let sub = |v: usize, i: usize| v as f64 + (i as f64 + 0.5) / n as f64;
+        // A lat-long view's sub-sample directions are separable: theta by sub-row, phi
+        // by sub-column, their sines and cosines tabulated once (the same values
+        // `Layout::direction_at` computes; two sin_cos a lookup were half the work).
+        let latlong_tables = (layout == Layout::LatLong).then(|| {
+            let rows: Vec<(f64, f64)> =
+                (0..height * n).map(|r| (PI * (sub(r / n, r % n) / height as f64)).sin_cos()).collect();
+            let cols: Vec<(f64, f64)> =
+                (0..width * n).map(|c| (2.0 * PI * (sub(c / n, c % n) / width as f64 - 0.5)).sin_cos()).collect();
+            (rows, cols)
+        });
+        let direction = |x: usize, y: usize, i: usize, j: usize| match &latlong_tables {
+            Some((rows, cols)) => Some(crate::probe::layout::latlong_direction_from(rows[y * n + j], cols[x * n + i])),
+            None => layout.direction_at(sub(x, i), sub(y, j), width, height),
+        };
         // Every output pixel is its own lookups: rows in parallel, the same bits.
         let pixel = |x: usize, y: usize| {
             let mut sum = [0f64; 3];
             for j in 0..n {
                 for i in 0..n {
-                    let px = x as f64 + (i as f64 + 0.5) / n as f64;
-                    let py = y as f64 + (j as f64 + 0.5) / n as f64;
-                    if let Some(d) = layout.direction_at(px, py, width, height) {
+                    if let Some(d) = direction(x, y, i, j) {
                         let p = lookup(probe, d);
                         (0..3).for_each(|c| sum[c] += p[c] as f64);
                     }
@@ -106,6 +120,30 @@ mod tests {
     fn probe(width: usize, height: usize, layout: Layout) -> Probe {
         let pixels = (0..width * height).map(|i| [i as f32, 1.0, 0.0]).collect();
         Probe { width, height, layout, pixels }
+    }
+
+    /// The tabulated lat-long directions are `Layout::direction_at`'s, bit for bit:
+    /// an angular map resampled to lat-long equals the lookups done one by one.
+    #[test]
+    fn latlong_tables_give_the_layouts_directions() {
+        let p = probe(33, 33, Layout::Angular);
+        let (w, h) = (64, 32);
+        let img = resample(&p, Layout::LatLong, w, h);
+        let n = SUPERSAMPLES;
+        for y in 0..h {
+            for x in 0..w {
+                let mut sum = [0f64; 3];
+                for j in 0..n {
+                    for i in 0..n {
+                        let px = x as f64 + (i as f64 + 0.5) / n as f64;
+                        let py = y as f64 + (j as f64 + 0.5) / n as f64;
+                        let l = lookup(&p, Layout::LatLong.direction_at(px, py, w, h).unwrap());
+                        (0..3).for_each(|c| sum[c] += l[c] as f64);
+                    }
+                }
+                assert_eq!(img.data[y * w + x], sum.map(|s| (s / (n * n) as f64) as f32), "({x}, {y})");
+            }
+        }
     }
 
     #[test]
