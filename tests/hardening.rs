@@ -218,8 +218,9 @@ fn formats_without_a_sky_map_say_the_residual_is_elsewhere() {
     assert_eq!(code, 0, "{err}");
     let read =
         |ext: &str| std::fs::read_to_string(dir.path().join(format!("o/quarry_01_latlong-64-sun.{ext}"))).unwrap();
-    for ext in ["blender.py", "gltf"] {
-        assert!(read(ext).contains("the residual sky ("), "{ext} does not name the missing sky");
-    }
+    assert!(read("gltf").contains("the residual sky ("), "glTF does not name the missing sky");
     assert!(!read("pbrt").contains("the residual sky ("), "pbrt carries the sky as an infinite light");
+    let blender = read("blender.py");
+    assert!(!blender.contains("the residual sky ("), "Blender carries the sky as its world");
+    assert!(blender.contains("RESIDUAL_SKY = \"quarry_01_latlong-64-sun-residual-latlong.exr\""), "{blender}");
 }
