@@ -112,6 +112,11 @@ fn the_sun_becomes_one_light_and_the_sky_a_map() {
     assert!(stderr.contains("1 compact source"), "{stderr}");
     // The summary says what was written: -n counts lights only with --residual lights.
     assert!(stderr.contains(": 1 source light + the residual sky map, energy"), "{stderr}");
+    // Issue 11: the residual's SH9 error printed beside the whole probe's. The synthetic
+    // sky is linear in direction, which SH9 holds, and the sun is what it cannot.
+    let sh9 = stderr.lines().find(|l| l.starts_with("note: SH9 of the residual")).expect(&stderr);
+    let percents: Vec<f64> = sh9.split('%').filter_map(|s| s.rsplit(' ').next().and_then(|v| v.parse().ok())).collect();
+    assert!(percents.len() == 2 && percents[0] < 0.1 && percents[1] > 1.0, "{sh9}");
     let doc = json(&out.join("sun-8-sun.json"));
     let lights = doc["lights"].as_array().unwrap();
     assert_eq!(lights.len(), 1, "the residual is a map: the lights are the sources");

@@ -75,6 +75,8 @@ fn parse_ratio(s: &str) -> Result<f64, String> {
 /// The residual sky ready to stage: its two images and what the outputs say of it.
 pub struct ResidualFiles {
     pub info: ResidualInfo,
+    /// The SH9 written in `info`, to measure it against the residual.
+    irradiance: sh::Irradiance,
     latlong: (PathBuf, HdrImage),
     equal_area: (PathBuf, HdrImage),
 }
@@ -90,6 +92,7 @@ impl ResidualFiles {
         let size = equal_area::default_size(probe);
         let map = equal_area::resample(probe, size, equal_area::default_supersampling(probe, size));
         let latlong = latlong_image(probe);
+        let irradiance = sh::Irradiance::of(probe);
         let info = ResidualInfo {
             given_as: residual.name(),
             sources: split.extraction.sources.len(),
@@ -99,9 +102,14 @@ impl ResidualFiles {
             equal_area_file: named_from(&equal_area_path, snippet),
             equal_area_size: size,
             energy_rgb: split.extraction.residual_power(),
-            sh9: Sh9::of(&sh::Irradiance::of(probe)),
+            sh9: Sh9::of(&irradiance),
         };
-        ResidualFiles { info, latlong: (latlong_path, latlong), equal_area: (equal_area_path, map.into_image()) }
+        ResidualFiles {
+            info,
+            irradiance,
+            latlong: (latlong_path, latlong),
+            equal_area: (equal_area_path, map.into_image()),
+        }
     }
 
     /// Stage both images.
@@ -115,6 +123,23 @@ impl ResidualFiles {
             .stage_exr_with(path_ea, probecut::picture::ExrCompression::Uncompressed)
             .with_context(|| format!("cannot write {}", path_ea.display()))?;
         Ok(vec![(latlong, path.display().to_string()), (square, path_ea.display().to_string())])
+    }
+
+    /// How well the written SH9 holds the residual's irradiance, beside what SH9 of
+    /// the whole probe (sources included) would miss: why the split matters to an
+    /// engine that takes one main light and SH9.
+    pub fn sh9_note(&self, residual: &Probe, whole: &Probe) -> String {
+        let method = match self.irradiance.method {
+            sh::Method::Projection => "projected",
+            sh::Method::Window => "projected and windowed",
+            sh::Method::Fit => "fitted",
+        };
+        let whole_sh9 = sh::Irradiance::of(whole);
+        format!(
+            "SH9 of the residual (the JSON's residual.sh9, {method}): mean irradiance error {:.2}% on 4096 normals; SH9 of the whole probe would be off by {:.2}%",
+            100.0 * self.irradiance.mean_relative_error(residual),
+            100.0 * whole_sh9.mean_relative_error(whole)
+        )
     }
 }
 

@@ -100,6 +100,14 @@ impl Irradiance {
         }
     }
 
+    /// The mean relative error of this irradiance against `probe`'s own, over the
+    /// 4096 normals of the lattice: per channel, normals under 1% of the channel's
+    /// mean irradiance left out, the map's irradiance from its 128 x 64 bins (as
+    /// the choice between window and fit is made). What `convert --sun` reports.
+    pub fn mean_relative_error(&self, probe: &Probe) -> f64 {
+        LatticeIrradiance::of(probe).mean_relative_error(self)
+    }
+
     /// Per channel, the irradiance coefficients `e` minimising
     /// `sum_n w_n (e . Y(n) - E(n))^2` with `w_n = 1 / max(E(n), floor)^2` (relative
     /// error), then the weights of lattice normals still negative multiplied by 8 and
