@@ -8,7 +8,7 @@ use glam::DVec3;
 use probecut::probe::read::{LayoutChoice, read_probe};
 use probecut::probe::{Layout, Probe, luminance};
 use probecut::sky::equal_area::{self, EqualAreaMap};
-use probecut::sky::sh::{self, Irradiance};
+use probecut::sky::sh::Irradiance;
 use probecut::sky::sources::{self, Extraction, Options};
 use std::f64::consts::PI;
 
@@ -349,22 +349,7 @@ fn sh_error(probe: &Probe) -> (f64, f64) {
 /// [`sh_error`]'s figures and the mean absolute error over the mean irradiance
 /// (which dark normals do not dominate): (relative, normalised, lowest).
 fn sh_errors(probe: &Probe) -> (f64, f64, f64) {
-    let normals = sphere_directions(1000);
-    let exact = sh::exact_irradiance(probe, &normals);
-    let fit = Irradiance::of(probe);
-    let mean_e = exact.iter().map(|e| luminance(*e)).sum::<f64>() / normals.len() as f64;
-    let (mut sum, mut count, mut absolute, mut lowest) = (0.0, 0usize, 0.0, f64::INFINITY);
-    for (n, e) in normals.iter().zip(&exact) {
-        let got = fit.evaluate(*n);
-        lowest = lowest.min(got.into_iter().fold(f64::INFINITY, f64::min));
-        absolute += (luminance(got) - luminance(*e)).abs();
-        if luminance(*e) > 0.01 * mean_e {
-            sum += (luminance(got) - luminance(*e)).abs() / luminance(*e);
-            count += 1;
-        }
-    }
-    let normalised = if mean_e > 0.0 { absolute / normals.len() as f64 / mean_e } else { 0.0 };
-    (if count > 0 { sum / count as f64 } else { 0.0 }, normalised, lowest)
+    Irradiance::of(probe).luminance_errors(probe, &sphere_directions(1000))
 }
 
 #[test]
@@ -467,80 +452,4 @@ fn interiors_give_lamps_or_nothing() {
             assert!(s.peak > 20.0 * luminance(s.sky.map(f64::from)), "{name}");
         }
     }
-}
-
-/// The table of `docs/sky.md`: sources per shared probe and the SH9 errors with and
-/// without them (`cargo test --release --test sky -- --ignored --nocapture sky_table`).
-#[test]
-#[ignore]
-fn sky_table() {
-    let names = shared_probe_names();
-    println!("| probe | sources | shares | diameters (deg) | clipped | SH9 full | SH9 residual |");
-    println!("|---|---|---|---|---|---|---|");
-    for name in names {
-        let probe = load(&name);
-        let split = sources::extract(&probe, &Options::default());
-        assert_books_balance(&probe, &split, &name);
-        let shares: Vec<String> = split.sources.iter().map(|s| format!("{:.3}", s.share)).collect();
-        let diam: Vec<String> = split
-            .sources
-            .iter()
-            .map(|s| {
-                let mark = if s.disc.resolved { "" } else { "*" };
-                format!("{:.2}{mark}", s.angular_diameter.to_degrees())
-            })
-            .collect();
-        let clipped = split.clipped.as_ref().map_or("-".to_string(), |c| {
-            format!(
-                "{} (x{:.0}, {} px)",
-                if c.reason.contains("plateau") {
-                    "plateau"
-                } else if c.reason.contains("65504") {
-                    "65504"
-                } else {
-                    "weak"
-                },
-                c.ratio,
-                c.plateau_pixels
-            )
-        });
-        let (full, full_norm, low_full) = sh_errors(&probe);
-        let (res, res_norm, low) = sh_errors(&split.residual);
-        assert!(low >= 0.0 && low_full >= 0.0);
-        println!(
-            "| {name} | {} | {} | {} | {clipped} | {:.1}% ({:.1}%) | {:.1}% ({:.1}%) |",
-            split.sources.len(),
-            shares.join(" "),
-            diam.join(" "),
-            100.0 * full,
-            100.0 * full_norm,
-            100.0 * res,
-            100.0 * res_norm
-        );
-        for r in split.rejected.iter().take(3) {
-            eprintln!("   {name} rejected: {}", r.reason);
-        }
-    }
-}
-
-/// Pictures to look at: quarry_01's residual as a lat-long and an equal-area map
-/// (`SKY_PICTURES=dir cargo test --release --test sky -- --ignored sky_pictures`).
-#[test]
-#[ignore]
-fn sky_pictures() {
-    let out = std::env::var_os("SKY_PICTURES").map(std::path::PathBuf::from).expect("set SKY_PICTURES=DIR");
-    let probe = load("quarry_01_latlong.hdr");
-    let split = sources::extract(&probe, &Options::default());
-    let n = equal_area::default_size(&probe);
-    let map = equal_area::resample(&split.residual, n, equal_area::default_supersampling(&probe, n));
-    let png = |name: &str, w: usize, h: usize, pixels: &[[f32; 3]]| {
-        let bytes: Vec<u8> = pixels
-            .iter()
-            .flat_map(|p| p.map(|v| (255.0 * (v / (1.0 + v)).powf(1.0 / 2.2)).round().clamp(0.0, 255.0) as u8))
-            .collect();
-        probecut::output::stage_png(&out.join(name), w as u32, h as u32, &bytes).unwrap().commit().unwrap();
-    };
-    png("residual_latlong.png", probe.width, probe.height, &split.residual.pixels);
-    png("residual_equal_area.png", n, n, &map.pixels);
-    png("probe_equal_area.png", n, n, &equal_area::resample(&probe, n, 2).pixels);
 }

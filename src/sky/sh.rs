@@ -108,6 +108,29 @@ impl Irradiance {
         LatticeIrradiance::of(probe).mean_relative_error(self)
     }
 
+    /// docs/sky.md's table measure of this irradiance against `probe`'s exact
+    /// irradiance ([`exact_irradiance`]) at `normals`, on the luminance: the mean of
+    /// `|E_SH - E| / E` (normals under 1% of the mean irradiance left out), the mean
+    /// `|E_SH - E|` over the mean `E` (which dark normals do not dominate), and the
+    /// lowest SH value of any channel.
+    pub fn luminance_errors(&self, probe: &Probe, normals: &[DVec3]) -> (f64, f64, f64) {
+        use crate::color::luminance;
+        let exact = exact_irradiance(probe, normals);
+        let mean_e = exact.iter().map(|e| luminance(*e)).sum::<f64>() / normals.len().max(1) as f64;
+        let (mut sum, mut count, mut absolute, mut lowest) = (0.0, 0usize, 0.0, f64::INFINITY);
+        for (n, e) in normals.iter().zip(&exact) {
+            let got = self.evaluate(*n);
+            lowest = lowest.min(got.into_iter().fold(f64::INFINITY, f64::min));
+            absolute += (luminance(got) - luminance(*e)).abs();
+            if luminance(*e) > 0.01 * mean_e {
+                sum += (luminance(got) - luminance(*e)).abs() / luminance(*e);
+                count += 1;
+            }
+        }
+        let normalised = if mean_e > 0.0 { absolute / normals.len() as f64 / mean_e } else { 0.0 };
+        (if count > 0 { sum / count as f64 } else { 0.0 }, normalised, lowest)
+    }
+
     /// Per channel, the irradiance coefficients `e` minimising
     /// `sum_n w_n (e . Y(n) - E(n))^2` with `w_n = 1 / max(E(n), floor)^2` (relative
     /// error), then the weights of lattice normals still negative multiplied by 8 and
