@@ -508,3 +508,189 @@ fn blender_world_is_the_residual_sky_in_the_lights_frame() {
     }
     assert!(turned.iter().any(|r| (r - 1.0).abs() > 0.1), "the test cannot tell the orientation: {turned:?}");
 }
+
+/// `mitsuba_scene` with sampled lighting for a reference: the `direct` integrator
+/// taking `$shading` emitter and BSDF samples (a parameter of the file), emitters
+/// hidden from camera rays (the check measures lit geometry), and independent pixel
+/// samples over each pixel (box filter), since Mitsuba's samplers cannot keep the
+/// pixel centre fixed while the light samples vary.
+fn mitsuba_sampled_scene(scene: &probecut::render::Scene, include: &Path) -> String {
+    let xml = mitsuba_scene(scene, include);
+    let sampled = xml
+        .replace(
+            r#"<integrator type="direct"/>"#,
+            r#"<default name="shading" value="1"/>
+    <integrator type="direct"><integer name="shading_samples" value="$shading"/><boolean name="hide_emitters" value="true"/></integrator>"#,
+        )
+        .replace(
+            r#"<sampler type="stratified"><integer name="sample_count" value="1"/><boolean name="jitter" value="false"/></sampler>"#,
+            r#"<sampler type="independent"/>"#,
+        );
+    assert!(sampled.contains("shading_samples") && sampled.contains("independent"), "{sampled}");
+    sampled
+}
+
+/// An EXR's pixels, row-major.
+fn exr_pixels(path: &Path) -> (usize, usize, Vec<[f64; 3]>) {
+    let image = probecut::probe::read::read_image(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    (image.width, image.height, image.pixels.iter().map(|p| p.map(f64::from)).collect())
+}
+
+/// `sqrt(sum |a - b|^2 / sum |b|^2)` over RGB pixels (the check's measure).
+fn rel_rmse(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    let d: f64 = a.iter().zip(b).map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).powi(2)).sum::<f64>()).sum();
+    let r: f64 = b.iter().map(|y| y.iter().map(|v| v * v).sum::<f64>()).sum();
+    (d / r).sqrt()
+}
+
+/// The mean of two renders and its noise in the check's measure (half their
+/// difference against the mean).
+fn mean_and_noise(a: &[[f64; 3]], b: &[[f64; 3]]) -> (Vec<[f64; 3]>, f64) {
+    let mean: Vec<[f64; 3]> = a.iter().zip(b).map(|(x, y)| [0, 1, 2].map(|c| 0.5 * (x[c] + y[c]))).collect();
+    let half: Vec<[f64; 3]> = a.iter().zip(b).map(|(x, y)| [0, 1, 2].map(|c| 0.5 * (x[c] - y[c]))).collect();
+    let sq = |v: &[[f64; 3]]| v.iter().map(|p| p.iter().map(|x| x * x).sum::<f64>()).sum::<f64>();
+    let noise = (sq(&half) / sq(&mean)).sqrt();
+    (mean, noise)
+}
+
+/// Pixels where a camera ray misses (probecut's renders show the map there, the
+/// same value in the lights render and the reference) set to 0 in every image, as
+/// Mitsuba's hidden emitters and the check's hit-pixel measure leave them out.
+fn hide_background(lights: &mut [[f64; 3]], references: &mut [&mut Vec<[f64; 3]>]) {
+    for i in 0..lights.len() {
+        if lights[i] == references[0][i] {
+            lights[i] = [0.0; 3];
+            references.iter_mut().for_each(|r| r[i] = [0.0; 3]);
+        }
+    }
+}
+
+/// Box-average `k x k` blocks of a `w`-wide image.
+fn downsample(p: &[[f64; 3]], w: usize, k: usize) -> Vec<[f64; 3]> {
+    let (ow, oh) = (w / k, p.len() / w / k);
+    (0..ow * oh)
+        .map(|o| {
+            let (x, y) = (o % ow, o / ow);
+            let mut s = [0.0; 3];
+            for j in 0..k {
+                for i in 0..k {
+                    let q = p[(y * k + j) * w + x * k + i];
+                    (0..3).for_each(|c| s[c] += q[c] / (k * k) as f64);
+                }
+            }
+            s
+        })
+        .collect()
+}
+
+/// Issue 15's truth test, on grace, royal_esplanade and pisa (outdoor, trees) with
+/// lights the quick check can judge (its reference stops by its own rule):
+/// (a) Mitsuba 3 renders the quick check's scene under the full probe (a converged
+/// reference: 256 pixel samples x 32 envmap and 32 BSDF samples, twice, the noise
+/// of their mean taken out); the written lights' error against it is the error
+/// against probecut's own reference rendered the same way (4 x 4 pixel-centre
+/// samples a pixel, box-averaged, as Mitsuba's pixels are), within 10%.
+/// (b) The check's printed error, its reference's noise taken out, is within 10% of
+/// the error against probecut's converged reference at the pixel centres (2 x 16384
+/// spp), the measure the check itself makes.
+#[test]
+fn the_checks_error_is_the_error_a_converged_reference_and_mitsuba_give() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut preset = probecut::render::Scene::preset("sphere-on-plane").unwrap();
+    (preset.camera.width, preset.camera.height) = (64, 48);
+    let probecut = |args: &[&str]| {
+        let run = Command::cargo_bin("probecut")
+            .unwrap()
+            .args(args)
+            .env("PROBECUT_CACHE_DIR", dir.path().join("cache"))
+            .output()
+            .unwrap();
+        assert!(run.status.success(), "{args:?}: {}", String::from_utf8_lossy(&run.stderr));
+        String::from_utf8_lossy(&run.stdout).into_owned() + &String::from_utf8_lossy(&run.stderr)
+    };
+    for (probe, n) in
+        [("grace_latlong.exr", "16"), ("royal_esplanade_latlong.hdr", "8"), ("pisa_latlong_256.hdr", "16")]
+    {
+        let path = shared_probes().join(probe);
+        let p = path.to_str().unwrap();
+        let at = |name: &str| dir.path().join(format!("{probe}-{name}"));
+        let out = at("out");
+        let said = probecut(&["convert", p, "-n", n, "--format", "mitsuba", "--out-dir", out.to_str().unwrap()]);
+        let line = said.lines().find(|l| l.starts_with("check (quick, sphere-on-plane, 64x48)")).expect(&said);
+        assert!(said.contains("samples added until its noise was under a third of the error"), "{said}");
+        let head = &line[..line.find("% with that noise taken out").expect(line)];
+        let printed: f64 = head.rsplit(' ').next().unwrap().parse::<f64>().unwrap() / 100.0;
+
+        // probecut's converged reference at the pixel centres, and 4 x 4 a pixel.
+        let render = |name: &str, extra: &[&str]| {
+            let o = at(name);
+            let mut args = vec!["render", p, "-n", n, "--scene", "sphere-on-plane", "-o", o.to_str().unwrap()];
+            args.extend_from_slice(extra);
+            if !args.contains(&"--width") {
+                args.extend_from_slice(&["--width", "64", "--height", "48"]);
+            }
+            probecut(&args);
+            exr_pixels(&o)
+        };
+        let (_, _, mut lights) = render("lights.exr", &["--estimator", "lights"]);
+        let (_, _, mut ref_a) = render("ref-a.exr", &["--estimator", "probe", "--spp", "16384", "--seed", "1"]);
+        let (_, _, mut ref_b) = render("ref-b.exr", &["--estimator", "probe", "--spp", "16384", "--seed", "2"]);
+        hide_background(&mut lights, &mut [&mut ref_a, &mut ref_b]);
+        let (reference, noise) = mean_and_noise(&ref_a, &ref_b);
+        let raw = rel_rmse(&lights, &reference);
+        let centre_truth = (raw * raw - noise * noise).max(0.0).sqrt();
+        let fine = ["--width", "256", "--height", "192"];
+        let (w4, _, mut lights4) = render("lights4.exr", &[&["--estimator", "lights"][..], &fine].concat());
+        let (_, _, mut ref4) =
+            render("ref4.exr", &[&["--estimator", "probe", "--spp", "1024", "--seed", "3"][..], &fine].concat());
+        hide_background(&mut lights4, &mut [&mut ref4]);
+        let (lights_fp, ours_fp) = (downsample(&lights4, w4, 4), downsample(&ref4, w4, 4));
+        let ours_fp_error = rel_rmse(&lights_fp, &ours_fp);
+
+        // Mitsuba's reference, pixels sampled over their area. Mitsuba's envmap
+        // interpolates its texels bilinearly, probecut's are constant: the probe goes
+        // to Mitsuba with every pixel repeated 4 x 4 (a PFM), so that blending is
+        // confined to an eighth of a pixel at each edge.
+        let upsampled = at("x4.pfm");
+        let (decoded, _) = probecut::probe::read::read_probe(&path, probecut::probe::read::LayoutChoice::Auto).unwrap();
+        let (w, h) = (decoded.width, decoded.height);
+        let big: Vec<[f32; 3]> =
+            (0..16 * w * h).map(|i| decoded.pixels[(i / (4 * w)) / 4 * w + (i % (4 * w)) / 4]).collect();
+        write_pfm(&upsampled, 4 * w, 4 * h, &big);
+        let include = at("map.xml");
+        std::fs::write(
+            &include,
+            format!(
+                "<scene version=\"3.0.0\"><emitter type=\"envmap\"><string name=\"filename\" value=\"{}\"/></emitter></scene>\n",
+                upsampled.display()
+            ),
+        )
+        .unwrap();
+        let scene = at("scene.xml");
+        std::fs::write(&scene, mitsuba_sampled_scene(&preset, &include)).unwrap();
+        let (a, b) = (at("mitsuba-a.exr"), at("mitsuba-b.exr"));
+        client(python("render"), "mitsuba_reference.py", &[&scene, &a, &b, Path::new("256"), Path::new("32")]);
+        let (mi_ref, mi_noise) = mean_and_noise(&exr_pixels(&a).2, &exr_pixels(&b).2);
+        let mi_raw = rel_rmse(&lights_fp, &mi_ref);
+        let mi_error = (mi_raw * mi_raw - mi_noise * mi_noise).max(0.0).sqrt();
+        eprintln!(
+            "{probe} at {n} lights: check {:.2}%, converged at the pixel centres {:.2}% (noise {:.2}%); over the pixels: probecut {:.2}%, Mitsuba {:.2}% (noise {:.2}%), the two references {:.2}% apart",
+            100.0 * printed,
+            100.0 * centre_truth,
+            100.0 * noise,
+            100.0 * ours_fp_error,
+            100.0 * mi_error,
+            100.0 * mi_noise,
+            100.0 * rel_rmse(&ours_fp, &mi_ref)
+        );
+        assert!(mi_noise < 0.4 * mi_error, "{probe}: Mitsuba's reference is too noisy to judge");
+        assert!(
+            (ours_fp_error - mi_error).abs() <= 0.1 * mi_error,
+            "{probe}: probecut {ours_fp_error}, Mitsuba {mi_error}"
+        );
+        assert!(
+            (printed - centre_truth).abs() <= 0.1 * centre_truth,
+            "{probe}: the check {printed}, converged {centre_truth}"
+        );
+    }
+}
