@@ -8,7 +8,9 @@
 //! strength must match the JSON's within 0.1% after the format's units. Then
 //! Mitsuba renders the sphere-on-plane preset from the written XML against
 //! probecut's own render, and Cycles renders the Blender script's lights on a
-//! diffuse sphere against the analytic shading.
+//! diffuse sphere against the analytic shading (and, with `--sun`, the sun lamp and
+//! the world of the residual sky against probecut's exact irradiance). Last, the
+//! check's printed error is held against a converged reference and Mitsuba's.
 //!
 //! Needs `PROBECUT_CLIENTS_DIR` (the environments `.ci/clients` installs):
 //! `.ci/clients cargo test --release --test clients`.
