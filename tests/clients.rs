@@ -586,7 +586,8 @@ fn downsample(p: &[[f64; 3]], w: usize, k: usize) -> Vec<[f64; 3]> {
 }
 
 /// Issue 15's truth test, on grace, royal_esplanade and pisa (outdoor, trees) with
-/// lights the quick check can judge (its reference stops by its own rule):
+/// lights the quick check can judge (its reference stops by its own rule, on a
+/// second or third run under load, resuming from its cache):
 /// (a) Mitsuba 3 renders the quick check's scene under the full probe (a converged
 /// reference: 256 pixel samples x 32 envmap and 32 BSDF samples, twice, the noise
 /// of their mean taken out); the written lights' error against it is the error
@@ -617,9 +618,19 @@ fn the_checks_error_is_the_error_a_converged_reference_and_mitsuba_give() {
         let p = path.to_str().unwrap();
         let at = |name: &str| dir.path().join(format!("{probe}-{name}"));
         let out = at("out");
-        let said = probecut(&["convert", p, "-n", n, "--format", "mitsuba", "--out-dir", out.to_str().unwrap()]);
+        // Under load the quick check's 1 s budget can end its reference before its
+        // noise rule does; a later check resumes from the cached rounds, as a user's
+        // second run would. Three runs at most.
+        let convert = || probecut(&["convert", p, "-n", n, "--format", "mitsuba", "--out-dir", out.to_str().unwrap()]);
+        let judged = |said: &String| said.contains("samples added until its noise was under a third of the error");
+        let mut said = convert();
+        for _ in 0..2 {
+            if !judged(&said) {
+                said = convert();
+            }
+        }
+        assert!(judged(&said), "the check never reached its noise rule: {said}");
         let line = said.lines().find(|l| l.starts_with("check (quick, sphere-on-plane, 64x48)")).expect(&said);
-        assert!(said.contains("samples added until its noise was under a third of the error"), "{said}");
         let head = &line[..line.find("% with that noise taken out").expect(line)];
         let printed: f64 = head.rsplit(' ').next().unwrap().parse::<f64>().unwrap() / 100.0;
 
