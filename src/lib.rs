@@ -7,6 +7,7 @@
 //! -> [`emit`] (pbrt, JSON, Mitsuba 3, Blender, USD and glTF files, written atomically).
 
 pub mod alloc;
+pub mod angles;
 pub mod budget;
 pub mod color;
 pub mod convert;

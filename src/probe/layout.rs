@@ -72,10 +72,28 @@ impl Layout {
     /// The pixel that direction `d` falls in (clamped to the image).
     pub fn pixel_of(self, d: DVec3, w: usize, h: usize) -> (usize, usize) {
         let (px, py) = self.position_of(d, w, h);
-        let clamp = |v: f64, n: usize| (v.floor().max(0.0) as usize).min(n - 1);
+        self.pixel_at(px, py, w, h)
+    }
+
+    /// The pixel holding continuous image position `(px, py)` from
+    /// [`Layout::position_of`] (clamped to the image), for a caller that needs the
+    /// position too: one `position_of` (its `acos` and `atan2`) for both.
+    ///
+    /// `position_of` gives `px` in `[0, w]` and `py` in `[0, h]` (never negative:
+    /// `atan2` stays in `[-pi, pi]`, `acos` in `[0, pi]`), so truncation is the floor
+    /// and the seam's wrap is one comparison: the same pixels as `floor` and
+    /// `rem_euclid`, without their library calls (x86-64's baseline has no
+    /// rounding instruction), which were 3.5% of a reference render.
+    #[inline]
+    pub fn pixel_at(self, px: f64, py: f64, w: usize, h: usize) -> (usize, usize) {
+        // `as usize` saturates: a negative or NaN position gives 0, as floor and max(0) did.
+        let clamp = |v: f64, n: usize| (v as usize).min(n - 1);
         let x = match self {
-            // The azimuth wraps around the seam.
-            Layout::LatLong => (px.floor().rem_euclid(w as f64) as usize).min(w - 1),
+            // The azimuth wraps around the seam: px = w is column 0 again.
+            Layout::LatLong => {
+                let x = px as usize;
+                (if x >= w { x - w } else { x }).min(w - 1)
+            }
             Layout::Angular => clamp(px, w),
         };
         (x, clamp(py, h))

@@ -9,12 +9,40 @@
 //! lat-long and angular maps alike: no assumption about how rows map to angles.
 
 use super::sampling::PiecewiseConstant2D;
-use crate::probe::{PixelGeometry, Probe, pixel_luminance};
+use crate::angles::sin_cos_offset;
+use crate::probe::latlong_cells::LatLongCells;
+use crate::probe::layout::latlong_direction_from;
+use crate::probe::{Layout, PixelGeometry, Probe, pixel_luminance};
 use glam::DVec3;
+use std::f64::consts::PI;
 
 pub struct EnvironmentLight<'a> {
     probe: &'a Probe,
     distribution: PiecewiseConstant2D,
+    /// A lat-long map's trigonometry once: `None` for an angular map.
+    latlong: Option<LatLongTables>,
+}
+
+/// A lat-long map's `(sin, cos)` of the polar angle at every row's top edge and of
+/// the azimuth at every column's left edge, and its cells by direction. A sample's
+/// direction is then its pixel corner's turned by a fraction of a pixel
+/// ([`crate::angles::sin_cos_offset`]), and a direction's pixel and `sin theta` come
+/// without `acos` and `atan2` ([`LatLongCells`]): the library's trigonometry was a
+/// third of a reference render's time.
+struct LatLongTables {
+    rows: Vec<(f64, f64)>,
+    cols: Vec<(f64, f64)>,
+    cells: LatLongCells,
+}
+
+impl LatLongTables {
+    fn new(w: usize, h: usize) -> Self {
+        LatLongTables {
+            rows: (0..h).map(|y| (PI * y as f64 / h as f64).sin_cos()).collect(),
+            cols: (0..w).map(|x| (2.0 * PI * x as f64 / w as f64 - PI).sin_cos()).collect(),
+            cells: LatLongCells::new(w, h),
+        }
+    }
 }
 
 /// The smallest share of the map's `sum Y dw` that the compensated distribution
@@ -34,6 +62,15 @@ fn luminance_power(probe: &Probe, geometry: &PixelGeometry) -> (f64, f64) {
         }
     }
     (power, solid_angle)
+}
+
+/// A lat-long map's density over solid angle from its density over the unit
+/// square: the Jacobian is `(2 pi / w)(pi / h) sin theta` per square pixel
+/// (`Layout::jacobian_at`), `None` where it or the density is 0.
+#[inline]
+fn latlong_pdf(pdf_uv: f64, sin_theta: f64, w: usize, h: usize) -> Option<f64> {
+    let jacobian = (2.0 * PI / w as f64) * (PI / h as f64) * sin_theta;
+    (jacobian > 0.0 && pdf_uv > 0.0).then(|| pdf_uv / (w * h) as f64 / jacobian)
 }
 
 /// A direction chosen by [`EnvironmentLight::sample_li`].
@@ -81,7 +118,8 @@ impl<'a> EnvironmentLight<'a> {
                 })
                 .collect()
         };
-        EnvironmentLight { probe, distribution: PiecewiseConstant2D::from_rows(probe.height, row) }
+        let latlong = (probe.layout == Layout::LatLong).then(|| LatLongTables::new(probe.width, probe.height));
+        EnvironmentLight { probe, distribution: PiecewiseConstant2D::from_rows(probe.height, row), latlong }
     }
 
     /// Radiance arriving from direction `wi` (the nearest pixel, as
@@ -92,17 +130,31 @@ impl<'a> EnvironmentLight<'a> {
     pub fn radiance_and_pdf(&self, wi: DVec3) -> ([f64; 3], f64) {
         let (w, h) = (self.probe.width, self.probe.height);
         let layout = self.probe.layout;
-        let (ix, iy) = layout.pixel_of(wi, w, h);
-        let p = self.probe.pixel(ix, iy);
-        let radiance = [p[0] as f64, p[1] as f64, p[2] as f64];
+        if let Some(t) = &self.latlong {
+            // The pixel `pixel_of` gives, and sin theta of a unit direction.
+            let (ix, iy) = t.cells.cell(wi);
+            let radiance = self.radiance_at(ix, iy);
+            let pdf_cell = self.distribution.pdf_cell(ix, iy);
+            let sin_theta = (wi.x * wi.x + wi.z * wi.z).sqrt();
+            return (radiance, latlong_pdf(pdf_cell, sin_theta, w, h).unwrap_or(0.0));
+        }
+        // One position for the pixel and the density (its acos and atan2 once).
+        let (px, py) = layout.position_of(wi, w, h);
+        let (ix, iy) = layout.pixel_at(px, py, w, h);
+        let radiance = self.radiance_at(ix, iy);
         // The compensated distribution never picks pixels at or below the mean: they
         // still shine, with density 0 (the BSDF's samples carry them).
         let pdf_cell = self.distribution.pdf_cell(ix, iy);
         if pdf_cell <= 0.0 {
             return (radiance, 0.0);
         }
-        let (px, py) = layout.position_of(wi, w, h);
         (radiance, self.pdf_at(pdf_cell, px, py).unwrap_or(0.0))
+    }
+
+    /// Pixel `(x, y)`'s radiance in f64.
+    #[inline]
+    fn radiance_at(&self, x: usize, y: usize) -> [f64; 3] {
+        self.probe.pixel(x, y).map(f64::from)
     }
 
     /// pbrt's `Sample_Li`: a direction with density over solid angle, or `None` when
@@ -115,10 +167,17 @@ impl<'a> EnvironmentLight<'a> {
         let (uv, pdf_uv, (ix, iy)) = self.distribution.sample(u);
         let (w, h) = (self.probe.width, self.probe.height);
         let (px, py) = (uv[0] * w as f64, uv[1] * h as f64);
-        let wi = self.probe.layout.direction_at(px, py, w, h)?;
-        let pdf = self.pdf_at(pdf_uv, px, py)?;
-        let p = self.probe.pixel(ix, iy);
-        Some(LightSample { wi, radiance: [p[0] as f64, p[1] as f64, p[2] as f64], pdf })
+        let (wi, pdf) = match &self.latlong {
+            Some(t) => {
+                // theta = pi py / h and phi = 2 pi px / w - pi (Layout::direction_at),
+                // from the sampled pixel's corner.
+                let st = sin_cos_offset(t.rows[iy], PI / h as f64 * (py - iy as f64));
+                let sp = sin_cos_offset(t.cols[ix], 2.0 * PI / w as f64 * (px - ix as f64));
+                (latlong_direction_from(st, sp), latlong_pdf(pdf_uv, st.0, w, h)?)
+            }
+            None => (self.probe.layout.direction_at(px, py, w, h)?, self.pdf_at(pdf_uv, px, py)?),
+        };
+        Some(LightSample { wi, radiance: self.radiance_at(ix, iy), pdf })
     }
 
     /// Density over solid angle with which [`EnvironmentLight::sample_li`] picks `wi`.
@@ -208,6 +267,31 @@ mod tests {
                 assert!((est[c] / power[c] - 1.0).abs() < 0.01, "{layout:?} channel {c}: {} vs {}", est[c], power[c]);
             }
             assert!((est_above / exact_above - 1.0).abs() < 0.01, "{layout:?}: {est_above} vs {exact_above}");
+        }
+    }
+
+    /// The lat-long tables give the generic path's directions, densities and pixels:
+    /// `direction_at` and `jacobian_at` at the sampled position, `pixel_of` and
+    /// `position_of` for a direction.
+    #[test]
+    fn latlong_tables_agree_with_the_layouts_trigonometry() {
+        let (w, h) = (64, 32);
+        let pixels = (0..w * h).map(|i| [(1 + i % 13) as f32, 1.0, (i % 5) as f32]).collect();
+        let probe = Probe { width: w, height: h, layout: Layout::LatLong, pixels };
+        let env = EnvironmentLight::new(&probe);
+        let mut generic = EnvironmentLight::new(&probe);
+        generic.latlong = None;
+        let mut rng = Pcg32::new(5, 6);
+        for _ in 0..20_000 {
+            let u = rng.uniform2();
+            let (a, b) = (env.sample_li(u).unwrap(), generic.sample_li(u).unwrap());
+            assert!((a.wi - b.wi).length() < 1e-14, "{:?} vs {:?}", a.wi, b.wi);
+            assert!((a.pdf - b.pdf).abs() <= 1e-12 * b.pdf, "{} vs {}", a.pdf, b.pdf);
+            assert_eq!(a.radiance, b.radiance);
+            let d = DVec3::new(rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5).normalize();
+            let ((ra, pa), (rb, pb)) = (env.radiance_and_pdf(d), generic.radiance_and_pdf(d));
+            assert_eq!(ra, rb, "{d:?}");
+            assert!((pa - pb).abs() <= 1e-12 * pb.max(1e-300), "{d:?}: {pa} vs {pb}");
         }
     }
 

@@ -10,6 +10,7 @@
 //! `[i/N, (i+1)/N) x [j/N, (j+1)/N)` of the unit square, and every pixel covers
 //! exactly `4 pi / N^2` sr.
 
+use crate::angles::sin_cos_offset;
 use crate::picture::HdrImage;
 use crate::probe::{Layout, PixelGeometry, Probe};
 use glam::{DVec2, DVec3};
@@ -234,7 +235,7 @@ fn jitter(x: usize, y: usize, i: usize, j: usize, axis: u64) -> f64 {
 ///
 /// The trigonometry is done once per pixel: a sub-point's angles differ from the
 /// pixel's by less than a pixel, so their sines and cosines come from the pixel's by
-/// the sum formulas ([`sin_cos_offset`]), to within a few ulp of the library's.
+/// the sum formulas ([`crate::angles`]), to within a few ulp of the library's.
 fn sub_points(probe: &Probe, x: usize, y: usize, k: usize, centre: DVec3, out: &mut Vec<(DVec3, f64)>) {
     out.clear();
     let (w, h) = (probe.width, probe.height);
@@ -292,30 +293,6 @@ fn sub_points(probe: &Probe, x: usize, y: usize, k: usize, centre: DVec3, out: &
             }
         }
     }
-}
-
-/// `(sin, cos)` of `base + delta` from `base`'s `(sin, cos)`, by the sum formulas.
-#[inline]
-fn sin_cos_offset((s, c): (f64, f64), delta: f64) -> (f64, f64) {
-    let (sd, cd) = small_sin_cos(delta);
-    (s * cd + c * sd, c * cd - s * sd)
-}
-
-/// `(sin d, cos d)`: the Taylor series through `d^9` and `d^10` for `|d| <= 0.1`
-/// (the first terms left out are under 3e-19 and 2e-21), the library beyond.
-#[inline]
-fn small_sin_cos(d: f64) -> (f64, f64) {
-    if d.abs() > 0.1 {
-        return d.sin_cos();
-    }
-    // Horner's rule on the coefficients 1/n!, multiplied (a division per term would
-    // be a chain of long-latency divisions on every sub-point).
-    const S: [f64; 5] = [1.0, -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0];
-    const C: [f64; 6] = [1.0, -1.0 / 2.0, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0, -1.0 / 3628800.0];
-    let d2 = d * d;
-    let s = d * S.iter().rev().fold(0.0, |acc, &k| acc * d2 + k);
-    let c = C.iter().rev().fold(0.0, |acc, &k| acc * d2 + k);
-    (s, c)
 }
 
 /// `atan b` for `b` in `[0, 1]`, as exact as the library's and about 3x faster: the
@@ -439,21 +416,12 @@ mod tests {
         }
     }
 
-    /// The resampler's fast trigonometry agrees with the library's to a few ulp.
+    /// The resampler's atan agrees with the library's to a few ulp.
     #[test]
-    fn fast_trigonometry_matches_the_library() {
-        let mut worst = [0f64; 3];
-        for i in 0..=200_000 {
-            let b = i as f64 / 200_000.0;
-            worst[0] = worst[0].max((atan_unit(b) - b.atan()).abs());
-            let d = 0.2 * b - 0.1;
-            let (s, c) = small_sin_cos(d);
-            worst[1] = worst[1].max((s - d.sin()).abs()).max((c - d.cos()).abs());
-            let base = 7.0 * b - 3.0;
-            let (s, c) = sin_cos_offset(base.sin_cos(), d);
-            worst[2] = worst[2].max((s - (base + d).sin()).abs()).max((c - (base + d).cos()).abs());
-        }
-        assert!(worst[0] < 4e-16 && worst[1] < 4e-16 && worst[2] < 1e-15, "{worst:?}");
+    fn fast_atan_matches_the_library() {
+        let worst =
+            (0..=200_000).map(|i| i as f64 / 200_000.0).map(|b| (atan_unit(b) - b.atan()).abs()).fold(0.0, f64::max);
+        assert!(worst < 4e-16, "{worst}");
     }
 
     /// Each sub-point's direction is the layout's at its jittered position: the sum
