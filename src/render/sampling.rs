@@ -71,8 +71,10 @@ impl R4 {
         let k = (i + 1) as f64;
         [0, 1, 2, 3].map(|j| {
             let v = self.shift[j] + k * R4_ALPHA[j];
-            // frac, kept below 1 against rounding.
-            (v - v.floor()).min(1.0 - f64::EPSILON / 2.0)
+            // frac, kept below 1 against rounding. v >= 0 (and far below 2^53), so the
+            // truncating cast is the floor, exactly, without libm's floor (no rounding
+            // instruction in x86-64's baseline): 2% of a reference render.
+            (v - (v as u64) as f64).min(1.0 - f64::EPSILON / 2.0)
         })
     }
 }
