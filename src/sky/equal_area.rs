@@ -187,7 +187,8 @@ const RESAMPLE_BAND_ROWS: usize = 8;
 /// the summed shares of its `L dw`. Merging a pixel's sub-points per cell keeps the
 /// list a few entries per pixel rather than `k^2` (fewer fresh pages than the sums).
 fn row_contributions(probe: &Probe, geometry: &PixelGeometry, y: usize, n: usize, k: usize) -> Vec<(usize, [f64; 3])> {
-    let mut points = Vec::with_capacity(k * k);
+    let mut scratch = Scratch { points: Vec::with_capacity(k * k), rows: Vec::new(), cols: Vec::new() };
+    let bands = latlong_band_shares(y, probe.height, k);
     let mut cells: Vec<(usize, f64)> = Vec::with_capacity(k * k);
     let mut out = Vec::with_capacity(4 * probe.width);
     for x in 0..probe.width {
@@ -198,9 +199,9 @@ fn row_contributions(probe: &Probe, geometry: &PixelGeometry, y: usize, n: usize
         if l == [0.0; 3] {
             continue;
         }
-        sub_points(probe, x, y, k, centre, &mut points);
+        sub_points(probe, x, y, k, centre, &bands, &mut scratch);
         cells.clear();
-        for &(d, share) in &points {
+        for &(d, share) in &scratch.points {
             let cell = {
                 let (i, j) = cell_of(d, n);
                 j * n + i
@@ -226,41 +227,70 @@ fn jitter(x: usize, y: usize, i: usize, j: usize, axis: u64) -> f64 {
     0.1 + 0.8 * (v >> 11) as f64 / (1u64 << 53) as f64
 }
 
+/// What [`sub_points`] writes and works in, reused from pixel to pixel.
+struct Scratch {
+    /// The sub-points: direction and solid-angle fraction.
+    points: Vec<(DVec3, f64)>,
+    /// A lat-long pixel's `(sin, cos)` of theta at its sub-rows, and of phi at its sub-columns.
+    rows: Vec<(f64, f64)>,
+    cols: Vec<(f64, f64)>,
+}
+
+/// The fraction of a lat-long row's solid angle in each of its `k` sub-rows,
+/// `(cos t0 - cos t1)` of the sub-row over the row's, each over `k` (one sub-point's
+/// share): the same for every pixel of the row.
+fn latlong_band_shares(y: usize, h: usize, k: usize) -> Vec<f64> {
+    let inv_k = 1.0 / k as f64;
+    let theta = |j: f64| PI / h as f64 * (y as f64 + j * inv_k);
+    let row = theta(0.0).cos() - theta(k as f64).cos();
+    (0..k)
+        .map(|j| if row > 0.0 { (theta(j as f64).cos() - theta(j as f64 + 1.0).cos()) / row } else { inv_k } * inv_k)
+        .collect()
+}
+
+/// Where sub-point `(i, j)` of pixel `(x, y)` sits, as offsets in pixels from the
+/// pixel's corner, `[0, 1)` on each axis: in its sub-pixel, at a fixed pseudo-random
+/// place (stratified jitter). A lat-long pixel's sub-points share their sub-row's and
+/// their sub-column's offsets, a jittered tensor grid whose k polar and k azimuthal
+/// angles each take one sine and cosine (not k^2); an angular pixel's each have
+/// their own.
+fn sub_offset(layout: Layout, x: usize, y: usize, i: usize, j: usize, k: usize) -> (f64, f64) {
+    let (ji, jj) = match layout {
+        Layout::LatLong => (jitter(x, y, i, 0, 0), jitter(x, y, 0, j, 1)),
+        Layout::Angular => (jitter(x, y, i, j, 0), jitter(x, y, i, j, 1)),
+    };
+    ((i as f64 + ji) / k as f64, (j as f64 + jj) / k as f64)
+}
+
 /// Directions and solid-angle fractions (summing to 1) of the `k x k` sub-pixels of
-/// pixel `(x, y)`, whose direction is `centre`. Each sub-pixel's point sits at a
-/// fixed pseudo-random place inside it (stratified jitter): on a regular grid the
-/// counts of points per map cell beat against the cell grid into a visible moire;
-/// jittered, they are noise. The shares are the sub-pixels' own, wherever their
-/// point sits.
+/// pixel `(x, y)`, whose direction is `centre`, into `scratch.points`; `bands` is
+/// [`latlong_band_shares`] of the pixel's row (a lat-long probe's). Each sub-pixel's
+/// point sits where [`sub_offset`] puts it: on a regular grid the counts of points
+/// per map cell beat against the cell grid into a visible moire; jittered, they are
+/// noise. The shares are the sub-pixels' own, wherever their point sits.
 ///
 /// The trigonometry is done once per pixel: a sub-point's angles differ from the
 /// pixel's by less than a pixel, so their sines and cosines come from the pixel's by
 /// the sum formulas ([`crate::angles`]), to within a few ulp of the library's.
-fn sub_points(probe: &Probe, x: usize, y: usize, k: usize, centre: DVec3, out: &mut Vec<(DVec3, f64)>) {
+fn sub_points(probe: &Probe, x: usize, y: usize, k: usize, centre: DVec3, bands: &[f64], scratch: &mut Scratch) {
+    let out = &mut scratch.points;
     out.clear();
     let (w, h) = (probe.width, probe.height);
-    let inv_k = 1.0 / k as f64;
-    // A sub-point's offset from the pixel's corner, in pixels (multiplications only:
-    // divisions per sub-point and axis were a fifth of the resampler's time).
-    let at = |i: usize, j: usize, axis: u64| (if axis == 0 { i } else { j } as f64 + jitter(x, y, i, j, axis)) * inv_k;
+    let at = |i: usize, j: usize| sub_offset(probe.layout, x, y, i, j, k);
     match probe.layout {
         Layout::LatLong => {
             // theta = pi (y + a) / h and phi = 2 pi ((x + b) / w - 1/2) (Layout::direction_at),
             // from the pixel's corner angles.
             let (theta_step, phi_step) = (PI / h as f64, 2.0 * PI / w as f64);
-            let theta0 = y as f64 * theta_step;
-            let phi0 = x as f64 * phi_step - PI;
-            let (corner_t, corner_p) = (theta0.sin_cos(), phi0.sin_cos());
-            // Exact band fractions: (cos t0 - cos t1) of each sub-row over the row's.
-            let theta = |j: f64| theta0 + theta_step * (j * inv_k);
-            let row = theta(0.0).cos() - theta(k as f64).cos();
-            for j in 0..k {
-                let band = theta(j as f64).cos() - theta(j as f64 + 1.0).cos();
-                let share = if row > 0.0 { band / row } else { inv_k } * inv_k;
-                for i in 0..k {
-                    let st = sin_cos_offset(corner_t, theta_step * at(i, j, 1));
-                    let sp = sin_cos_offset(corner_p, phi_step * at(i, j, 0));
-                    out.push((crate::probe::layout::latlong_direction_from(st, sp), share));
+            let corner_t = (y as f64 * theta_step).sin_cos();
+            let corner_p = (x as f64 * phi_step - PI).sin_cos();
+            scratch.rows.clear();
+            scratch.rows.extend((0..k).map(|j| sin_cos_offset(corner_t, theta_step * at(0, j).1)));
+            scratch.cols.clear();
+            scratch.cols.extend((0..k).map(|i| sin_cos_offset(corner_p, phi_step * at(i, 0).0)));
+            for (st, share) in scratch.rows.iter().zip(bands) {
+                for sp in &scratch.cols {
+                    out.push((crate::probe::layout::latlong_direction_from(*st, *sp), *share));
                 }
             }
         }
@@ -272,7 +302,8 @@ fn sub_points(probe: &Probe, x: usize, y: usize, k: usize, centre: DVec3, out: &
             let base = (PI * rc).sin_cos();
             for j in 0..k {
                 for i in 0..k {
-                    let (a, b) = angular_ab(x as f64 + at(i, j, 0), y as f64 + at(i, j, 1), w, h);
+                    let (dx, dy) = at(i, j);
+                    let (a, b) = angular_ab(x as f64 + dx, y as f64 + dy, w, h);
                     let r = (a * a + b * b).sqrt();
                     if r > 1.0 {
                         // Outside the circle: no share (the layout's Jacobian is 0 there).
@@ -424,47 +455,52 @@ mod tests {
         assert!(worst < 4e-16, "{worst}");
     }
 
-    /// Each sub-point's direction is the layout's at its jittered position: the sum
-    /// formulas change no direction by more than rounding.
+    /// Each sub-point's direction is the layout's at its jittered position (the sum
+    /// formulas change no direction by more than rounding), and the shares add up to 1.
     #[test]
     fn sub_points_lie_where_the_layout_puts_them() {
-        let mut out = Vec::new();
         for (layout, w, h) in [(Layout::LatLong, 64, 32), (Layout::Angular, 64, 64)] {
             let probe = Probe { width: w, height: h, layout, pixels: vec![[1.0; 3]; w * h] };
             for (x, y) in [(0, 0), (5, 31), (31, 10), (32, 32), (63, 20)] {
                 let Some(centre) = layout.pixel_direction(x, y, w, h) else { continue };
                 let k = 3;
-                sub_points(&probe, x, y, k, centre, &mut out);
+                let mut scratch = Scratch { points: Vec::new(), rows: Vec::new(), cols: Vec::new() };
+                sub_points(&probe, x, y, k, centre, &latlong_band_shares(y, h, k), &mut scratch);
                 let want: Vec<DVec3> = (0..k)
                     .flat_map(|j| (0..k).map(move |i| (i, j)))
                     .filter_map(|(i, j)| {
-                        let px = x as f64 + (i as f64 + jitter(x, y, i, j, 0)) / k as f64;
-                        let py = y as f64 + (j as f64 + jitter(x, y, i, j, 1)) / k as f64;
-                        layout.direction_at(px, py, w, h)
+                        let (dx, dy) = sub_offset(layout, x, y, i, j, k);
+                        layout.direction_at(x as f64 + dx, y as f64 + dy, w, h)
                     })
                     .collect();
-                assert_eq!(out.len(), want.len(), "{layout:?} ({x},{y})");
-                for (got, want) in out.iter().zip(&want) {
+                let got = &scratch.points;
+                assert_eq!(got.len(), want.len(), "{layout:?} ({x},{y})");
+                for (got, want) in got.iter().zip(&want) {
                     assert!((got.0 - *want).length() < 1e-14, "{layout:?} ({x},{y}): {:?} against {want:?}", got.0);
                 }
+                let total: f64 = got.iter().map(|s| s.1).sum();
+                assert!((total - 1.0).abs() < 1e-12, "{layout:?} ({x},{y}): shares sum to {total}");
             }
         }
     }
 
-    /// Sub-pixel shares add up to 1 in both layouts.
+    /// The offsets stay inside their sub-pixels, and a lat-long pixel's form a tensor
+    /// grid (one offset per sub-row and per sub-column).
     #[test]
-    fn shares_sum_to_one() {
-        let mut out = Vec::new();
-        for (layout, w, h) in [(Layout::LatLong, 64, 32), (Layout::Angular, 64, 64)] {
-            let probe = Probe { width: w, height: h, layout, pixels: vec![[1.0; 3]; w * h] };
-            for (x, y) in [(0, 0), (5, 31), (31, 10), (32, 32)] {
-                if probe.solid_angle(x, y) == 0.0 {
-                    continue;
+    fn sub_offsets_are_stratified() {
+        let k = 4;
+        for (x, y) in [(0, 0), (7, 3), (1000, 500)] {
+            for j in 0..k {
+                for i in 0..k {
+                    for layout in [Layout::LatLong, Layout::Angular] {
+                        let (dx, dy) = sub_offset(layout, x, y, i, j, k);
+                        assert!(dx >= i as f64 / k as f64 && dx < (i + 1) as f64 / k as f64);
+                        assert!(dy >= j as f64 / k as f64 && dy < (j + 1) as f64 / k as f64);
+                    }
+                    let (dx, dy) = sub_offset(Layout::LatLong, x, y, i, j, k);
+                    assert_eq!(dx, sub_offset(Layout::LatLong, x, y, i, 0, k).0);
+                    assert_eq!(dy, sub_offset(Layout::LatLong, x, y, 0, j, k).1);
                 }
-                let centre = probe.layout.pixel_direction(x, y, w, h).unwrap_or(DVec3::Z);
-                sub_points(&probe, x, y, 5, centre, &mut out);
-                let total: f64 = out.iter().map(|s| s.1).sum();
-                assert!((total - 1.0).abs() < 1e-12, "{layout:?} ({x},{y}): {total}");
             }
         }
     }
