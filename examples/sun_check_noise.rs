@@ -398,12 +398,11 @@ fn at_pixel(
     )
 }
 
-/// The criterion on the check's own test image (`render::check::compare_with_residual`,
+/// The criterion on the check's own test image (`convert::Split::check_sources`:
 /// the sources as `convert::as_rendered` gives them, the residual at 512 spp): its
 /// largest pixel error against 3x that of an independent reference (seed 1).
 fn check_table(dir: &std::path::Path, names: &[String]) {
-    use probecut::partition::Domain;
-    use probecut::render::check::{compare_with_residual, image_error};
+    use probecut::render::check::image_error;
     let scene = Scene::preset("three-spheres").unwrap();
     let (progress, cache) = (Progress::hidden(), default_cache_dir());
     println!("| probe (sources) | check | noise alone | ratio |");
@@ -416,21 +415,8 @@ fn check_table(dir: &std::path::Path, names: &[String]) {
         let r = &first.render;
         let noise_alone = image_error(&second.render.image, &r.image, &r.noise, &r.hit).max_rel;
         let split = SourcesOptions::default().split(&probe).unwrap();
-        let x = &split.extraction;
         let sources = split.source_lights(Intensity::Sum);
-        let lights = probecut::convert::as_rendered(&sources, 1);
-        let check = compare_with_residual(
-            &probe,
-            &lights,
-            &x.residual,
-            REFERENCE_SPP,
-            &scene,
-            first.clone(),
-            Domain::Sphere,
-            cache.as_deref(),
-            &progress,
-            Vec::new(),
-        );
+        let check = split.check_sources(&probe, &scene, REFERENCE_SPP, first.clone(), 1, cache.as_deref(), &progress);
         let e = check.image;
         println!(
             "| {name} ({}) | {:.1}% at ({}, {}) | {:.1}% | {:.2} |",

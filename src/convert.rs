@@ -98,6 +98,36 @@ impl Split {
         let total = luminance(color::add(x.probe_power, x.added));
         x.sources.iter().map(|s| source_light(s, intensity, total)).collect()
     }
+
+    /// The check of the sources (as [`as_rendered`] gives them with `disc`) plus the
+    /// residual sky rendered as a map at `spp`, against `reference` of the whole
+    /// `probe` over the sphere: what `convert --sun` checks, in one call.
+    #[allow(clippy::too_many_arguments)]
+    pub fn check_sources(
+        &self,
+        probe: &Probe,
+        scene: &crate::render::Scene,
+        spp: u32,
+        reference: crate::render::check::Reference,
+        disc: usize,
+        cache_dir: Option<&Path>,
+        progress: &crate::render::Progress,
+    ) -> crate::render::check::CheckReport {
+        let lights = as_rendered(&self.source_lights(Intensity::Sum), disc);
+        let residual = &self.extraction.residual;
+        crate::render::check::compare_with_residual(
+            probe,
+            &lights,
+            residual,
+            spp,
+            scene,
+            reference,
+            Domain::Sphere,
+            cache_dir,
+            progress,
+            Vec::new(),
+        )
+    }
 }
 
 impl SourcesOptions {

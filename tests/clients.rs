@@ -21,7 +21,9 @@ use assert_cmd::Command;
 use common::*;
 use glam::DVec3;
 use probecut::color::luminance;
+use probecut::picture::HdrImage;
 use probecut::probe::Layout;
+use probecut::render::check::image_error;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -532,57 +534,52 @@ fn mitsuba_sampled_scene(scene: &probecut::render::Scene, include: &Path) -> Str
     sampled
 }
 
-/// An EXR's pixels, row-major.
-fn exr_pixels(path: &Path) -> (usize, usize, Vec<[f64; 3]>) {
+/// An EXR as an image.
+fn exr_image(path: &Path) -> HdrImage {
     let image = probecut::probe::read::read_image(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    (image.width, image.height, image.pixels.iter().map(|p| p.map(f64::from)).collect())
+    HdrImage { width: image.width, height: image.height, data: image.pixels }
 }
 
-/// `sqrt(sum |a - b|^2 / sum |b|^2)` over RGB pixels (the check's measure).
-fn rel_rmse(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
-    let d: f64 = a.iter().zip(b).map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).powi(2)).sum::<f64>()).sum();
-    let r: f64 = b.iter().map(|y| y.iter().map(|v| v * v).sum::<f64>()).sum();
-    (d / r).sqrt()
+/// The mean of two renders and its noise image (half their difference), which
+/// `image_error` takes as the reference and its noise.
+fn mean_and_half(a: &HdrImage, b: &HdrImage) -> (HdrImage, HdrImage) {
+    let map = |f: fn(f32, f32) -> f32| HdrImage {
+        width: a.width,
+        height: a.height,
+        data: a.data.iter().zip(&b.data).map(|(x, y)| [0, 1, 2].map(|c| f(x[c], y[c]))).collect(),
+    };
+    (map(|x, y| 0.5 * (x + y)), map(|x, y| 0.5 * (x - y)))
 }
 
-/// The mean of two renders and its noise in the check's measure (half their
-/// difference against the mean).
-fn mean_and_noise(a: &[[f64; 3]], b: &[[f64; 3]]) -> (Vec<[f64; 3]>, f64) {
-    let mean: Vec<[f64; 3]> = a.iter().zip(b).map(|(x, y)| [0, 1, 2].map(|c| 0.5 * (x[c] + y[c]))).collect();
-    let half: Vec<[f64; 3]> = a.iter().zip(b).map(|(x, y)| [0, 1, 2].map(|c| 0.5 * (x[c] - y[c]))).collect();
-    let sq = |v: &[[f64; 3]]| v.iter().map(|p| p.iter().map(|x| x * x).sum::<f64>()).sum::<f64>();
-    let noise = (sq(&half) / sq(&mean)).sqrt();
-    (mean, noise)
-}
-
-/// Pixels where a camera ray misses (probecut's renders show the map there, the
-/// same value in the lights render and the reference) set to 0 in every image, as
-/// Mitsuba's hidden emitters and the check's hit-pixel measure leave them out.
-fn hide_background(lights: &mut [[f64; 3]], references: &mut [&mut Vec<[f64; 3]>]) {
-    for i in 0..lights.len() {
-        if lights[i] == references[0][i] {
-            lights[i] = [0.0; 3];
-            references.iter_mut().for_each(|r| r[i] = [0.0; 3]);
-        }
-    }
-}
-
-/// Box-average `k x k` blocks of a `w`-wide image.
-fn downsample(p: &[[f64; 3]], w: usize, k: usize) -> Vec<[f64; 3]> {
-    let (ow, oh) = (w / k, p.len() / w / k);
-    (0..ow * oh)
-        .map(|o| {
-            let (x, y) = (o % ow, o / ow);
-            let mut s = [0.0; 3];
-            for j in 0..k {
-                for i in 0..k {
-                    let q = p[(y * k + j) * w + x * k + i];
-                    (0..3).for_each(|c| s[c] += q[c] / (k * k) as f64);
-                }
+/// The pixels a camera ray hits, the set the check measures over. Where one misses,
+/// probecut's renders show the map, the same value in the lights render and the
+/// reference: those pixels are set to 0 in every image, as Mitsuba's hidden emitters
+/// leave them, so that an average over a pixel's area counts only its hit part.
+fn hit_pixels(lights: &mut HdrImage, references: &mut [&mut HdrImage]) -> Vec<bool> {
+    (0..lights.data.len())
+        .map(|i| {
+            let missed = lights.data[i] == references[0].data[i];
+            if missed {
+                lights.data[i] = [0.0; 3];
+                references.iter_mut().for_each(|r| r.data[i] = [0.0; 3]);
             }
-            s
+            !missed
         })
         .collect()
+}
+
+/// Box-average `k x k` blocks of an image, and the blocks with any hit pixel.
+fn downsample(image: &HdrImage, hit: &[bool], k: usize) -> (HdrImage, Vec<bool>) {
+    let (w, ow, oh) = (image.width, image.width / k, image.height / k);
+    let block = |o: usize| (0..k * k).map(move |s| ((o / ow) * k + s / k) * w + (o % ow) * k + s % k);
+    let data = (0..ow * oh)
+        .map(|o| {
+            let mut sum = [0.0f32; 3];
+            block(o).for_each(|q| (0..3).for_each(|c| sum[c] += image.data[q][c] / (k * k) as f32));
+            sum
+        })
+        .collect();
+    (HdrImage { width: ow, height: oh, data }, (0..ow * oh).map(|o| block(o).any(|q| hit[q])).collect())
 }
 
 /// Issue 15's truth test, on grace, royal_esplanade and pisa (outdoor, trees) with
@@ -643,22 +640,22 @@ fn the_checks_error_is_the_error_a_converged_reference_and_mitsuba_give() {
                 args.extend_from_slice(&["--width", "64", "--height", "48"]);
             }
             probecut(&args);
-            exr_pixels(&o)
+            exr_image(&o)
         };
-        let (_, _, mut lights) = render("lights.exr", &["--estimator", "lights"]);
-        let (_, _, mut ref_a) = render("ref-a.exr", &["--estimator", "probe", "--spp", "16384", "--seed", "1"]);
-        let (_, _, mut ref_b) = render("ref-b.exr", &["--estimator", "probe", "--spp", "16384", "--seed", "2"]);
-        hide_background(&mut lights, &mut [&mut ref_a, &mut ref_b]);
-        let (reference, noise) = mean_and_noise(&ref_a, &ref_b);
-        let raw = rel_rmse(&lights, &reference);
-        let centre_truth = (raw * raw - noise * noise).max(0.0).sqrt();
+        let mut lights = render("lights.exr", &["--estimator", "lights"]);
+        let mut ref_a = render("ref-a.exr", &["--estimator", "probe", "--spp", "16384", "--seed", "1"]);
+        let mut ref_b = render("ref-b.exr", &["--estimator", "probe", "--spp", "16384", "--seed", "2"]);
+        let hit = hit_pixels(&mut lights, &mut [&mut ref_a, &mut ref_b]);
+        let (reference, half) = mean_and_half(&ref_a, &ref_b);
+        let centre = image_error(&lights, &reference, &half, &hit);
         let fine = ["--width", "256", "--height", "192"];
-        let (w4, _, mut lights4) = render("lights4.exr", &[&["--estimator", "lights"][..], &fine].concat());
-        let (_, _, mut ref4) =
+        let mut lights4 = render("lights4.exr", &[&["--estimator", "lights"][..], &fine].concat());
+        let mut ref4 =
             render("ref4.exr", &[&["--estimator", "probe", "--spp", "1024", "--seed", "3"][..], &fine].concat());
-        hide_background(&mut lights4, &mut [&mut ref4]);
-        let (lights_fp, ours_fp) = (downsample(&lights4, w4, 4), downsample(&ref4, w4, 4));
-        let ours_fp_error = rel_rmse(&lights_fp, &ours_fp);
+        let hit4 = hit_pixels(&mut lights4, &mut [&mut ref4]);
+        let ((lights_fp, hit_fp), (ours_fp, _)) = (downsample(&lights4, &hit4, 4), downsample(&ref4, &hit4, 4));
+        let no_noise = HdrImage::new(lights_fp.width, lights_fp.height);
+        let ours_fp_error = image_error(&lights_fp, &ours_fp, &no_noise, &hit_fp).rel_rmse;
 
         // Mitsuba's reference, pixels sampled over their area. Mitsuba's envmap
         // interpolates its texels bilinearly, probecut's are constant: the probe goes
@@ -683,18 +680,19 @@ fn the_checks_error_is_the_error_a_converged_reference_and_mitsuba_give() {
         std::fs::write(&scene, mitsuba_sampled_scene(&preset, &include)).unwrap();
         let (a, b) = (at("mitsuba-a.exr"), at("mitsuba-b.exr"));
         client(python("render"), "mitsuba_reference.py", &[&scene, &a, &b, Path::new("256"), Path::new("32")]);
-        let (mi_ref, mi_noise) = mean_and_noise(&exr_pixels(&a).2, &exr_pixels(&b).2);
-        let mi_raw = rel_rmse(&lights_fp, &mi_ref);
-        let mi_error = (mi_raw * mi_raw - mi_noise * mi_noise).max(0.0).sqrt();
+        let (mi_ref, mi_half) = mean_and_half(&exr_image(&a), &exr_image(&b));
+        let mitsuba = image_error(&lights_fp, &mi_ref, &mi_half, &hit_fp);
+        let (mi_error, mi_noise) = (mitsuba.denoised(), mitsuba.noise_rel_rmse);
+        let centre_truth = centre.denoised();
         eprintln!(
             "{probe} at {n} lights: check {:.2}%, converged at the pixel centres {:.2}% (noise {:.2}%); over the pixels: probecut {:.2}%, Mitsuba {:.2}% (noise {:.2}%), the two references {:.2}% apart",
             100.0 * printed,
             100.0 * centre_truth,
-            100.0 * noise,
+            100.0 * centre.noise_rel_rmse,
             100.0 * ours_fp_error,
             100.0 * mi_error,
             100.0 * mi_noise,
-            100.0 * rel_rmse(&ours_fp, &mi_ref)
+            100.0 * image_error(&ours_fp, &mi_ref, &no_noise, &hit_fp).rel_rmse
         );
         assert!(mi_noise < 0.4 * mi_error, "{probe}: Mitsuba's reference is too noisy to judge");
         assert!(

@@ -72,7 +72,7 @@ fn sources_and_64_residual_lights_beat_64_lights_on_the_sun_probes() {
 /// disc). Three-spheres at 128 x 72, 128 spp.
 #[test]
 fn glossy_largest_pixel_error_is_within_three_times_noise_alone() {
-    use probecut::render::check::{compare_with_residual, image_error, relative_errors};
+    use probecut::render::check::{image_error, relative_errors};
     use probecut::render::environment::EnvironmentLight;
     use probecut::render::{LightsEstimator, ProbeEstimator, render};
     let dir = common::shared_probes();
@@ -87,20 +87,9 @@ fn glossy_largest_pixel_error_is_within_three_times_noise_alone() {
     let noise_alone = image_error(&second.render.image, &r.image, &r.noise, &r.hit).max_rel;
     let split = SourcesOptions::default().split(&probe).unwrap();
     let x = &split.extraction;
+    let check = split.check_sources(&probe, &scene, spp, first.clone(), 1, cache.as_deref(), &progress);
     let sources = split.source_lights(probecut::lights::Intensity::Sum);
     let disc = as_rendered(&sources, 1);
-    let check = compare_with_residual(
-        &probe,
-        &disc,
-        &x.residual,
-        spp,
-        &scene,
-        first.clone(),
-        Domain::Sphere,
-        cache.as_deref(),
-        &progress,
-        Vec::new(),
-    );
     let largest = check.image.max_rel;
 
     // The sun alone: its pixels by MIS against the sun as lights, relative to the full reference.

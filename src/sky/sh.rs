@@ -293,11 +293,13 @@ impl LatticeIrradiance {
         const BH: usize = 64;
         let geometry = PixelGeometry::new(probe);
         let mut bins = vec![([0.0f64; 3], DVec3::ZERO); BW * BH];
+        // The bin of a direction without acos and atan2 a pixel (the same bins).
+        let cells = crate::probe::latlong_cells::LatLongCells::new(BW, BH);
         for y in 0..probe.height {
             for x in 0..probe.width {
                 let Some((dw, w)) = geometry.at(x, y) else { continue };
                 let l = probe.pixel(x, y);
-                let (bx, by) = crate::probe::Layout::LatLong.pixel_of(w, BW, BH);
+                let (bx, by) = cells.cell(w);
                 let bin = &mut bins[by * BW + bx];
                 (0..3).for_each(|c| bin.0[c] += l[c] as f64 * dw);
                 bin.1 += w * crate::probe::pixel_luminance(l).max(0.0) * dw;
