@@ -159,7 +159,6 @@ fn probe_files(given: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
 /// as it ends (in the order given), one failing file does not stop the others, and
 /// the exit status says whether any failed.
 fn run_batch(args: &ConvertArgs, probes: &[PathBuf]) -> anyhow::Result<()> {
-    use rayon::prelude::*;
     let named = args.pbrt.is_some() || args.json.is_some() || args.overlay.overlay.is_some();
     if named || args.formats.iter().any(|f| f.path.is_some()) {
         bail!("with several probes, outputs are named after each probe: use --out-dir, not a file name");
@@ -180,8 +179,7 @@ fn run_batch(args: &ConvertArgs, probes: &[PathBuf]) -> anyhow::Result<()> {
     }
     let check = super::check::plan(&args.check)?;
     let t0 = Instant::now();
-    let results: Vec<anyhow::Result<Vec<String>>> =
-        probes.par_iter().map(|p| convert_one(args, p, check.clone(), false)).collect();
+    let results = largest_first(probes, |p| convert_one(args, p, check.clone(), false));
     let mut failed = 0;
     for r in &results {
         match r {
@@ -202,6 +200,19 @@ fn run_batch(args: &ConvertArgs, probes: &[PathBuf]) -> anyhow::Result<()> {
         bail!("{failed} of {} probes failed (see above)", probes.len());
     }
     Ok(())
+}
+
+/// `f` of every probe, in parallel, the largest files started first (so that a big
+/// map does not start last and run alone at the end: longest-processing-time-first
+/// scheduling), one file a task; the results in the order given.
+fn largest_first<T: Send>(probes: &[PathBuf], f: impl Fn(&Path) -> T + Sync) -> Vec<T> {
+    use rayon::prelude::*;
+    let size = |p: &PathBuf| std::fs::metadata(p).map_or(0, |m| m.len());
+    let mut order: Vec<(u64, usize)> = probes.iter().enumerate().map(|(i, p)| (size(p), i)).collect();
+    order.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+    let mut done: Vec<(usize, T)> = order.into_par_iter().with_max_len(1).map(|(_, i)| (i, f(&probes[i]))).collect();
+    done.sort_by_key(|&(i, _)| i);
+    done.into_iter().map(|(_, t)| t).collect()
 }
 
 /// Convert one probe: decode, convert, check, write every output all or none;
