@@ -436,45 +436,115 @@ pub(crate) fn band_carries<T: Copy + Default + std::ops::Add<Output = T>>(
     stride: usize,
     bands: usize,
 ) -> Vec<T> {
+    carries_of(stride, bands, |k| &sat[(k + 1) * BAND_ROWS * stride..][..stride])
+}
+
+/// [`band_carries`] from each band's last row, `last(k)` for band `k`.
+fn carries_of<'a, T: Copy + Default + std::ops::Add<Output = T> + 'a>(
+    stride: usize,
+    bands: usize,
+    last: impl Fn(usize) -> &'a [T],
+) -> Vec<T> {
     let mut carry = vec![T::default(); bands * stride];
     for k in 1..bands {
-        let last = &sat[k * BAND_ROWS * stride..][..stride];
         let (done, next) = carry.split_at_mut(k * stride);
         let prev = &done[(k - 1) * stride..];
-        next[..stride].iter_mut().zip(prev.iter().zip(last)).for_each(|(c, (&p, &l))| *c = l + p);
+        next[..stride].iter_mut().zip(prev.iter().zip(last(k - 1))).for_each(|(c, (&p, &l))| *c = l + p);
     }
     carry
 }
 
-/// Build a band-local summed-area table (see [`banded_at`]) of `lanes` sums per
-/// cell (entry `(x, y)` lane `c` at `(y * (w + 1) + x) * lanes + c`) over a
-/// `w x h` grid: `row(y, out)` writes row `y`'s own prefix sums into
-/// `out[lanes..]`; bands of [`BAND_ROWS`] rows run in parallel, each row then
-/// gaining the row above it in its band. Returns the table and its carries.
-/// (Plain f64 so that the zeroed table is fresh pages, not a fill.)
-pub(crate) fn banded_table(
-    w: usize,
-    h: usize,
+/// The relative error allowed for an f64 table entry: a few ulps, the precision of
+/// the all-f64 tables that the f32 ones replace, whose choices tests pin against
+/// the scans' (`variance::tests`).
+pub(crate) const F64_SUM_ERROR: f64 = 1e-15;
+
+/// Columns per block of a [`BlockedTable`]: its f32 entries hold sums over at most
+/// this many columns (and [`BAND_ROWS`] rows), so their rounding is small beside
+/// any box much larger than a block.
+const BLOCK_COLUMNS: usize = 32;
+
+/// A summed-area table of `lanes` sums per cell whose entries are mostly f32 (half
+/// the memory, and the fresh pages, of an f64 table), with a bound on each entry's
+/// error that callers check their decisions against. Entry `(x, y)`, the sum over
+/// `[0, x) x [0, y)`, is split three ways: the rows above `y`'s band (`carry`, f64,
+/// as [`banded_at`]'s), the band's rows over the columns before `x`'s block
+/// (`blocks`, f64, one per row and block) and the rest, the band's rows over
+/// `[block start, x)` (`sat`, f32). Every part is summed in f64 in a fixed order, so
+/// the table is the same on any thread count.
+pub(crate) struct BlockedTable {
     lanes: usize,
-    row: impl Fn(usize, &mut [f64]) + Sync,
-) -> (Vec<f64>, Vec<f64>) {
-    let stride = (w + 1) * lanes;
-    let mut sat = crate::alloc::zeroed(0f64, (h + 1) * stride);
-    let chunks = sat[stride..].par_chunks_mut(BAND_ROWS * stride);
-    let bands = chunks.len();
-    chunks.enumerate().for_each(|(k, band)| {
-        for i in 0..band.len() / stride {
-            let (above, rest) = band.split_at_mut(i * stride);
-            let out = &mut rest[..stride];
-            row(k * BAND_ROWS + i, out);
-            if i > 0 {
-                let above = &above[(i - 1) * stride..];
-                out[lanes..].iter_mut().zip(&above[lanes..]).for_each(|(o, &a)| *o += a);
-            }
-        }
-    });
-    let carry = band_carries(&sat, stride, bands);
-    (sat, carry)
+    /// Entries a row of `sat` and `carry`: `lanes (w + 1)`.
+    stride: usize,
+    /// Entries a row of `blocks`: `lanes` per block of `w + 1` entries.
+    block_stride: usize,
+    sat: Vec<f32>,
+    blocks: Vec<f64>,
+    carry: Vec<f64>,
+}
+
+impl BlockedTable {
+    /// Build the table over a `w x h` grid: `row(y, out)` writes row `y`'s own
+    /// prefix sums into `out[lanes..]`. Bands of [`BAND_ROWS`] rows run in
+    /// parallel, each row's sums then gaining the row above it in its band (in f64).
+    pub(crate) fn new(w: usize, h: usize, lanes: usize, row: impl Fn(usize, &mut [f64]) + Sync) -> Self {
+        let stride = (w + 1) * lanes;
+        let block_stride = (w + 1).div_ceil(BLOCK_COLUMNS) * lanes;
+        let mut sat = crate::alloc::zeroed(0f32, (h + 1) * stride);
+        let mut blocks = vec![0f64; (h + 1) * block_stride];
+        let last_rows: Vec<Vec<f64>> = sat[stride..]
+            .par_chunks_mut(BAND_ROWS * stride)
+            .zip(blocks[block_stride..].par_chunks_mut(BAND_ROWS * block_stride))
+            .enumerate()
+            .map(|(k, (band, band_blocks))| {
+                let (mut own, mut acc) = (vec![0f64; stride], vec![0f64; stride]);
+                let rows = band.chunks_exact_mut(stride).zip(band_blocks.chunks_exact_mut(block_stride));
+                for (i, (out, out_blocks)) in rows.enumerate() {
+                    row(k * BAND_ROWS + i, &mut own);
+                    acc[lanes..].iter_mut().zip(&own[lanes..]).for_each(|(a, &o)| *a += o);
+                    let span = BLOCK_COLUMNS * lanes;
+                    for ((o, a), b) in
+                        out.chunks_mut(span).zip(acc.chunks(span)).zip(out_blocks.chunks_exact_mut(lanes))
+                    {
+                        let base = &a[..lanes];
+                        b.copy_from_slice(base);
+                        for (o, v) in o.chunks_exact_mut(lanes).zip(a.chunks_exact(lanes)) {
+                            o.iter_mut().zip(v.iter().zip(base)).for_each(|(o, (&v, &b))| *o = (v - b) as f32);
+                        }
+                    }
+                }
+                acc
+            })
+            .collect();
+        let carry = carries_of(stride, last_rows.len(), |k| &last_rows[k]);
+        BlockedTable { lanes, stride, block_stride, sat, blocks, carry }
+    }
+
+    /// Lane `c` of entry `(x, y)`, with a bound on its error against the f64 sum:
+    /// half an f32 ulp of the f32 part, and [`F64_SUM_ERROR`] of the whole for the
+    /// f64 sums' own rounding.
+    #[inline]
+    pub(crate) fn at(&self, x: usize, y: usize, c: usize) -> (f64, f64) {
+        let band = y.saturating_sub(1) / BAND_ROWS;
+        let local = self.sat[y * self.stride + x * self.lanes + c] as f64;
+        let before = self.blocks[y * self.block_stride + x / BLOCK_COLUMNS * self.lanes + c];
+        let above = self.carry[band * self.stride + x * self.lanes + c];
+        let error = local.abs() * (1.0 / 16_777_216.0) + (local.abs() + before.abs() + above.abs()) * F64_SUM_ERROR;
+        ((local + before) + above, error)
+    }
+
+    /// Lane `c` of entry `(x, y)` without its f32 part, and the box of cells that
+    /// part sums (`[block start, x) x [band start, y)`, at most [`BLOCK_COLUMNS`] x
+    /// [`BAND_ROWS`] cells): a caller that sums that box itself has the entry to
+    /// f64 precision.
+    #[inline]
+    pub(crate) fn coarse(&self, x: usize, y: usize, c: usize) -> (f64, CellBox) {
+        let band = y.saturating_sub(1) / BAND_ROWS;
+        let before = self.blocks[y * self.block_stride + x / BLOCK_COLUMNS * self.lanes + c];
+        let above = self.carry[band * self.stride + x * self.lanes + c];
+        let local = CellBox { x0: x / BLOCK_COLUMNS * BLOCK_COLUMNS, x1: x, y0: (band * BAND_ROWS).min(y), y1: y };
+        (before + above, local)
+    }
 }
 
 /// Which cells of the grid have no energy.
@@ -668,6 +738,61 @@ mod tests {
             }
             assert!((grid.total() - grid.direct_energy(&CellBox { x0: 0, y0: 0, x1: w, y1: h })).abs() < 1e-12);
         }
+    }
+
+    /// Every entry of the f32 blocked table is within its stated bound of the f64
+    /// prefix sum, the bound is near half an f32 ulp of a block's sums (not of the
+    /// whole table's), `coarse` plus its box's own sum is the entry to f64
+    /// precision, and the table is the same bits on any number of threads.
+    #[test]
+    fn blocked_table_entries_are_within_their_bounds() {
+        // Three bands (the last partial) and 10 blocks (the last partial) of cells
+        // valued (1 + a hash mod 1000) / 3 (not f32 values), two lanes (the second the
+        // first's negative).
+        let (w, h) = (300, 150);
+        let numerator = |x: usize, y: usize| 1 + ((x * 7919 + y * 104_729) % 1000) as i64;
+        let cell = |x: usize, y: usize| numerator(x, y) as f64 / 3.0;
+        let row = |y: usize, out: &mut [f64]| {
+            let mut s = 0.0;
+            for (x, o) in out[2..].chunks_exact_mut(2).enumerate() {
+                s += cell(x, y);
+                o.copy_from_slice(&[s, -s]);
+            }
+        };
+        let build = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| BlockedTable::new(w, h, 2, row))
+        };
+        let table = build(2);
+        // The exact sums: thirds of integer sums.
+        let mut exact = vec![0i64; (w + 1) * (h + 1)];
+        for y in 1..=h {
+            for x in 1..=w {
+                exact[y * (w + 1) + x] =
+                    numerator(x - 1, y - 1) + exact[(y - 1) * (w + 1) + x] + exact[y * (w + 1) + x - 1]
+                        - exact[(y - 1) * (w + 1) + x - 1];
+            }
+        }
+        let block_max = 1000.0 / 3.0 * (BLOCK_COLUMNS * BAND_ROWS) as f64;
+        for y in 0..=h {
+            for x in 0..=w {
+                let want = exact[y * (w + 1) + x] as f64 / 3.0;
+                for (c, sign) in [(0, 1.0), (1, -1.0)] {
+                    let (got, bound) = table.at(x, y, c);
+                    assert!((got - sign * want).abs() <= bound, "({x}, {y}) lane {c}: {got} against {want}");
+                    assert!(bound <= block_max / 16_777_216.0 + 1e-14 * want, "({x}, {y}) bound {bound}");
+                    let (coarse, b) = table.coarse(x, y, c);
+                    let own: f64 = (b.y0..b.y1).flat_map(|cy| (b.x0..b.x1).map(move |cx| cell(cx, cy))).sum();
+                    assert!((coarse + sign * own - sign * want).abs() <= 1e-12 * want, "({x}, {y}) coarse");
+                }
+            }
+        }
+        let bits = |t: &BlockedTable| {
+            (t.sat.iter().map(|v| v.to_bits() as u64).chain(t.blocks.iter().chain(&t.carry).map(|v| v.to_bits())))
+                .collect::<Vec<u64>>()
+        };
+        assert_eq!(bits(&table), bits(&build(1)));
+        assert_eq!(bits(&table), bits(&build(3)));
     }
 
     /// The table is the same, bit for bit, on any number of threads.

@@ -12,19 +12,16 @@
 //! [`EnergyGrid::needs_direct_sums`] allows, beside a bright sun), the cut is
 //! found from the region's own column and row sums instead, in one pass over it.
 
-use super::grid::{banded_at, banded_table};
+use super::grid::{BlockedTable, F64_SUM_ERROR};
 use super::{Axis, CellBox, EnergyGrid};
 use glam::DVec3;
 
 /// Band-local summed-area table of `M = sum E w` over the grid's cells (three
-/// lanes a cell), built like the energy table (`grid::banded_table`), so the
-/// same on any thread count.
-pub(super) struct MomentTable {
-    /// Entries a table row: `3 (w + 1)`.
-    stride: usize,
-    sat: Vec<f64>,
-    carry: Vec<f64>,
-}
+/// lanes a cell), built band by band like the energy table ([`BlockedTable`]), so the
+/// same on any thread count. Its entries are mostly f32 (12 bytes a cell, not 24):
+/// a box's moment comes with a bound on its rounding, and [`best_cut`] evaluates
+/// again to f64 precision the candidates whose order that bound leaves open.
+pub(super) struct MomentTable(BlockedTable);
 
 impl MomentTable {
     /// One pass over the cells: `E` times the cell centre's direction, as the
@@ -32,7 +29,7 @@ impl MomentTable {
     pub(super) fn new(grid: &EnergyGrid) -> Self {
         let (probe, geometry) = grid.probe();
         let plain = grid.is_plain_latlong();
-        let (sat, carry) = banded_table(grid.width, grid.height, 3, |y, out: &mut [f64]| {
+        let table = BlockedTable::new(grid.width, grid.height, 3, |y, out: &mut [f64]| {
             let cells = out[3..].chunks_exact_mut(3);
             if plain {
                 // Lat-long over the whole sphere: with w = (sin t sin p, cos t, -sin t cos p)
@@ -59,45 +56,148 @@ impl MomentTable {
                 o.copy_from_slice(&m.to_array());
             }
         });
-        MomentTable { stride: 3 * (grid.width + 1), sat, carry }
+        MomentTable(table)
     }
 
-    /// `M` over cells `[0, x) x [0, y)`.
+    /// `M` over cells `[0, x) x [0, y)` and a per-lane bound on its error.
     #[inline]
-    fn at(&self, x: usize, y: usize) -> DVec3 {
-        let lane = |c: usize| banded_at(&self.sat, &self.carry, self.stride, 3 * x + c, y);
-        DVec3::new(lane(0), lane(1), lane(2))
+    fn at(&self, x: usize, y: usize) -> (DVec3, DVec3) {
+        let lane = |c: usize| self.0.at(x, y, c);
+        let ((a, da), (b, db), (c, dc)) = (lane(0), lane(1), lane(2));
+        (DVec3::new(a, b, c), DVec3::new(da, db, dc))
     }
 
-    /// `M` over box `b`.
-    #[inline]
-    fn moment(&self, b: &CellBox) -> DVec3 {
-        (self.at(b.x1, b.y1) - self.at(b.x0, b.y1)) - (self.at(b.x1, b.y0) - self.at(b.x0, b.y0))
+    /// `M` over cells `[0, x) x [0, y)` to f64 precision, with the table's f32 part
+    /// summed again from the cells (at most a block of them), and a bound on its
+    /// error (the f64 sums' rounding, with room to spare).
+    fn exact_at(&self, grid: &EnergyGrid, x: usize, y: usize) -> (DVec3, DVec3) {
+        let (_, local) = self.0.coarse(x, y, 0);
+        let coarse = DVec3::from_array([0, 1, 2].map(|c| self.0.coarse(x, y, c).0));
+        let mut own = DVec3::ZERO;
+        for cy in local.y0..local.y1 {
+            for cx in local.x0..local.x1 {
+                own += cell_moment(grid, cx, cy);
+            }
+        }
+        (coarse + own, (coarse.abs() + own.abs()) * F64_SUM_ERROR)
     }
+
+    /// `M` over box `b` and a per-lane bound on its error, from `corner` (one of
+    /// the two `at`s above).
+    #[inline]
+    fn moment_with(&self, b: &CellBox, corner: impl Fn(usize, usize) -> (DVec3, DVec3)) -> (DVec3, DVec3) {
+        let ((m11, d11), (m01, d01), (m10, d10), (m00, d00)) =
+            (corner(b.x1, b.y1), corner(b.x0, b.y1), corner(b.x1, b.y0), corner(b.x0, b.y0));
+        ((m11 - m01) - (m10 - m00), d11 + d01 + d10 + d00)
+    }
+}
+
+/// `E w` of one cell, as the table sums it.
+#[inline]
+fn cell_moment(grid: &EnergyGrid, x: usize, y: usize) -> DVec3 {
+    let e = grid.cell_energy(x, y);
+    if e > 0.0 { e * grid.cell_centre_direction(x, y) } else { DVec3::ZERO }
 }
 
 /// The cut (axis and position strictly inside `r`) minimising the larger of the
 /// two halves' variances. `r` is tight, so both halves keep some energy.
+///
+/// Each candidate's variance comes from the tables with a bound on its error. The
+/// choice is kept only when no other candidate could be chosen instead by the
+/// exact sums ([`scan_cut`], whose choice this always is): otherwise, and where
+/// the energy table itself is too coarse, the region is scanned.
 pub(super) fn best_cut(grid: &EnergyGrid, table: &MomentTable, r: &CellBox) -> (Axis, usize) {
     if grid.needs_direct_sums(r) {
         return scan_cut(grid, r);
     }
-    let halves = |b: CellBox| variance(grid.sat_energy(&b), table.moment(&b));
-    let mut best: Option<(f64, Axis, usize)> = None;
+    // The energy table's absolute error (about 1e-16 x total, see
+    // `EnergyGrid::needs_direct_sums`); a variance moves by at most twice an error in E.
+    let energy_error = F64_SUM_ERROR * grid.total();
+    let worse_half = |a: CellBox, b: CellBox, exact: bool| {
+        let half = |h: CellBox| {
+            let (m, dm) = if exact {
+                table.moment_with(&h, |x, y| table.exact_at(grid, x, y))
+            } else {
+                table.moment_with(&h, |x, y| table.at(x, y))
+            };
+            let e = grid.sat_energy(&h);
+            (variance(e, m), variance_error(e, m, dm) + 2.0 * energy_error)
+        };
+        let ((va, da), (vb, db)) = (half(a), half(b));
+        // |max(a', b') - max(a, b)| <= max(|a' - a|, |b' - b|).
+        (va.max(vb), da.max(db))
+    };
+    let halves_at = |axis: Axis, c: usize| match axis {
+        Axis::X => (CellBox { x1: c, ..*r }, CellBox { x0: c, ..*r }),
+        Axis::Y => (CellBox { y1: c, ..*r }, CellBox { y0: c, ..*r }),
+    };
+    let mut candidates: Vec<Candidate> = Vec::with_capacity(r.width() + r.height());
     for (axis, lo, hi) in [(Axis::X, r.x0, r.x1), (Axis::Y, r.y0, r.y1)] {
         for c in lo + 1..hi {
-            let (a, b) = match axis {
-                Axis::X => (CellBox { x1: c, ..*r }, CellBox { x0: c, ..*r }),
-                Axis::Y => (CellBox { y1: c, ..*r }, CellBox { y0: c, ..*r }),
-            };
-            let worst = halves(a).max(halves(b));
-            if best.is_none_or(|(b, _, _)| better(worst, b)) {
-                best = Some((worst, axis, c));
-            }
+            let (a, b) = halves_at(axis, c);
+            let (v, dv) = worse_half(a, b, false);
+            candidates.push(Candidate { v, dv, axis, cut: c });
         }
     }
-    let (_, axis, cut) = best.expect("a tight region of two or more cells has a cut");
-    (axis, cut)
+    // Where the f32 table leaves the choice open, the candidates in question are
+    // evaluated again to f64 precision (a few blocks of cells each), and only if
+    // that still leaves it open is the region scanned.
+    let best = match decision(&candidates) {
+        Ok(best) => best,
+        Err(open) => {
+            for i in open {
+                let Candidate { axis, cut, .. } = candidates[i];
+                let (a, b) = halves_at(axis, cut);
+                (candidates[i].v, candidates[i].dv) = worse_half(a, b, true);
+            }
+            match decision(&candidates) {
+                Ok(best) => best,
+                Err(_) => return scan_cut(grid, r),
+            }
+        }
+    };
+    (candidates[best].axis, candidates[best].cut)
+}
+
+/// One cut of a region: its worse half's variance `v`, within `dv`.
+#[derive(Clone, Copy)]
+struct Candidate {
+    v: f64,
+    dv: f64,
+    axis: Axis,
+    cut: usize,
+}
+
+/// The candidate `b` the exact rule ([`better`] in order) picks, if the bounds
+/// decide it whatever the exact values within them: `b` beats every earlier
+/// candidate by more than a tie, and no later one beats `b` by more than a tie.
+/// Otherwise the candidates that leave it open (`b` among them).
+fn decision(candidates: &[Candidate]) -> Result<usize, Vec<usize>> {
+    let mut best = 0;
+    for (i, c) in candidates.iter().enumerate().skip(1) {
+        if better(c.v, candidates[best].v) {
+            best = i;
+        }
+    }
+    let high = candidates[best].v + candidates[best].dv;
+    let open: Vec<usize> = candidates
+        .iter()
+        .enumerate()
+        .filter(|&(i, c)| match i.cmp(&best) {
+            std::cmp::Ordering::Less => high >= (c.v - c.dv) * (1.0 - TIE),
+            std::cmp::Ordering::Equal => true,
+            std::cmp::Ordering::Greater => c.v - c.dv < high * (1.0 - TIE),
+        })
+        .map(|(i, _)| i)
+        .collect();
+    if open.len() == 1 { Ok(best) } else { Err(open) }
+}
+
+/// A bound on the error of `variance(e, m)` when each lane of `m` may be off by
+/// up to `dm`: `| |m'|^2 - |m|^2 | <= sum (2 |m_c| dm_c + dm_c^2)`, over `e`.
+#[inline]
+fn variance_error(e: f64, m: DVec3, dm: DVec3) -> f64 {
+    if e > 0.0 { (2.0 * m.abs().dot(dm) + dm.length_squared()) / e } else { 0.0 }
 }
 
 /// [`best_cut`] from the region's own column and row sums (one pass over the
