@@ -113,13 +113,14 @@ pub(super) fn best_cut(grid: &EnergyGrid, table: &MomentTable, r: &CellBox) -> (
     // The energy table's absolute error (about 1e-16 x total, see
     // `EnergyGrid::needs_direct_sums`); a variance moves by at most twice an error in E.
     let energy_error = F64_SUM_ERROR * grid.total();
+    // Corners evaluated to f64 precision, kept: a region's candidates share most.
+    let exact_corners = std::cell::RefCell::new(std::collections::HashMap::new());
+    let exact_at =
+        |x: usize, y: usize| *exact_corners.borrow_mut().entry((x, y)).or_insert_with(|| table.exact_at(grid, x, y));
     let worse_half = |a: CellBox, b: CellBox, exact: bool| {
         let half = |h: CellBox| {
-            let (m, dm) = if exact {
-                table.moment_with(&h, |x, y| table.exact_at(grid, x, y))
-            } else {
-                table.moment_with(&h, |x, y| table.at(x, y))
-            };
+            let (m, dm) =
+                if exact { table.moment_with(&h, exact_at) } else { table.moment_with(&h, |x, y| table.at(x, y)) };
             let e = grid.sat_energy(&h);
             (variance(e, m), variance_error(e, m, dm) + 2.0 * energy_error)
         };
