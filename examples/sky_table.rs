@@ -74,12 +74,14 @@ fn pictures(path: &std::path::Path, out: &std::path::Path) {
     let split = sources::extract(&probe, &Options::default());
     let n = equal_area::default_size(&probe);
     let map = equal_area::resample(&split.residual, n, equal_area::default_supersampling(&probe, n));
+    // Each exposed to its own mean (the library's tone map: mid grey, clamp, sRGB).
     let png = |name: &str, w: usize, h: usize, pixels: &[[f32; 3]]| {
-        let bytes: Vec<u8> = pixels
-            .iter()
-            .flat_map(|p| p.map(|v| (255.0 * (v / (1.0 + v)).powf(1.0 / 2.2)).round().clamp(0.0, 255.0) as u8))
-            .collect();
-        probecut::output::stage_png(&out.join(name), w as u32, h as u32, &bytes).unwrap().commit().unwrap();
+        let image = probecut::picture::HdrImage { width: w, height: h, data: pixels.to_vec() };
+        let path = out.join(name);
+        image
+            .to_picture(image.auto_exposure(None))
+            .write_png(&path)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     };
     png("residual_latlong.png", probe.width, probe.height, &split.residual.pixels);
     png("residual_equal_area.png", n, n, &map.pixels);

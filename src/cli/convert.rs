@@ -249,8 +249,8 @@ fn convert_one(
         super::sun::ResidualFiles::new(split, residual, disc, &beside_outputs(args), &name, snippet)
     });
     doc.residual = residual.as_ref().map(|r| r.info.clone());
-    if let (Some(r), Some(split)) = (&residual, &split) {
-        doc.notes.push(r.sh9_note(&split.extraction.residual, &probe));
+    if let Some(r) = &residual {
+        doc.notes.push(r.sh9_note(&probe));
     }
     doc.photometry = photometry;
     let conversion = &outcome.conversion;

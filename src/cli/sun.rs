@@ -75,8 +75,10 @@ fn parse_ratio(s: &str) -> Result<f64, String> {
 /// The residual sky ready to stage: its two images and what the outputs say of it.
 pub struct ResidualFiles {
     pub info: ResidualInfo,
-    /// The SH9 written in `info`, to measure it against the residual.
-    irradiance: sh::Irradiance,
+    /// How the SH9 written in `info` was made, and its mean relative error against
+    /// the residual's own irradiance.
+    sh9_method: sh::Method,
+    sh9_error: f64,
     latlong: (PathBuf, HdrImage),
     equal_area: (PathBuf, HdrImage),
 }
@@ -92,7 +94,7 @@ impl ResidualFiles {
         let size = equal_area::default_size(probe);
         let map = equal_area::resample(probe, size, equal_area::default_supersampling(probe, size));
         let latlong = latlong_image(probe);
-        let irradiance = sh::Irradiance::of(probe);
+        let (irradiance, sh9_error) = sh::Irradiance::measured(probe);
         let info = ResidualInfo {
             given_as: residual.name(),
             sources: split.extraction.sources.len(),
@@ -106,7 +108,8 @@ impl ResidualFiles {
         };
         ResidualFiles {
             info,
-            irradiance,
+            sh9_method: irradiance.method,
+            sh9_error,
             latlong: (latlong_path, latlong),
             equal_area: (equal_area_path, map.into_image()),
         }
@@ -128,17 +131,17 @@ impl ResidualFiles {
     /// How well the written SH9 holds the residual's irradiance, beside what SH9 of
     /// the whole probe (sources included) would miss: why the split matters to an
     /// engine that takes one main light and SH9.
-    pub fn sh9_note(&self, residual: &Probe, whole: &Probe) -> String {
-        let method = match self.irradiance.method {
+    pub fn sh9_note(&self, whole: &Probe) -> String {
+        let method = match self.sh9_method {
             sh::Method::Projection => "projected",
             sh::Method::Window => "projected and windowed",
             sh::Method::Fit => "fitted",
         };
-        let whole_sh9 = sh::Irradiance::of(whole);
+        let (_, whole_error) = sh::Irradiance::measured(whole);
         format!(
             "SH9 of the residual (the JSON's residual.sh9, {method}): mean irradiance error {:.2}% on 4096 normals; SH9 of the whole probe would be off by {:.2}%",
-            100.0 * self.irradiance.mean_relative_error(residual),
-            100.0 * whole_sh9.mean_relative_error(whole)
+            100.0 * self.sh9_error,
+            100.0 * whole_error
         )
     }
 }

@@ -54,20 +54,8 @@ fn column_energies(grid: &EnergyGrid) -> Option<Vec<f64>> {
     use rayon::prelude::*;
     const BLOCK: usize = 512;
     let mut columns = vec![0f64; grid.width];
-    let (probe, geometry) = grid.probe();
-    let plain = grid.is_plain_latlong();
     columns.par_chunks_mut(BLOCK).enumerate().for_each(|(b, block)| {
-        let x0 = b * BLOCK;
-        for y in 0..grid.height {
-            if plain {
-                // `cell_energy` of a lat-long cell over the whole sphere, without its lookups.
-                let dw = geometry.latlong_row(y).2;
-                let row = &probe.pixels[y * grid.width + x0..][..block.len()];
-                block.iter_mut().zip(row).for_each(|(c, p)| *c += crate::probe::pixel_luminance(*p) * dw);
-            } else {
-                block.iter_mut().enumerate().for_each(|(i, c)| *c += grid.cell_energy(x0 + i, y));
-            }
-        }
+        (0..grid.height).for_each(|y| grid.add_row_energies(y, b * BLOCK, block));
     });
     Some(columns)
 }

@@ -174,6 +174,19 @@ impl<'a> EnergyGrid<'a> {
         }
     }
 
+    /// Add the energies of row `y`'s cells `x0..x0 + out.len()` to `out`: each
+    /// [`EnergyGrid::cell_energy`], a lat-long row over the whole sphere without the
+    /// per-cell lookups (`Y dw`, one `dw` a row), the same values.
+    pub fn add_row_energies(&self, y: usize, x0: usize, out: &mut [f64]) {
+        if self.is_plain_latlong() {
+            let dw = self.geometry.latlong_row(y).2;
+            let row = &self.probe.pixels[y * self.width + x0..][..out.len()];
+            out.iter_mut().zip(row).for_each(|(c, p)| *c += pixel_luminance(*p) * dw);
+        } else {
+            out.iter_mut().enumerate().for_each(|(i, c)| *c += self.cell_energy(x0 + i, y));
+        }
+    }
+
     /// `Y dw` of probe pixel `(x, y)`, 0 outside the domain.
     #[inline]
     fn pixel_energy(&self, x: usize, y: usize) -> f64 {
@@ -525,10 +538,8 @@ impl BlockedTable {
     /// f64 sums' own rounding.
     #[inline]
     pub(crate) fn at(&self, x: usize, y: usize, c: usize) -> (f64, f64) {
-        let band = y.saturating_sub(1) / BAND_ROWS;
+        let (before, above, _) = self.f64_parts(x, y, c);
         let local = self.sat[y * self.stride + x * self.lanes + c] as f64;
-        let before = self.blocks[y * self.block_stride + x / BLOCK_COLUMNS * self.lanes + c];
-        let above = self.carry[band * self.stride + x * self.lanes + c];
         let error = local.abs() * (1.0 / 16_777_216.0) + (local.abs() + before.abs() + above.abs()) * F64_SUM_ERROR;
         ((local + before) + above, error)
     }
@@ -539,11 +550,19 @@ impl BlockedTable {
     /// f64 precision.
     #[inline]
     pub(crate) fn coarse(&self, x: usize, y: usize, c: usize) -> (f64, CellBox) {
+        let (before, above, band) = self.f64_parts(x, y, c);
+        let local = CellBox { x0: x / BLOCK_COLUMNS * BLOCK_COLUMNS, x1: x, y0: (band * BAND_ROWS).min(y), y1: y };
+        (before + above, local)
+    }
+
+    /// Entry `(x, y)` lane `c`'s f64 parts, the band's rows before the block and the
+    /// rows above the band, and the band.
+    #[inline]
+    fn f64_parts(&self, x: usize, y: usize, c: usize) -> (f64, f64, usize) {
         let band = y.saturating_sub(1) / BAND_ROWS;
         let before = self.blocks[y * self.block_stride + x / BLOCK_COLUMNS * self.lanes + c];
         let above = self.carry[band * self.stride + x * self.lanes + c];
-        let local = CellBox { x0: x / BLOCK_COLUMNS * BLOCK_COLUMNS, x1: x, y0: (band * BAND_ROWS).min(y), y1: y };
-        (before + above, local)
+        (before, above, band)
     }
 }
 
@@ -793,6 +812,22 @@ mod tests {
         };
         assert_eq!(bits(&table), bits(&build(1)));
         assert_eq!(bits(&table), bits(&build(3)));
+    }
+
+    /// A row's energies added at once are `cell_energy`'s, bit for bit, on the
+    /// whole sphere (the fast path) and on a hemisphere (the general one).
+    #[test]
+    fn row_energies_are_the_cells_energies() {
+        let probe = probe_with_zeros(90, 45, 30);
+        for domain in [Domain::Sphere, Domain::Hemisphere(DVec3::new(0.3, 0.9, 0.1).normalize())] {
+            let grid = EnergyGrid::new(&probe, domain);
+            for y in [0, 7, 44] {
+                let mut got = vec![1.5f64; 40];
+                grid.add_row_energies(y, 33, &mut got);
+                let want: Vec<f64> = (33..73).map(|x| 1.5 + grid.cell_energy(x, y)).collect();
+                assert_eq!(got, want, "{domain:?} row {y}");
+            }
+        }
     }
 
     /// The table is the same, bit for bit, on any number of threads.

@@ -49,9 +49,8 @@ impl MomentTable {
             }
             let mut m = DVec3::ZERO;
             for (x, o) in cells.enumerate() {
-                let e = grid.cell_energy(x, y);
-                if e > 0.0 {
-                    m += e * grid.cell_centre_direction(x, y);
+                if let Some((_, cell)) = cell_sums(grid, x, y) {
+                    m += cell;
                 }
                 o.copy_from_slice(&m.to_array());
             }
@@ -76,7 +75,9 @@ impl MomentTable {
         let mut own = DVec3::ZERO;
         for cy in local.y0..local.y1 {
             for cx in local.x0..local.x1 {
-                own += cell_moment(grid, cx, cy);
+                if let Some((_, cell)) = cell_sums(grid, cx, cy) {
+                    own += cell;
+                }
             }
         }
         (coarse + own, (coarse.abs() + own.abs()) * F64_SUM_ERROR)
@@ -92,20 +93,22 @@ impl MomentTable {
     }
 }
 
-/// `E w` of one cell, as the table sums it.
+/// `(E, E w)` of one cell with energy, `w` its centre's direction: what the table,
+/// its re-evaluations and the scans sum.
 #[inline]
-fn cell_moment(grid: &EnergyGrid, x: usize, y: usize) -> DVec3 {
+fn cell_sums(grid: &EnergyGrid, x: usize, y: usize) -> Option<(f64, DVec3)> {
     let e = grid.cell_energy(x, y);
-    if e > 0.0 { e * grid.cell_centre_direction(x, y) } else { DVec3::ZERO }
+    (e > 0.0).then(|| (e, e * grid.cell_centre_direction(x, y)))
 }
 
 /// The cut (axis and position strictly inside `r`) minimising the larger of the
 /// two halves' variances. `r` is tight, so both halves keep some energy.
 ///
-/// Each candidate's variance comes from the tables with a bound on its error. The
-/// choice is kept only when no other candidate could be chosen instead by the
-/// exact sums ([`scan_cut`], whose choice this always is): otherwise, and where
-/// the energy table itself is too coarse, the region is scanned.
+/// Each candidate's variance comes from the tables with a bound on its error, and
+/// the choice is always the one exact sums ([`scan_cut`]) make: it is kept when the
+/// bounds decide it, the candidates they leave open are evaluated again to f64
+/// precision, and the region is scanned only if that still leaves it open (or
+/// where the energy table itself is too coarse).
 pub(super) fn best_cut(grid: &EnergyGrid, table: &MomentTable, r: &CellBox) -> (Axis, usize) {
     if grid.needs_direct_sums(r) {
         return scan_cut(grid, r);
@@ -253,9 +256,7 @@ fn marginals(grid: &EnergyGrid, r: &CellBox) -> (Marginal, Marginal) {
     let mut rows = vec![(0.0, DVec3::ZERO); r.height()];
     for (j, y) in (r.y0..r.y1).enumerate() {
         for (i, x) in (r.x0..r.x1).enumerate() {
-            let e = grid.cell_energy(x, y);
-            if e > 0.0 {
-                let m = e * grid.cell_centre_direction(x, y);
+            if let Some((e, m)) = cell_sums(grid, x, y) {
                 columns[i].0 += e;
                 columns[i].1 += m;
                 rows[j].0 += e;
@@ -272,26 +273,28 @@ mod tests {
     use crate::partition::Domain;
     use crate::probe::{Layout, Probe};
 
-    /// The regions the partition makes with the tables equal the regions made by
-    /// scanning every region (the method before the tables), on the shipped
-    /// probes (both layouts) and the stability suite's extreme maps.
-    /// (`PROBECUT_VARIANCE_ORACLE=DIR` adds every probe in DIR.)
+    /// The regions the partition makes with the (f32) tables equal the regions made
+    /// by scanning every region (the method before the tables), on every shared
+    /// probe (both layouts; `$PROBECUT_SHARED_PROBES` or `../shared/probes`, which
+    /// must be there) and the stability suite's extreme maps.
     #[test]
     fn table_cuts_make_the_scans_regions() {
         use crate::partition::{Cutter, Method, partition_box};
         use crate::probe::read::{LayoutChoice, read_probe};
-        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-        let mut probes: Vec<(String, Probe)> = ["quarry_01_latlong.hdr", "quarry_01_angular_derived.hdr"]
-            .iter()
-            .map(|n| (n.to_string(), read_probe(&root.join("probes").join(n), LayoutChoice::Auto).unwrap().0))
+        let dir = std::env::var_os("PROBECUT_SHARED_PROBES")
+            .map(std::path::PathBuf::from)
+            .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/probes"));
+        assert!(dir.join("MANIFEST.md").exists(), "the shared probes are not at {}", dir.display());
+        let mut probes: Vec<(String, Probe)> = std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .filter(|e| e.path().extension().is_some_and(|x| x != "md"))
+            .map(|e| {
+                let probe = read_probe(&e.path(), LayoutChoice::Auto).unwrap_or_else(|err| panic!("{err}")).0;
+                (e.file_name().to_string_lossy().into_owned(), probe)
+            })
             .collect();
-        if let Some(dir) = std::env::var_os("PROBECUT_VARIANCE_ORACLE") {
-            for e in std::fs::read_dir(dir).unwrap().flatten() {
-                if let Ok((p, _)) = read_probe(&e.path(), LayoutChoice::Auto) {
-                    probes.push((e.file_name().to_string_lossy().into_owned(), p));
-                }
-            }
-        }
+        assert!(probes.len() >= 23, "{} shared probes", probes.len());
         // The stability suite's maps whose regions are not decided by rounding: a
         // uniform sky beside a sun has cuts of equal variance in exact arithmetic,
         // which the two summation orders break differently (docs/fidelity.md).

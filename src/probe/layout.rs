@@ -128,10 +128,7 @@ impl Layout {
     /// image into a density over directions. 0 outside an angular map's circle.
     pub fn jacobian_at(self, px: f64, py: f64, w: usize, h: usize) -> f64 {
         match self {
-            Layout::LatLong => {
-                let theta = PI * py / h as f64;
-                (2.0 * PI / w as f64) * (PI / h as f64) * theta.sin()
-            }
+            Layout::LatLong => latlong_jacobian((PI * py / h as f64).sin(), w, h),
             Layout::Angular => {
                 let (a, b) = angular_ab(px, py, w, h);
                 let r = (a * a + b * b).sqrt();
@@ -139,6 +136,13 @@ impl Layout {
             }
         }
     }
+}
+
+/// A `w x h` lat-long map's [`Layout::jacobian_at`] where `sin theta` is `sin_theta`:
+/// `(2 pi / w)(pi / h) sin theta` steradians per square pixel.
+#[inline]
+pub fn latlong_jacobian(sin_theta: f64, w: usize, h: usize) -> f64 {
+    (2.0 * PI / w as f64) * (PI / h as f64) * sin_theta
 }
 
 /// `d = (sin t sin p, cos t, -sin t cos p)`: azimuth `phi` from the image centre (-Z)

@@ -11,7 +11,7 @@
 use super::sampling::PiecewiseConstant2D;
 use crate::angles::sin_cos_offset;
 use crate::probe::latlong_cells::LatLongCells;
-use crate::probe::layout::latlong_direction_from;
+use crate::probe::layout::{latlong_direction_from, latlong_jacobian};
 use crate::probe::{Layout, PixelGeometry, Probe, pixel_luminance};
 use glam::DVec3;
 use std::f64::consts::PI;
@@ -64,12 +64,10 @@ fn luminance_power(probe: &Probe, geometry: &PixelGeometry) -> (f64, f64) {
     (power, solid_angle)
 }
 
-/// A lat-long map's density over solid angle from its density over the unit
-/// square: the Jacobian is `(2 pi / w)(pi / h) sin theta` per square pixel
-/// (`Layout::jacobian_at`), `None` where it or the density is 0.
+/// Density over solid angle from density `pdf_uv` over the unit square, where the
+/// map's Jacobian (steradians per square pixel) is `jacobian`; `None` where either is 0.
 #[inline]
-fn latlong_pdf(pdf_uv: f64, sin_theta: f64, w: usize, h: usize) -> Option<f64> {
-    let jacobian = (2.0 * PI / w as f64) * (PI / h as f64) * sin_theta;
+fn solid_angle_pdf(pdf_uv: f64, jacobian: f64, w: usize, h: usize) -> Option<f64> {
     (jacobian > 0.0 && pdf_uv > 0.0).then(|| pdf_uv / (w * h) as f64 / jacobian)
 }
 
@@ -136,7 +134,7 @@ impl<'a> EnvironmentLight<'a> {
             let radiance = self.radiance_at(ix, iy);
             let pdf_cell = self.distribution.pdf_cell(ix, iy);
             let sin_theta = (wi.x * wi.x + wi.z * wi.z).sqrt();
-            return (radiance, latlong_pdf(pdf_cell, sin_theta, w, h).unwrap_or(0.0));
+            return (radiance, solid_angle_pdf(pdf_cell, latlong_jacobian(sin_theta, w, h), w, h).unwrap_or(0.0));
         }
         // One position for the pixel and the density (its acos and atan2 once).
         let (px, py) = layout.position_of(wi, w, h);
@@ -173,7 +171,7 @@ impl<'a> EnvironmentLight<'a> {
                 // from the sampled pixel's corner.
                 let st = sin_cos_offset(t.rows[iy], PI / h as f64 * (py - iy as f64));
                 let sp = sin_cos_offset(t.cols[ix], 2.0 * PI / w as f64 * (px - ix as f64));
-                (latlong_direction_from(st, sp), latlong_pdf(pdf_uv, st.0, w, h)?)
+                (latlong_direction_from(st, sp), solid_angle_pdf(pdf_uv, latlong_jacobian(st.0, w, h), w, h)?)
             }
             None => (self.probe.layout.direction_at(px, py, w, h)?, self.pdf_at(pdf_uv, px, py)?),
         };
@@ -190,8 +188,7 @@ impl<'a> EnvironmentLight<'a> {
     #[inline]
     fn pdf_at(&self, pdf_uv: f64, px: f64, py: f64) -> Option<f64> {
         let (w, h) = (self.probe.width, self.probe.height);
-        let jacobian = self.probe.layout.jacobian_at(px, py, w, h);
-        (jacobian > 0.0 && pdf_uv > 0.0).then(|| pdf_uv / (w * h) as f64 / jacobian)
+        solid_angle_pdf(pdf_uv, self.probe.layout.jacobian_at(px, py, w, h), w, h)
     }
 }
 

@@ -188,7 +188,7 @@ const RESAMPLE_BAND_ROWS: usize = 8;
 /// list a few entries per pixel rather than `k^2` (fewer fresh pages than the sums).
 fn row_contributions(probe: &Probe, geometry: &PixelGeometry, y: usize, n: usize, k: usize) -> Vec<(usize, [f64; 3])> {
     let mut scratch = Scratch { points: Vec::with_capacity(k * k), rows: Vec::new(), cols: Vec::new() };
-    let bands = latlong_band_shares(y, probe.height, k);
+    let bands = if probe.layout == Layout::LatLong { latlong_band_shares(y, probe.height, k) } else { Vec::new() };
     let mut cells: Vec<(usize, f64)> = Vec::with_capacity(k * k);
     let mut out = Vec::with_capacity(4 * probe.width);
     for x in 0..probe.width {

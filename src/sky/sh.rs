@@ -93,19 +93,35 @@ impl Irradiance {
         if windowed.method == Method::Projection {
             return windowed;
         }
-        let target = LatticeIrradiance::of(probe);
-        match Irradiance::fitted(&target) {
-            Some(fit) if target.mean_relative_error(&fit) < target.mean_relative_error(&windowed) => fit,
-            _ => windowed,
-        }
+        Irradiance::repaired(windowed, &LatticeIrradiance::of(probe)).0
     }
 
-    /// The mean relative error of this irradiance against `probe`'s own, over the
-    /// 4096 normals of the lattice: per channel, normals under 1% of the channel's
-    /// mean irradiance left out, the map's irradiance from its 128 x 64 bins (as
-    /// the choice between window and fit is made). What `convert --sun` reports.
-    pub fn mean_relative_error(&self, probe: &Probe) -> f64 {
-        LatticeIrradiance::of(probe).mean_relative_error(self)
+    /// [`Irradiance::of`] and its mean relative error against `probe`'s own
+    /// irradiance over the 4096 normals of the lattice (per channel, normals under
+    /// 1% of the channel's mean left out; the map's irradiance from its 128 x 64
+    /// bins), the measure the choice between window and fit is made by. What
+    /// `convert --sun` reports.
+    pub fn measured(probe: &Probe) -> (Self, f64) {
+        let windowed = Irradiance::windowed(project(probe));
+        let target = LatticeIrradiance::of(probe);
+        if windowed.method == Method::Projection {
+            let error = target.mean_relative_error(&windowed);
+            return (windowed, error);
+        }
+        Irradiance::repaired(windowed, &target)
+    }
+
+    /// The better of `windowed` and the constrained fit to `target`, with its error.
+    fn repaired(windowed: Irradiance, target: &LatticeIrradiance) -> (Self, f64) {
+        let windowed_error = target.mean_relative_error(&windowed);
+        let fitted = Irradiance::fitted(target).map(|fit| {
+            let error = target.mean_relative_error(&fit);
+            (fit, error)
+        });
+        match fitted {
+            Some((fit, error)) if error < windowed_error => (fit, error),
+            _ => (windowed, windowed_error),
+        }
     }
 
     /// docs/sky.md's table measure of this irradiance against `probe`'s exact
