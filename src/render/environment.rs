@@ -19,6 +19,11 @@ use std::f64::consts::PI;
 pub struct EnvironmentLight<'a> {
     probe: &'a Probe,
     distribution: PiecewiseConstant2D,
+    /// Each pixel's radiance and its density over the unit square (`pdf_cell`), side
+    /// by side in f32: a BSDF sample's lookup then touches one cache line, not the
+    /// probe's pixel and the distribution's entry apart. Those two misses were 45% of
+    /// a reference render's time on quarry (its sky is read at random).
+    texels: Vec<[f32; 4]>,
     /// A lat-long map's trigonometry once: `None` for an angular map.
     latlong: Option<LatLongTables>,
 }
@@ -117,7 +122,15 @@ impl<'a> EnvironmentLight<'a> {
                 .collect()
         };
         let latlong = (probe.layout == Layout::LatLong).then(|| LatLongTables::new(probe.width, probe.height));
-        EnvironmentLight { probe, distribution: PiecewiseConstant2D::from_rows(probe.height, row), latlong }
+        let distribution = PiecewiseConstant2D::from_rows(probe.height, row);
+        let texels = (0..probe.height)
+            .flat_map(|y| (0..probe.width).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                let [r, g, b] = probe.pixel(x, y);
+                [r, g, b, distribution.pdf_cell(x, y) as f32]
+            })
+            .collect();
+        EnvironmentLight { probe, distribution, texels, latlong }
     }
 
     /// Radiance arriving from direction `wi` (the nearest pixel, as
@@ -131,28 +144,30 @@ impl<'a> EnvironmentLight<'a> {
         if let Some(t) = &self.latlong {
             // The pixel `pixel_of` gives, and sin theta of a unit direction.
             let (ix, iy) = t.cells.cell(wi);
-            let radiance = self.radiance_at(ix, iy);
-            let pdf_cell = self.distribution.pdf_cell(ix, iy);
+            let (radiance, pdf_cell) = self.texel(ix, iy);
             let sin_theta = (wi.x * wi.x + wi.z * wi.z).sqrt();
             return (radiance, solid_angle_pdf(pdf_cell, latlong_jacobian(sin_theta, w, h), w, h).unwrap_or(0.0));
         }
         // One position for the pixel and the density (its acos and atan2 once).
         let (px, py) = layout.position_of(wi, w, h);
         let (ix, iy) = layout.pixel_at(px, py, w, h);
-        let radiance = self.radiance_at(ix, iy);
         // The compensated distribution never picks pixels at or below the mean: they
         // still shine, with density 0 (the BSDF's samples carry them).
-        let pdf_cell = self.distribution.pdf_cell(ix, iy);
+        let (radiance, pdf_cell) = self.texel(ix, iy);
         if pdf_cell <= 0.0 {
             return (radiance, 0.0);
         }
         (radiance, self.pdf_at(pdf_cell, px, py).unwrap_or(0.0))
     }
 
-    /// Pixel `(x, y)`'s radiance in f64.
+    /// Pixel `(x, y)`'s radiance and density over the unit square, in f64. The density
+    /// is the f64 one rounded to f32 (relative 6e-8): the light sample's weight, from
+    /// the exact density, and the BSDF sample's then sum to 1 within that, far below
+    /// any render's noise.
     #[inline]
-    fn radiance_at(&self, x: usize, y: usize) -> [f64; 3] {
-        self.probe.pixel(x, y).map(f64::from)
+    fn texel(&self, x: usize, y: usize) -> ([f64; 3], f64) {
+        let [r, g, b, pdf] = self.texels[y * self.probe.width + x];
+        ([r, g, b].map(f64::from), pdf as f64)
     }
 
     /// pbrt's `Sample_Li`: a direction with density over solid angle, or `None` when
@@ -175,7 +190,7 @@ impl<'a> EnvironmentLight<'a> {
             }
             None => (self.probe.layout.direction_at(px, py, w, h)?, self.pdf_at(pdf_uv, px, py)?),
         };
-        Some(LightSample { wi, radiance: self.radiance_at(ix, iy), pdf })
+        Some(LightSample { wi, radiance: self.texel(ix, iy).0, pdf })
     }
 
     /// Density over solid angle with which [`EnvironmentLight::sample_li`] picks `wi`.

@@ -5,15 +5,16 @@
 //!   directional lights, one shadow ray each: deterministic.
 //! - [`ProbeEstimator`]: the full map, by one light sample and one BSDF sample per
 //!   sample, combined with the power heuristic (Veach 1997; pbrt's `EstimateDirect`
-//!   in `shared/seed/`), on randomly shifted R4 points seeded per pixel, so that
-//!   the image is the same bits whatever the number of threads.
+//!   in `shared/seed/`), on Owen-scrambled Sobol' points seeded per pixel (one 2D set
+//!   for the light samples, one for the BSDF's), so that the image is the same bits
+//!   whatever the number of threads.
 //! - [`SourcesAndMapEstimator`]: compact sources as the lights estimator sums them,
 //!   plus the residual sky as the probe estimator samples it (issue 11).
 
 use super::Progress;
 use super::environment::EnvironmentLight;
 use super::geometry::ShadingFrame;
-use super::sampling::{Pcg32, R4, power_heuristic};
+use super::sampling::{OwenSobol2D, Pcg32, power_heuristic};
 use super::scene::{Hit, Scene};
 use crate::color::Rgb;
 use crate::lights::Light;
@@ -148,12 +149,18 @@ impl ProbeEstimator<'_> {
     /// pbrt's `EstimateDirect` for one environment light (shared/seed/), one sample.
     /// `wo` is local to `frame`.
     #[inline]
-    fn estimate_direct(&self, scene: &Scene, h: &Hit, frame: &ShadingFrame, wo: DVec3, u: [f64; 4]) -> (Rgb, u64) {
+    fn estimate_direct(
+        &self,
+        scene: &Scene,
+        h: &Hit,
+        frame: &ShadingFrame,
+        wo: DVec3,
+        (u_light, u_bsdf): ([f64; 2], [f64; 2]),
+    ) -> (Rgb, u64) {
         let material = &scene.objects[h.object].material;
         let origin = Scene::spawn_origin(h);
         let mut ld = [0.0; 3];
         let mut rays = 0;
-        let (u_light, u_bsdf) = ([u[0], u[1]], [u[2], u[3]]);
 
         // Sample the light, weight against the BSDF's density for the same direction.
         if let Some(ls) = self.environment.sample_li(u_light) {
@@ -192,17 +199,18 @@ impl Estimator for ProbeEstimator<'_> {
     fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64) -> PixelValue {
         let frame = ShadingFrame::from_z(h.n);
         let wo = frame.to_local(wo);
-        // Each half of the samples is an R4 point set with its own random shift from
-        // the pixel's PCG32 stream: unbiased, far less noisy than independent points
-        // for the smooth parts of the integrand, and two independent halves.
+        // Each half of the samples takes two scrambled Sobol' sets (light, BSDF) seeded
+        // from the pixel's PCG32 stream: unbiased, far less noisy than independent
+        // points, and two independent halves.
         let mut rng = Pcg32::new(pixel, self.seed);
         let spp = self.spp.max(1);
         let first = spp.div_ceil(2);
         let (mut a, mut b) = ([0.0; 3], [0.0; 3]);
         let mut rays = 0;
-        for (half, n, acc) in [(R4::new(&mut rng), first, &mut a), (R4::new(&mut rng), spp - first, &mut b)] {
+        for (n, acc) in [(first, &mut a), (spp - first, &mut b)] {
+            let (light, bsdf) = (OwenSobol2D::new(&mut rng), OwenSobol2D::new(&mut rng));
             for i in 0..n {
-                let (ld, r) = self.estimate_direct(scene, h, &frame, wo, half.point(i));
+                let (ld, r) = self.estimate_direct(scene, h, &frame, wo, (light.point(i), bsdf.point(i)));
                 rays += r;
                 for c in 0..3 {
                     acc[c] += ld[c];

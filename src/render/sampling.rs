@@ -49,34 +49,76 @@ impl Pcg32 {
     }
 }
 
-/// Roberts' R4 low-discrepancy sequence ("The unreasonable effectiveness of
-/// quasirandom sequences", 2018): point `i` is `frac(shift + (i + 1) alpha)` with
-/// `alpha_j = 1 / phi^j`, `phi` the real root of `x^5 = x + 1`. A uniform random
-/// `shift` (Cranley-Patterson rotation) keeps every point uniform, so estimates stay
-/// unbiased, and two independently shifted sets give independent estimates.
+/// The first two dimensions of the Sobol' sequence, Owen-scrambled: a randomized
+/// (0,2)-sequence, as pbrt-v4's `SobolSample` with its `FastOwenScrambler` gives them
+/// (sections 8.7.2 and 8.7.4). Every prefix of `2^m` points puts exactly one point in
+/// each `2^-a x 2^-(m-a)` box, and the scramble keeps that while making every point
+/// uniform on the unit square, so estimates stay unbiased and differently seeded
+/// sets are independent.
+///
+/// The probe estimator gives its light sample and its BSDF sample a set each (pbrt-v4's
+/// `PaddedSobolSampler`): the two terms of `EstimateDirect` are separate 2D integrals,
+/// each then as evenly stratified as two dimensions allow. On the quick check's scene
+/// under quarry this cut the reference's variance per sample by 30-40% against one
+/// randomly shifted 4D R4 set (whose 2D projections are coarser lattices).
 #[derive(Clone, Copy, Debug)]
-pub struct R4 {
-    shift: [f64; 4],
+pub struct OwenSobol2D {
+    seeds: [u32; 2],
 }
 
-const R4_ALPHA: [f64; 4] = [0.8566748838545029, 0.733891856627126, 0.6287067210378086, 0.53859725722361];
-
-impl R4 {
+impl OwenSobol2D {
     pub fn new(rng: &mut Pcg32) -> Self {
-        R4 { shift: [rng.uniform(), rng.uniform(), rng.uniform(), rng.uniform()] }
+        OwenSobol2D { seeds: [rng.next_u32(), rng.next_u32()] }
     }
 
+    /// Point `i` (`i < 2^32`). The scramble works on reversed fractions, so each
+    /// coordinate is built reversed (the van der Corput point reversed is `i` itself)
+    /// and reversed once at the end.
     #[inline]
-    pub fn point(&self, i: u32) -> [f64; 4] {
-        let k = (i + 1) as f64;
-        [0, 1, 2, 3].map(|j| {
-            let v = self.shift[j] + k * R4_ALPHA[j];
-            // frac, kept below 1 against rounding. v >= 0 (and far below 2^53), so the
-            // truncating cast is the floor, exactly, without libm's floor (no rounding
-            // instruction in x86-64's baseline): 2% of a reference render.
-            (v - (v as u64) as f64).min(1.0 - f64::EPSILON / 2.0)
-        })
+    pub fn point(&self, i: u32) -> [f64; 2] {
+        let (x, y) = (i, sobol_2d_reversed(i));
+        [
+            unit_from_bits(owen_hash(x, self.seeds[0]).reverse_bits()),
+            unit_from_bits(owen_hash(y, self.seeds[1]).reverse_bits()),
+        ]
     }
+}
+
+/// Sobol's second dimension of point `i`, bits reversed: for each set bit `k` of `i`
+/// the direction number `v_k` of the polynomial `x + 1`, which is column `k` of
+/// Pascal's triangle mod 2 (`v_0 = 1/2`, `v_k = v_(k-1) ^ (v_(k-1) >> 1)`), reversed
+/// (`1`, then `w ^ (w << 1)`). The first dimension is the radical inverse of `i`.
+#[inline]
+fn sobol_2d_reversed(i: u32) -> u32 {
+    let (mut y, mut w, mut bits) = (0u32, 1u32, i);
+    while bits != 0 {
+        // Without a branch on the bit: a mispredicted one per bit was 15% of a render.
+        y ^= w & (bits & 1).wrapping_neg();
+        bits >>= 1;
+        w ^= w << 1;
+    }
+    y
+}
+
+/// pbrt-v4's `FastOwenScrambler` (after Laine and Karras 2011, with Vegdahl's
+/// constants) on a fraction given with its bits reversed: a hash in which every bit
+/// depends only on the bits below it, so that each bit of the fraction is flipped by a
+/// hash of the bits above it. That is Owen's nested scramble, one random flip per node
+/// of the tree.
+#[inline]
+fn owen_hash(mut v: u32, seed: u32) -> u32 {
+    v ^= v.wrapping_mul(0x3d20_adea);
+    v = v.wrapping_add(seed);
+    v = v.wrapping_mul((seed >> 16) | 1);
+    v ^= v.wrapping_mul(0x0552_6c56);
+    v ^= v.wrapping_mul(0x53a2_2864);
+    v
+}
+
+/// A 32-bit fraction as a float in [0, 1): exact, since f64 holds 32 bits.
+#[inline]
+fn unit_from_bits(v: u32) -> f64 {
+    v as f64 * (1.0 / (1u64 << 32) as f64)
 }
 
 /// The power heuristic with beta = 2 (Veach 1997; pbrt-v4 eq. 2.15) for one sample
@@ -354,18 +396,58 @@ mod tests {
     }
 
     #[test]
-    fn r4_light_and_bsdf_pairs_fill_the_unit_square_evenly() {
-        // The estimator uses (u0, u1) for the light and (u2, u3) for the BSDF: each
-        // pair must be far more even than random points (which give about 25 +- 5 per cell).
-        let seq = R4::new(&mut Pcg32::new(0, 0));
-        for (j, k) in [(0, 1), (2, 3)] {
-            let mut counts = [0usize; 64];
-            for i in 0..1600 {
-                let p = seq.point(i);
-                assert!(p.iter().all(|v| (0.0..1.0).contains(v)));
-                counts[(p[j] * 8.0) as usize * 8 + (p[k] * 8.0) as usize] += 1;
+    fn sobol_prefixes_are_02_nets_after_scrambling() {
+        // Every 2^m-point prefix, for every seed, has one point in each of the 2^m
+        // boxes of every shape 2^-a x 2^-(m-a): what makes the estimator's light and
+        // BSDF samples even. Random points leave about 37% of such boxes empty.
+        for seed in 0..4 {
+            let set = OwenSobol2D::new(&mut Pcg32::new(seed, 9));
+            for m in 0..=10u32 {
+                let n = 1u32 << m;
+                for a in 0..=m {
+                    let mut seen = vec![false; n as usize];
+                    for i in 0..n {
+                        let p = set.point(i);
+                        assert!(p.iter().all(|v| (0.0..1.0).contains(v)));
+                        let (bx, by) = ((p[0] * (1u64 << a) as f64) as u32, (p[1] * (1u64 << (m - a)) as f64) as u32);
+                        let cell = (bx << (m - a) | by) as usize;
+                        assert!(!seen[cell], "seed {seed}, 2^{m} points, box {a}: a box holds two points");
+                        seen[cell] = true;
+                    }
+                }
             }
-            assert!(counts.iter().all(|&c| (20..=30).contains(&c)), "({j}, {k}): {counts:?}");
+        }
+    }
+
+    #[test]
+    fn sobol_matches_the_published_sequence_and_scrambles_uniformly() {
+        // Unscrambled, the first eight points of Sobol's dimensions 1 and 2 (natural order).
+        let pts: Vec<(f64, f64)> = (0..8)
+            .map(|i: u32| (unit_from_bits(i.reverse_bits()), unit_from_bits(sobol_2d_reversed(i).reverse_bits())))
+            .collect();
+        let want = [
+            (0.0, 0.0),
+            (0.5, 0.5),
+            (0.25, 0.75),
+            (0.75, 0.25),
+            (0.125, 0.625),
+            (0.625, 0.125),
+            (0.375, 0.375),
+            (0.875, 0.875),
+        ];
+        assert_eq!(pts, want);
+        // Scrambled, any one point is uniform over seeds: its mean is 1/2 and its
+        // variance 1/12 within sampling error (4096 seeds: standard error 0.0045).
+        for i in [0u32, 1, 5, 100] {
+            let xs: Vec<[f64; 2]> = (0..4096).map(|s| OwenSobol2D::new(&mut Pcg32::new(s, 3)).point(i)).collect();
+            for d in 0..2 {
+                let mean = xs.iter().map(|p| p[d]).sum::<f64>() / xs.len() as f64;
+                let var = xs.iter().map(|p| (p[d] - mean).powi(2)).sum::<f64>() / xs.len() as f64;
+                assert!(
+                    (mean - 0.5).abs() < 0.02 && (var - 1.0 / 12.0).abs() < 0.01,
+                    "point {i}, dim {d}: {mean} {var}"
+                );
+            }
         }
     }
 
