@@ -12,21 +12,22 @@ use probecut::render::{Progress, Scene};
 use std::path::Path;
 
 /// The quick check: small enough to run on every conversion. Its reference starts at
-/// `QUICK_SPP` and gains samples until its noise is under a third of the error
-/// (`render::converge`), within `QUICK_BUDGET`.
+/// 64 spp, enough to measure its noise and the lights' error, and gains samples until
+/// its noise is under a third of the error (`render::converge`), within `QUICK_BUDGET`.
+/// `QUICK_SPP` is the fixed count of `convert --sun`'s check.
 const QUICK_SCENE: &str = "sphere-on-plane";
 const QUICK_SIZE: (usize, usize) = (64, 48);
 const QUICK_SPP: u32 = 256;
-const QUICK_BUDGET: Budget = Budget { first_spp: QUICK_SPP, max_spp: 8192, seconds: 1.0 };
+const QUICK_BUDGET: Budget = Budget { first_spp: 64, max_spp: 8192, seconds: 1.0 };
 /// The full check (`--check`); `--check-spp` fixes its samples instead.
 const FULL_SCENE: &str = "three-spheres";
 const FULL_SPP: u32 = 512;
-const FULL_BUDGET: Budget = Budget { first_spp: FULL_SPP, max_spp: 16384, seconds: 30.0 };
+const FULL_BUDGET: Budget = Budget { first_spp: 128, max_spp: 16384, seconds: 30.0 };
 pub const SEED: u64 = 0;
 
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct CheckArgs {
-    /// Run the full check (three-spheres, reference from 512 spp up until its noise is under a third of the error) instead of the quick one.
+    /// Run the full check (three-spheres, reference from 128 spp up until its noise is under a third of the error) instead of the quick one.
     #[arg(long, conflicts_with = "no_check")]
     pub check: bool,
     /// Do not check the lights by rendering.

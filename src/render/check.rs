@@ -374,24 +374,42 @@ pub fn default_cache_dir() -> Option<PathBuf> {
 
 /// Cache key: the probe's contents, the scene, the samples, the seed and the format version.
 pub fn reference_key(probe: &Probe, scene: &Scene, spp: u32, seed: u64) -> u64 {
-    reference_key_of_round(probe, scene, spp, seed, 0)
+    ReferenceKeys::new(probe, scene, seed).of(&[spp])
 }
 
-/// [`reference_key`] of round `round` of a [`converged_reference`](super::converge::converged_reference)
-/// (round 0 is the fixed-count reference itself).
-pub(super) fn reference_key_of_round(probe: &Probe, scene: &Scene, spp: u32, seed: u64, round: u32) -> u64 {
-    // SipHash with fixed keys: stable for a given build. A change of Rust release
-    // could change it, which only costs a cache miss.
+/// The cache keys of one probe, scene and seed: the probe's pixels are hashed once,
+/// not once a round.
+#[derive(Clone)]
+pub(super) struct ReferenceKeys {
     #[allow(deprecated)]
-    let mut h = std::hash::SipHasher::new_with_keys(0x7072_6f62_6563_7574, CACHE_VERSION as u64);
-    (probe.width, probe.height, probe.layout.name()).hash(&mut h);
-    h.write(bytemuck::cast_slice(&probe.pixels));
-    scene.to_json().hash(&mut h);
-    (spp, seed).hash(&mut h);
-    if round > 0 {
-        round.hash(&mut h);
+    base: std::hash::SipHasher,
+    seed: u64,
+}
+
+impl ReferenceKeys {
+    pub(super) fn new(probe: &Probe, scene: &Scene, seed: u64) -> Self {
+        // SipHash with fixed keys: stable for a given build. A change of Rust release
+        // could change it, which only costs a cache miss.
+        #[allow(deprecated)]
+        let mut base = std::hash::SipHasher::new_with_keys(0x7072_6f62_6563_7574, CACHE_VERSION as u64);
+        (probe.width, probe.height, probe.layout.name()).hash(&mut base);
+        base.write(bytemuck::cast_slice(&probe.pixels));
+        scene.to_json().hash(&mut base);
+        ReferenceKeys { base, seed }
     }
-    h.finish()
+
+    /// The key of a reference whose rounds brought the samples per pixel to the
+    /// totals of `path` in turn (`[spp]`: the fixed-count reference). A
+    /// [`converged_reference`](super::converge::converged_reference)'s later rounds
+    /// depend on every earlier one, so the whole path is the key.
+    pub(super) fn of(&self, path: &[u32]) -> u64 {
+        let mut h = self.base.clone();
+        (path[0], self.seed).hash(&mut h);
+        if path.len() > 1 {
+            path[1..].hash(&mut h);
+        }
+        h.finish()
+    }
 }
 
 pub(super) fn cache_path(dir: &Path, key: u64) -> PathBuf {
@@ -507,14 +525,34 @@ pub fn reference(
     notes: &mut Vec<String>,
 ) -> Reference {
     let key = reference_key(probe, scene, spp, seed);
+    reference_keyed(probe, scene, spp, seed, key, &mut None, cache_dir, progress, notes)
+}
+
+/// [`reference`] with its cache key computed already, rendered (on a miss) by the
+/// estimator in `estimator`, which is made there if it is `None`: the map's sampling
+/// tables are then built once for all of a converged reference's rounds.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn reference_keyed<'a>(
+    probe: &'a Probe,
+    scene: &Scene,
+    spp: u32,
+    seed: u64,
+    key: u64,
+    estimator: &mut Option<ProbeEstimator<'a>>,
+    cache_dir: Option<&Path>,
+    progress: &Progress,
+    notes: &mut Vec<String>,
+) -> Reference {
     if let Some(dir) = cache_dir
         && let Some(render) = load_reference(&cache_path(dir, key), key, scene, spp)
     {
         return Reference { render, spp, cached: true, cache: Some(dir.to_path_buf()), stopped: None };
     }
     progress.reset(&format!("reference ({spp} spp)"), scene.camera.height as u64);
-    let estimator = ProbeEstimator { environment: EnvironmentLight::new(probe), spp, seed };
-    let r = render(scene, probe, &estimator, progress);
+    let estimator =
+        estimator.get_or_insert_with(|| ProbeEstimator { environment: EnvironmentLight::new(probe), spp, seed });
+    (estimator.spp, estimator.seed) = (spp, seed);
+    let r = render(scene, probe, &*estimator, progress);
     let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &r, spp, notes));
     Reference { render: r, spp, cached: false, cache, stopped: None }
 }

@@ -8,15 +8,24 @@
 //! with `s <= t / 3` the noise adds at most 5% to `e`, and the printed
 //! `sqrt(e^2 - s^2)` is then close to `t` even where the estimate of `s` is rough.
 //!
+//! After the first round the samples the rule needs are predicted from its noise and
+//! error ([`predicted_batch`]), so that most checks take one more round, not a
+//! ladder of small ones: a reference of one large low-discrepancy round is less
+//! noisy than the same samples in many small independent rounds (on quarry, 1024 spp
+//! in one round gave 0.31% noise where 1944 spp in six rounds gave 0.42%).
+//!
 //! Each round renders an independent batch (its own seed) and folds it into the
 //! running mean, weighted by samples: `m = (S m_old + n m_b) / (S + n)`, with the
 //! standard errors combined as `s = sqrt(S^2 s_old^2 + n^2 s_b^2) / (S + n)`. Every
-//! running result is cached under its round, so a later check of the same probe and
-//! scene resumes where an earlier one stopped; the first round is the fixed-count
-//! reference of the same spp, bit for bit.
+//! running result is cached under the totals it passed through, so a later check of
+//! the same probe and scene takes the cached rounds first and resumes where an
+//! earlier one stopped; the first round is the fixed-count reference of the same
+//! spp, bit for bit.
 
 use super::Progress;
-use super::check::{Reference, cache_path, cache_reference, image_error, load_reference, reference};
+use super::check::{
+    ImageError, Reference, ReferenceKeys, cache_path, cache_reference, image_error, load_reference, reference_keyed,
+};
 use super::environment::EnvironmentLight;
 use super::estimate::{ProbeEstimator, Render, render};
 use super::scene::Scene;
@@ -35,10 +44,6 @@ pub struct Budget {
     /// No round starts that would end after this many seconds of rendering.
     pub seconds: f64,
 }
-
-/// Each round brings the total to this multiple of the last (rounded up to even,
-/// so that the two halves behind the noise estimate stay equal).
-const GROWTH: f64 = 1.5;
 
 /// Why the rounds stopped.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -68,18 +73,53 @@ impl Stopped {
 
 /// Whether the noise `s` is at most a third of the error with the noise taken out,
 /// `sqrt(max(0, e^2 - s^2))`, for the error `e` of `test` against `reference`.
-pub fn noise_under_a_third(test: &HdrImage, reference: &Render) -> bool {
-    let error = image_error(test, &reference.image, &reference.noise, &reference.hit);
+pub fn noise_under_a_third(error: &ImageError) -> bool {
     error.noise_rel_rmse <= error.denoised() / 3.0
 }
 
-/// The total samples per pixel after each round: `first`, then growing by [`GROWTH`].
-fn round_totals(budget: &Budget) -> impl Iterator<Item = u32> {
+/// The totals a round may bring the samples to: `first` times `2^(j/8)`, rounded up
+/// to even (so that the two halves behind the noise estimate stay equal), each above
+/// the last. A fixed ladder lets checks with other lights or budgets find each
+/// other's cached rounds; its step of 9% is what a prediction may overshoot by.
+fn rungs(budget: &Budget) -> impl Iterator<Item = u32> {
     let first = budget.first_spp.max(2);
-    std::iter::successors(Some(first), |&s| {
-        let next = ((s as f64 * GROWTH).ceil() as u32).next_multiple_of(2);
-        Some(next.max(s + 2))
-    })
+    let rung = move |j: u32| ((first as f64 * 2f64.powf(j as f64 / 8.0)).ceil() as u32).next_multiple_of(2);
+    let above = |r: u32, last: u32| r.max(last + 1).next_multiple_of(2);
+    std::iter::successors(Some((1, above(rung(1), first))), move |&(j, r)| Some((j + 1, above(rung(j + 1), r))))
+        .map(|(_, r)| r)
+}
+
+/// How a low-discrepancy reference's noise falls with its samples, `n^-BETA`: 0.5 for
+/// independent samples, 0.6-0.85 measured for the probe estimator's scrambled Sobol'
+/// points on the check scenes (quarry, grace, royal_esplanade; 64 to 4096 spp). Where a
+/// probe's is lower, the prediction falls short and a second round follows.
+const BETA: f64 = 0.75;
+
+/// A round aims this far below the noise the rule asks for: the noise it predicts
+/// from is itself an estimate.
+const AIM: f64 = 0.95;
+
+/// Rounds smaller than this fraction of the samples so far are not worth a render.
+const SMALLEST_ROUND: f64 = 0.25;
+
+/// The batch `n` that brings a reference of `s` samples per pixel and noise `noise`
+/// (relative RMS) to at most `target` once folded in: the batch alone is predicted at
+/// `noise (s / n)^BETA`, and the fold's noise is `sqrt(s^2 noise^2 + n^2 noise_n^2) / (s + n)`,
+/// which falls as `n` grows. `None` if no batch up to `limit` reaches it.
+fn predicted_batch(s: u32, noise: f64, target: f64, limit: u32) -> Option<u32> {
+    let s = s as f64;
+    let folded = |n: f64| noise * (s * s + s.powf(2.0 * BETA) * n.powf(2.0 - 2.0 * BETA)).sqrt() / (s + n);
+    // A target of 0 (or NaN) is out of reach.
+    if target.is_nan() || target <= 0.0 || folded(limit as f64) > target {
+        return None;
+    }
+    // Bisection on the monotone fold: the smallest n within one sample.
+    let (mut lo, mut hi) = (0.0, limit as f64);
+    while hi - lo > 1.0 {
+        let mid = 0.5 * (lo + hi);
+        if folded(mid) <= target { hi = mid } else { lo = mid }
+    }
+    Some(hi.ceil() as u32)
 }
 
 /// The seed of round `k`'s batch: round 0 is the fixed reference's `seed`; later
@@ -122,45 +162,64 @@ pub fn converged_reference(
     progress: &Progress,
     notes: &mut Vec<String>,
 ) -> Reference {
-    let mut current = reference(probe, scene, budget.first_spp.max(2), seed, cache_dir, progress, notes);
+    let keys = ReferenceKeys::new(probe, scene, seed);
+    let first = budget.first_spp.max(2);
+    let mut estimator: Option<ProbeEstimator> = None;
+    let key = keys.of(&[first]);
+    let mut current = reference_keyed(probe, scene, first, seed, key, &mut estimator, cache_dir, progress, notes);
+    let mut path = vec![first];
     let clock = Instant::now();
     let mut rendered_seconds = if current.cached { 0.0 } else { current.render.seconds };
-    let mut estimator: Option<ProbeEstimator> = None;
-    for (k, total) in round_totals(&budget).enumerate().skip(1) {
-        if noise_under_a_third(test, &current.render) {
+    loop {
+        let error = image_error(test, &current.render.image, &current.render.noise, &current.render.hit);
+        if noise_under_a_third(&error) {
             return Reference { stopped: Some(Stopped::NoiseUnderAThird), ..current };
         }
-        if total > budget.max_spp {
-            return Reference { stopped: Some(Stopped::SampleBudget(budget.max_spp)), ..current };
-        }
-        let batch = total - current.spp;
-        let key = super::check::reference_key_of_round(probe, scene, total, seed, k as u32);
+        let k = path.len() as u64;
+        let open: Vec<u32> =
+            rungs(&budget).skip_while(|&r| r <= current.spp).take_while(|&r| r <= budget.max_spp).collect();
+        // A cached round is free: the furthest one on this path first.
         if let Some(dir) = cache_dir
-            && let Some(render) = load_reference(&cache_path(dir, key), key, scene, total)
+            && let Some((total, render)) = open.iter().rev().find_map(|&total| {
+                let key = keys.of(&[path.as_slice(), &[total]].concat());
+                load_reference(&cache_path(dir, key), key, scene, total).map(|r| (total, r))
+            })
         {
+            path.push(total);
             current = Reference { render, spp: total, cached: true, cache: Some(dir.to_path_buf()), stopped: None };
             continue;
         }
-        // Seconds per sample so far predict the batch's time.
+        let Some(&largest) = open.last() else {
+            return Reference { stopped: Some(Stopped::SampleBudget(budget.max_spp)), ..current };
+        };
+        // The rung the prediction reaches (the largest allowed if none does), cut to
+        // what the time left allows at the seconds per sample so far.
+        let target = AIM * error.denoised() / 3.0;
+        let wanted = predicted_batch(current.spp, error.noise_rel_rmse, target, largest - current.spp)
+            .map_or(largest, |n| open.iter().copied().find(|&r| r >= current.spp + n).unwrap_or(largest));
         let per_spp = if current.render.seconds > 0.0 { current.render.seconds / current.spp as f64 } else { 0.0 };
-        if rendered_seconds + per_spp * batch as f64 > budget.seconds {
+        let affordable = |&r: &u32| rendered_seconds + per_spp * (r - current.spp) as f64 <= budget.seconds;
+        let smallest = current.spp + (SMALLEST_ROUND * current.spp as f64).ceil() as u32;
+        let Some(total) = open.iter().copied().filter(|&r| r <= wanted && r >= smallest.min(wanted)).rfind(affordable)
+        else {
             return Reference { stopped: Some(Stopped::TimeBudget(budget.seconds)), ..current };
-        }
+        };
+        let batch = total - current.spp;
         progress.reset(&format!("reference ({total} spp)"), scene.camera.height as u64);
         let estimator = estimator.get_or_insert_with(|| ProbeEstimator {
             environment: EnvironmentLight::new(probe),
             spp: batch,
             seed,
         });
-        (estimator.spp, estimator.seed) = (batch, round_seed(seed, k as u64));
+        (estimator.spp, estimator.seed) = (batch, round_seed(seed, k));
         let t0 = clock.elapsed().as_secs_f64();
         let part = render(scene, probe, &*estimator, progress);
         rendered_seconds += clock.elapsed().as_secs_f64() - t0;
         let render = fold(&current.render, current.spp, &part, batch);
-        let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &render, total, notes));
+        path.push(total);
+        let cache = cache_dir.and_then(|dir| cache_reference(dir, keys.of(&path), &render, total, notes));
         current = Reference { render, spp: total, cached: false, cache, stopped: None };
     }
-    unreachable!("round_totals never ends")
 }
 
 #[cfg(test)]
@@ -168,12 +227,33 @@ mod tests {
     use super::*;
 
     #[test]
-    fn rounds_grow_by_half_and_stay_even() {
+    fn rungs_grow_by_an_eighth_octave_and_stay_even() {
         let b = Budget { first_spp: 64, max_spp: 1000, seconds: 1.0 };
-        let totals: Vec<u32> = round_totals(&b).take(5).collect();
-        assert_eq!(totals, [64, 96, 144, 216, 324]);
+        let totals: Vec<u32> = rungs(&b).take(9).collect();
+        assert_eq!(totals, [70, 78, 84, 92, 100, 108, 118, 128, 140]);
         let b = Budget { first_spp: 3, ..b };
-        assert!(round_totals(&b).take(10).all(|s| s % 2 == 0 || s == 3));
+        let small: Vec<u32> = rungs(&b).take(10).collect();
+        assert!(small.windows(2).all(|w| w[1] > w[0]) && small.iter().all(|s| s % 2 == 0), "{small:?}");
+    }
+
+    #[test]
+    fn the_predicted_batch_brings_the_fold_to_the_target() {
+        // 64 spp at 3% noise, aiming at 0.5%: the fold of 64 + n samples, the batch
+        // predicted at 3% (64 / n)^BETA, is at the target within one sample.
+        let fold =
+            |n: f64| 3.0 * (64f64.powi(2) + 64f64.powf(2.0 * BETA) * n.powf(2.0 - 2.0 * BETA)).sqrt() / (64.0 + n);
+        let n = predicted_batch(64, 3.0, 0.5, 100_000).unwrap();
+        assert!(
+            fold(n as f64) <= 0.5 && fold(n as f64 - 2.0) > 0.5,
+            "{n}: {} {}",
+            fold(n as f64),
+            fold(n as f64 - 2.0)
+        );
+        // More noise needs more samples; out of reach within the limit is None, as
+        // is a target of 0 (lights that match the reference within its noise).
+        assert!(predicted_batch(64, 4.0, 0.5, 100_000).unwrap() > n);
+        assert_eq!(predicted_batch(64, 3.0, 0.5, n - 2), None);
+        assert_eq!(predicted_batch(64, 3.0, 0.0, 100_000), None);
     }
 
     #[test]
