@@ -228,6 +228,21 @@ fn both_estimators_converge_to_the_same_image_on_a_real_probe() {
 }
 
 #[test]
+fn the_noise_at_half_the_samples_is_the_half_count_renders_noise() {
+    // Each half's first n / 2 points are the points of a render of half the samples
+    // with the same seed (the Sobol' sets are prefixes), so its measured noise at half
+    // the samples is that render's noise, bit for bit; and it is higher than the full
+    // count's by 2^beta with beta between independent samples' 0.5 and about 1.
+    let probe = shared_probe("quarry_01_latlong.hdr");
+    let scene = small(Scene::preset("sphere-on-plane").unwrap(), 24, 18);
+    let (full, half) = (probe_render(&scene, &probe, 128, 5), probe_render(&scene, &probe, 64, 5));
+    assert_eq!(full.noise_at_half, half.noise);
+    let sum2 = |img: &HdrImage| img.data.iter().flatten().map(|&c| (c as f64).powi(2)).sum::<f64>();
+    let beta = 0.5 * (sum2(&full.noise_at_half) / sum2(&full.noise)).log2();
+    assert!((0.5..1.1).contains(&beta), "{beta}");
+}
+
+#[test]
 fn renders_are_reproducible_whatever_the_thread_count() {
     let mut probe = constant_probe(Layout::LatLong, 64, 32, 0.5);
     probe.pixels[10 * 64 + 40] = [500.0; 3];

@@ -470,7 +470,8 @@ pub(super) fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> 
     let image = to_image(&floats[..w * h * 3]);
     let noise = to_image(&floats[w * h * 3..]);
     let hit = bytes[header + w * h * 24..].iter().map(|&b| b != 0).collect();
-    Some(Render { image, noise, hit, shadow_rays, seconds })
+    let noise_at_half = HdrImage::new(w, h);
+    Some(Render { image, noise, noise_at_half, hit, shadow_rays, seconds })
 }
 
 pub(super) fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> std::io::Result<()> {

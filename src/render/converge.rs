@@ -89,26 +89,52 @@ fn rungs(budget: &Budget) -> impl Iterator<Item = u32> {
         .map(|(_, r)| r)
 }
 
-/// How a low-discrepancy reference's noise falls with its samples, `n^-BETA`: 0.5 for
+/// How a low-discrepancy reference's noise falls with its samples, `n^-beta`: 0.5 for
 /// independent samples, 0.6-0.85 measured for the probe estimator's scrambled Sobol'
-/// points on the check scenes (quarry, grace, royal_esplanade; 64 to 4096 spp). Where a
-/// probe's is lower, the prediction falls short and a second round follows.
+/// points on the check scenes (quarry, grace, royal_esplanade; 64 to 4096 spp). The
+/// first round measures it ([`measured_beta`]); this is for a first round from the cache.
 const BETA: f64 = 0.75;
+
+/// The range a measured exponent is kept in: independent samples' 0.5 at the least,
+/// and no faster than the check scenes' fastest, so that a lucky first round does
+/// not promise too much.
+const BETA_RANGE: (f64, f64) = (0.5, 0.85);
+
+/// The exponent `beta` of `noise ~ n^-beta` from one render's noise at its samples and
+/// at half of them (`Render::noise_at_half`): `log2(noise_half / noise)` over the hit
+/// pixels, kept in [`BETA_RANGE`]; `None` where the half's noise was not measured.
+fn measured_beta(r: &Render) -> Option<f64> {
+    let sum2 = |img: &HdrImage| -> f64 {
+        img.data
+            .iter()
+            .zip(&r.hit)
+            .filter(|(_, h)| **h)
+            .map(|(p, _)| p.iter().map(|&c| (c as f64).powi(2)).sum::<f64>())
+            .sum()
+    };
+    let (full, half) = (sum2(&r.noise), sum2(&r.noise_at_half));
+    (full > 0.0 && half > 0.0).then(|| (0.5 * (half / full).log2()).clamp(BETA_RANGE.0, BETA_RANGE.1))
+}
 
 /// A round aims this far below the noise the rule asks for: the noise it predicts
 /// from is itself an estimate.
 const AIM: f64 = 0.95;
+
+/// A round aims to cut the noise by at most this factor. Where the first round's
+/// noise swamps the error, `sqrt(e^2 - s^2)` is not yet a measure of it (it can be
+/// 0), and a prediction from it would spend the whole budget at once.
+const MAX_NOISE_CUT: f64 = 8.0;
 
 /// Rounds smaller than this fraction of the samples so far are not worth a render.
 const SMALLEST_ROUND: f64 = 0.25;
 
 /// The batch `n` that brings a reference of `s` samples per pixel and noise `noise`
 /// (relative RMS) to at most `target` once folded in: the batch alone is predicted at
-/// `noise (s / n)^BETA`, and the fold's noise is `sqrt(s^2 noise^2 + n^2 noise_n^2) / (s + n)`,
+/// `noise (s / n)^beta`, and the fold's noise is `sqrt(s^2 noise^2 + n^2 noise_n^2) / (s + n)`,
 /// which falls as `n` grows. `None` if no batch up to `limit` reaches it.
-fn predicted_batch(s: u32, noise: f64, target: f64, limit: u32) -> Option<u32> {
+fn predicted_batch(s: u32, noise: f64, beta: f64, target: f64, limit: u32) -> Option<u32> {
     let s = s as f64;
-    let folded = |n: f64| noise * (s * s + s.powf(2.0 * BETA) * n.powf(2.0 - 2.0 * BETA)).sqrt() / (s + n);
+    let folded = |n: f64| noise * (s * s + s.powf(2.0 * beta) * n.powf(2.0 - 2.0 * beta)).sqrt() / (s + n);
     // A target of 0 (or NaN) is out of reach.
     if target.is_nan() || target <= 0.0 || folded(limit as f64) > target {
         return None;
@@ -141,6 +167,8 @@ fn fold(total: &Render, s: u32, batch: &Render, n: u32) -> Render {
     Render {
         image: zip(&total.image, &batch.image, &mean),
         noise: zip(&total.noise, &batch.noise, &error),
+        // Not measured for a fold (it is not one set of points).
+        noise_at_half: HdrImage::new(total.image.width, total.image.height),
         hit: total.hit.clone(),
         shadow_rays: total.shadow_rays + batch.shadow_rays,
         seconds: total.seconds + batch.seconds,
@@ -167,6 +195,7 @@ pub fn converged_reference(
     let mut estimator: Option<ProbeEstimator> = None;
     let key = keys.of(&[first]);
     let mut current = reference_keyed(probe, scene, first, seed, key, &mut estimator, cache_dir, progress, notes);
+    let beta = measured_beta(&current.render).unwrap_or(BETA);
     let mut path = vec![first];
     let clock = Instant::now();
     let mut rendered_seconds = if current.cached { 0.0 } else { current.render.seconds };
@@ -194,8 +223,8 @@ pub fn converged_reference(
         };
         // The rung the prediction reaches (the largest allowed if none does), cut to
         // what the time left allows at the seconds per sample so far.
-        let target = AIM * error.denoised() / 3.0;
-        let wanted = predicted_batch(current.spp, error.noise_rel_rmse, target, largest - current.spp)
+        let target = (AIM * error.denoised() / 3.0).max(error.noise_rel_rmse / MAX_NOISE_CUT);
+        let wanted = predicted_batch(current.spp, error.noise_rel_rmse, beta, target, largest - current.spp)
             .map_or(largest, |n| open.iter().copied().find(|&r| r >= current.spp + n).unwrap_or(largest));
         let per_spp = if current.render.seconds > 0.0 { current.render.seconds / current.spp as f64 } else { 0.0 };
         let affordable = |&r: &u32| rendered_seconds + per_spp * (r - current.spp) as f64 <= budget.seconds;
@@ -242,7 +271,7 @@ mod tests {
         // predicted at 3% (64 / n)^BETA, is at the target within one sample.
         let fold =
             |n: f64| 3.0 * (64f64.powi(2) + 64f64.powf(2.0 * BETA) * n.powf(2.0 - 2.0 * BETA)).sqrt() / (64.0 + n);
-        let n = predicted_batch(64, 3.0, 0.5, 100_000).unwrap();
+        let n = predicted_batch(64, 3.0, BETA, 0.5, 100_000).unwrap();
         assert!(
             fold(n as f64) <= 0.5 && fold(n as f64 - 2.0) > 0.5,
             "{n}: {} {}",
@@ -251,15 +280,44 @@ mod tests {
         );
         // More noise needs more samples; out of reach within the limit is None, as
         // is a target of 0 (lights that match the reference within its noise).
-        assert!(predicted_batch(64, 4.0, 0.5, 100_000).unwrap() > n);
-        assert_eq!(predicted_batch(64, 3.0, 0.5, n - 2), None);
-        assert_eq!(predicted_batch(64, 3.0, 0.0, 100_000), None);
+        assert!(predicted_batch(64, 4.0, BETA, 0.5, 100_000).unwrap() > n);
+        // Noise that falls faster needs fewer.
+        assert!(predicted_batch(64, 3.0, 0.85, 0.5, 100_000).unwrap() < n);
+        assert_eq!(predicted_batch(64, 3.0, BETA, 0.5, n - 2), None);
+        assert_eq!(predicted_batch(64, 3.0, BETA, 0.0, 100_000), None);
+    }
+
+    #[test]
+    fn beta_is_measured_from_the_noise_at_half_the_samples() {
+        let img = |v: f32| HdrImage { width: 2, height: 1, data: vec![[v; 3], [v * 3.0; 3]] };
+        let render = |noise: f32, at_half: f32| Render {
+            image: img(1.0),
+            noise: img(noise),
+            noise_at_half: img(at_half),
+            hit: vec![true, true],
+            shadow_rays: 0,
+            seconds: 0.0,
+        };
+        // Noise 2^0.7 times higher at half the samples: beta 0.7.
+        let beta = measured_beta(&render(0.01, 0.01 * 2f32.powf(0.7))).unwrap();
+        assert!((beta - 0.7).abs() < 1e-6, "{beta}");
+        // Kept within the range; not measured (a cached round) is None.
+        assert_eq!(measured_beta(&render(0.01, 0.01)), Some(BETA_RANGE.0));
+        assert_eq!(measured_beta(&render(0.01, 0.04)), Some(BETA_RANGE.1));
+        assert_eq!(measured_beta(&render(0.01, 0.0)), None);
     }
 
     #[test]
     fn folding_two_batches_is_their_sample_weighted_mean() {
         let img = |v: f32| HdrImage { width: 1, height: 1, data: vec![[v; 3]] };
-        let r = |m: f32, s: f32| Render { image: img(m), noise: img(s), hit: vec![true], shadow_rays: 1, seconds: 1.0 };
+        let r = |m: f32, s: f32| Render {
+            image: img(m),
+            noise: img(s),
+            noise_at_half: img(0.0),
+            hit: vec![true],
+            shadow_rays: 1,
+            seconds: 1.0,
+        };
         let f = fold(&r(1.0, 0.3), 100, &r(4.0, 0.4), 300);
         assert!((f.image.data[0][0] - 3.25).abs() < 1e-6);
         // sqrt((100 * 0.3)^2 + (300 * 0.4)^2) / 400

@@ -30,6 +30,9 @@ pub struct PixelValue {
     pub radiance: Rgb,
     /// Mean of the first half of the samples minus mean of the second half.
     pub half_difference: Rgb,
+    /// The same of the first half of each half's samples: beside `half_difference`,
+    /// how fast the noise falls with the samples (`render::converge` predicts by it).
+    pub early_difference: Rgb,
     pub shadow_rays: u64,
 }
 
@@ -45,6 +48,9 @@ pub struct Render {
     /// `|first half - second half| / 2` per pixel for sampled estimators (the
     /// standard error of the mean, from one pair of halves), zero otherwise.
     pub noise: HdrImage,
+    /// The same for a render of half the samples (from the first half of each half),
+    /// zero where not measured (other estimators, references from the cache).
+    pub noise_at_half: HdrImage,
     /// Pixels whose camera ray hit geometry.
     pub hit: Vec<bool>,
     pub shadow_rays: u64,
@@ -78,15 +84,17 @@ pub fn render(scene: &Scene, probe: &Probe, estimator: &dyn Estimator, progress:
         .collect();
     let mut image = HdrImage::new(w, h);
     let mut noise = HdrImage::new(w, h);
+    let mut noise_at_half = HdrImage::new(w, h);
     let mut hit = Vec::with_capacity(w * h);
     let mut shadow_rays = 0;
     for (i, (v, is_hit)) in rows.into_iter().flatten().enumerate() {
         image.data[i] = v.radiance.map(|c| c as f32);
         noise.data[i] = v.half_difference.map(|c| (c * 0.5).abs() as f32);
+        noise_at_half.data[i] = v.early_difference.map(|c| (c * 0.5).abs() as f32);
         hit.push(is_hit);
         shadow_rays += v.shadow_rays;
     }
-    Render { image, noise, hit, shadow_rays, seconds: t0.elapsed().as_secs_f64() }
+    Render { image, noise, noise_at_half, hit, shadow_rays, seconds: t0.elapsed().as_secs_f64() }
 }
 
 /// `f(wo, wi)` for world-space directions at hit `h`, with the frame built only
@@ -133,7 +141,7 @@ impl Estimator for LightsEstimator<'_> {
                 sum[c] += f[c] * light.rgb[c] * cos;
             }
         }
-        PixelValue { radiance: sum, half_difference: [0.0; 3], shadow_rays: rays }
+        PixelValue { radiance: sum, shadow_rays: rays, ..Default::default() }
     }
 }
 
@@ -206,10 +214,15 @@ impl Estimator for ProbeEstimator<'_> {
         let spp = self.spp.max(1);
         let first = spp.div_ceil(2);
         let (mut a, mut b) = ([0.0; 3], [0.0; 3]);
+        // Each half's sums after its first n / 2 points (a prefix of its Sobol' sets).
+        let (mut early_a, mut early_b) = ([0.0; 3], [0.0; 3]);
         let mut rays = 0;
-        for (n, acc) in [(first, &mut a), (spp - first, &mut b)] {
+        for (n, acc, early) in [(first, &mut a, &mut early_a), (spp - first, &mut b, &mut early_b)] {
             let (light, bsdf) = (OwenSobol2D::new(&mut rng), OwenSobol2D::new(&mut rng));
             for i in 0..n {
+                if i == n / 2 {
+                    *early = *acc;
+                }
                 let (ld, r) = self.estimate_direct(scene, h, &frame, wo, (light.point(i), bsdf.point(i)));
                 rays += r;
                 for c in 0..3 {
@@ -219,9 +232,15 @@ impl Estimator for ProbeEstimator<'_> {
         }
         let radiance = [0, 1, 2].map(|c| (a[c] + b[c]) / spp as f64);
         let second = spp - first;
-        let half_difference =
-            if second == 0 { [0.0; 3] } else { [0, 1, 2].map(|c| a[c] / first as f64 - b[c] / second as f64) };
-        PixelValue { radiance, half_difference, shadow_rays: rays }
+        let difference = |a: Rgb, na: u32, b: Rgb, nb: u32| {
+            if na == 0 || nb == 0 { [0.0; 3] } else { [0, 1, 2].map(|c| a[c] / na as f64 - b[c] / nb as f64) }
+        };
+        PixelValue {
+            radiance,
+            half_difference: difference(a, first, b, second),
+            early_difference: difference(early_a, first / 2, early_b, second / 2),
+            shadow_rays: rays,
+        }
     }
 }
 
@@ -241,6 +260,7 @@ impl Estimator for SourcesAndMapEstimator<'_> {
         PixelValue {
             radiance: crate::color::add(sources.radiance, sky.radiance),
             half_difference: sky.half_difference,
+            early_difference: sky.early_difference,
             shadow_rays: sources.shadow_rays + sky.shadow_rays,
         }
     }
