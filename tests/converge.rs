@@ -102,3 +102,34 @@ fn rounds_stop_on_the_noise_the_samples_or_the_time_and_resume_from_the_cache() 
     let more = run(256, Budget { max_spp: 200, seconds: 0.0, ..budget }, Some(dir.path()));
     assert_eq!(more.spp, first.spp, "cached rounds cost no time, and the budget stops the next one");
 }
+
+#[test]
+fn sources_and_residual_gain_samples_together_until_their_noise_can_judge_them() {
+    // `convert --sun`'s check: the test image is the sources' exact render plus the
+    // residual sky's noisy one, so the reference and the residual's render both gain
+    // samples, at the same counts, until their noise together is under a third.
+    let probe = sunny();
+    let split = probecut::convert::SourcesOptions::default().split(&probe).unwrap();
+    let sources = split.source_lights(probecut::lights::Intensity::Sum);
+    assert!(!sources.is_empty());
+    let scene = scene(24, 18);
+    let sources_render = check::render_lights(&probe, &sources, &scene, &Progress::hidden());
+    let residual = &split.extraction.residual;
+    let budget = Budget { first_spp: 16, max_spp: 1 << 14, seconds: 60.0 };
+    let (reference, sky) = probecut::render::converge::converged_with_residual(
+        &probe,
+        residual,
+        &sources_render,
+        &scene,
+        (0, check::RESIDUAL_SEED),
+        budget,
+        None,
+        &Progress::hidden(),
+        &mut Vec::new(),
+    );
+    assert_eq!(reference.stopped, Some(Stopped::NoiseUnderAThird));
+    assert_eq!(reference.spp, sky.spp);
+    assert!(reference.spp > 16, "16 spp cannot judge them: {}", reference.spp);
+    let e = check::sources_and_sky_error(&sources_render, &sky.render, &reference.render);
+    assert!(e.noise_rel_rmse <= e.denoised() / 3.0, "{e:?}");
+}

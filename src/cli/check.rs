@@ -88,8 +88,10 @@ pub struct Checked {
 /// `show_progress`: a bar on stderr if the check takes long (not in batch runs).
 /// With `residual` (`--sun` with the residual as a map), `lights` are the compact
 /// sources and the residual sky is rendered beside them by MIS at the reference's
-/// samples and cached like it: at a quarter of them its noise in the glossy preset's
-/// dark pixels (26-33% there) was what the largest pixel error measured (docs/sky.md).
+/// samples and cached like it (at a quarter of them its noise in the glossy preset's
+/// dark pixels, 26-33% there, was what the largest pixel error measured: docs/sky.md);
+/// unless `--check-spp` fixes the count, both gain samples until their noise together
+/// is under a third of the error.
 pub fn run(
     plan: Option<Plan>,
     probe: &Probe,
@@ -104,7 +106,17 @@ pub fn run(
     let cache = check::default_cache_dir();
     let cache = cache.as_deref();
     let report = match (residual, budget) {
-        (Some(sky), _) => {
+        (Some(sky), Some(budget)) => {
+            // The sources first; the reference and the residual's render then gain
+            // samples together until their noise can judge the sources plus sky.
+            let sources = check::render_lights(probe, lights, &scene, &progress);
+            let seeds = (SEED, check::RESIDUAL_SEED);
+            let (reference, residual) = converge::converged_with_residual(
+                probe, sky, &sources, &scene, seeds, budget, cache, &progress, &mut notes,
+            );
+            check::compare_sources_and_sky(probe, lights, sources, sky, reference, residual, domain, notes)
+        }
+        (Some(sky), None) => {
             let reference = check::reference(probe, &scene, spp, SEED, cache, &progress, &mut notes);
             check::compare_with_residual(probe, lights, sky, spp, &scene, reference, domain, cache, &progress, notes)
         }

@@ -641,30 +641,60 @@ pub fn compare_with_residual(
     mut notes: Vec<String>,
 ) -> CheckReport {
     let sky = self::reference(residual, scene, spp, RESIDUAL_SEED, cache_dir, progress, &mut notes);
-    progress.reset(&format!("{} source lights", sources.len()), scene.camera.height as u64);
-    let mut test = render(scene, probe, &LightsEstimator { lights: sources }, progress);
-    // Camera rays that miss see the probe, which the sources' render already shows.
+    let sources_render = render_lights(probe, sources, scene, progress);
+    compare_sources_and_sky(probe, sources, sources_render, residual, reference, sky, domain, notes)
+}
+
+/// The test image of sources plus residual sky: the sources' exact render with the
+/// residual's render added where camera rays hit (where they miss, both show the
+/// probe, which the sources' render already does), and the residual's noise.
+fn sources_and_sky(sources: &Render, sky: &Render) -> Render {
+    let mut test = sources.clone();
     for (i, &hit) in test.hit.iter().enumerate() {
         if hit {
-            test.image.data[i] = [0, 1, 2].map(|c| test.image.data[i][c] + sky.render.image.data[i][c]);
-            test.noise.data[i] = sky.render.noise.data[i];
+            test.image.data[i] = [0, 1, 2].map(|c| test.image.data[i][c] + sky.image.data[i][c]);
+            test.noise.data[i] = sky.noise.data[i];
         }
     }
-    test.shadow_rays += sky.render.shadow_rays;
+    test.shadow_rays += sky.shadow_rays;
+    test
+}
+
+/// The error of sources plus residual sky ([`sources_and_sky`]) against `reference`,
+/// the two renders' noise together in quadrature (they are independent).
+pub fn sources_and_sky_error(sources: &Render, sky: &Render, reference: &Render) -> ImageError {
+    let test = sources_and_sky(sources, sky);
+    let mut noise = reference.noise.clone();
+    for (n, t) in noise.data.iter_mut().zip(&test.noise.data) {
+        *n = [0, 1, 2].map(|c| n[c].hypot(t[c]));
+    }
+    image_error(&test.image, &reference.image, &noise, &reference.hit)
+}
+
+/// [`compare_with_residual`] with the sources' render and the residual's made already
+/// (`render::converge::converged_with_residual` grows the residual with the reference).
+#[allow(clippy::too_many_arguments)]
+pub fn compare_sources_and_sky(
+    probe: &Probe,
+    sources: &[Light],
+    sources_render: Render,
+    residual: &Probe,
+    reference: Reference,
+    sky: Reference,
+    domain: Domain,
+    mut notes: Vec<String>,
+) -> CheckReport {
+    let mut test = sources_and_sky(&sources_render, &sky.render);
     // The time this check spent: a cached residual cost nothing now (its first time is noted).
     if !sky.cached {
         test.seconds += sky.render.seconds;
     }
-    let r = &reference.render;
-    let mut noise = r.noise.clone();
-    for (n, t) in noise.data.iter_mut().zip(&test.noise.data) {
-        *n = [0, 1, 2].map(|c| n[c].hypot(t[c]));
-    }
-    let image = image_error(&test.image, &r.image, &noise, &r.hit);
+    let image = sources_and_sky_error(&sources_render, &sky.render, &reference.render);
     let irradiance = irradiance_error_with_residual(probe, sources, residual, 300, domain);
     notes.push(format!(
-        "the test image is the sources ({} lights) plus the residual sky map at {spp} spp{}; the noise figures are the reference's and that render's together",
+        "the test image is the sources ({} lights) plus the residual sky map at {} spp{}; the noise figures are the reference's and that render's together",
         sources.len(),
+        sky.spp,
         if sky.cached {
             format!(" (from the cache; its first render took {:.1} s)", sky.render.seconds)
         } else {
@@ -675,7 +705,7 @@ pub fn compare_with_residual(
 }
 
 /// The residual's samples are drawn independently of the reference's.
-const RESIDUAL_SEED: u64 = 0x5eed_5a11;
+pub const RESIDUAL_SEED: u64 = 0x5eed_5a11;
 
 /// The smallest of 1%, 2%, 5%, 10%, ... at or above the 99th percentile of `errors`,
 /// so that a few outliers do not wash out the map.

@@ -31,7 +31,7 @@ use super::estimate::{ProbeEstimator, Render, render};
 use super::scene::Scene;
 use crate::picture::HdrImage;
 use crate::probe::Probe;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// How far the samples may go.
@@ -175,6 +175,134 @@ fn fold(total: &Render, s: u32, batch: &Render, n: u32) -> Render {
     }
 }
 
+/// One render whose samples the rounds grow: the probe's reference, and for
+/// `convert --sun` also the residual sky's render beside the sources.
+struct Track<'a> {
+    probe: &'a Probe,
+    seed: u64,
+    keys: ReferenceKeys,
+    estimator: Option<ProbeEstimator<'a>>,
+    /// The totals its rounds brought it to (its cache key).
+    path: Vec<u32>,
+    current: Reference,
+}
+
+impl<'a> Track<'a> {
+    /// The first round (the fixed-count reference of `first` spp, from the cache when there).
+    fn first(
+        probe: &'a Probe,
+        scene: &Scene,
+        seed: u64,
+        first: u32,
+        cache: Option<&Path>,
+        progress: &Progress,
+        notes: &mut Vec<String>,
+    ) -> Self {
+        let keys = ReferenceKeys::new(probe, scene, seed);
+        let mut estimator = None;
+        let current =
+            reference_keyed(probe, scene, first, seed, keys.of(&[first]), &mut estimator, cache, progress, notes);
+        Track { probe, seed, keys, estimator, path: vec![first], current }
+    }
+
+    fn key_at(&self, total: u32) -> u64 {
+        self.keys.of(&[self.path.as_slice(), &[total]].concat())
+    }
+
+    /// The round to `total` from the cache, if it holds it.
+    fn cached(&self, total: u32, scene: &Scene, dir: &Path) -> Option<Render> {
+        let key = self.key_at(total);
+        load_reference(&cache_path(dir, key), key, scene, total)
+    }
+
+    fn take(&mut self, total: u32, render: Render, cache: Option<PathBuf>, cached: bool) {
+        self.path.push(total);
+        self.current = Reference { render, spp: total, cached, cache, stopped: None };
+    }
+
+    /// Render round `path.len()` (its own seed) up to `total` and fold it in.
+    fn advance(
+        &mut self,
+        scene: &Scene,
+        total: u32,
+        cache_dir: Option<&Path>,
+        progress: &Progress,
+        notes: &mut Vec<String>,
+    ) {
+        let (probe, seed, batch) = (self.probe, self.seed, total - self.current.spp);
+        progress.reset(&format!("reference ({total} spp)"), scene.camera.height as u64);
+        let estimator = self.estimator.get_or_insert_with(|| ProbeEstimator {
+            environment: EnvironmentLight::new(probe),
+            spp: batch,
+            seed,
+        });
+        (estimator.spp, estimator.seed) = (batch, round_seed(seed, self.path.len() as u64));
+        let part = render(scene, probe, &*estimator, progress);
+        let render = fold(&self.current.render, self.current.spp, &part, batch);
+        let key = self.key_at(total);
+        let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &render, total, notes));
+        self.take(total, render, cache, false);
+    }
+}
+
+/// Rounds over `tracks` (all at the same samples per pixel) until `judge`'s error of
+/// their current renders has its noise under a third of the error, or `budget` ends.
+fn converge(
+    tracks: &mut [Track],
+    judge: &dyn Fn(&[&Render]) -> ImageError,
+    scene: &Scene,
+    budget: Budget,
+    cache_dir: Option<&Path>,
+    progress: &Progress,
+    notes: &mut Vec<String>,
+) -> Stopped {
+    // How fast the noise falls: the slowest of the tracks'.
+    let beta = tracks.iter().map(|t| measured_beta(&t.current.render).unwrap_or(BETA)).fold(f64::INFINITY, f64::min);
+    let clock = Instant::now();
+    let mut rendered_seconds: f64 = tracks.iter().filter(|t| !t.current.cached).map(|t| t.current.render.seconds).sum();
+    loop {
+        let renders: Vec<&Render> = tracks.iter().map(|t| &t.current.render).collect();
+        let error = judge(&renders);
+        if noise_under_a_third(&error) {
+            return Stopped::NoiseUnderAThird;
+        }
+        let spp = tracks[0].current.spp;
+        let open: Vec<u32> = rungs(&budget).skip_while(|&r| r <= spp).take_while(|&r| r <= budget.max_spp).collect();
+        // A cached round is free: the furthest one every track holds first.
+        if let Some(dir) = cache_dir
+            && let Some((total, found)) = open.iter().rev().find_map(|&total| {
+                let found: Option<Vec<Render>> = tracks.iter().map(|t| t.cached(total, scene, dir)).collect();
+                found.map(|f| (total, f))
+            })
+        {
+            for (t, render) in tracks.iter_mut().zip(found) {
+                t.take(total, render, Some(dir.to_path_buf()), true);
+            }
+            continue;
+        }
+        let Some(&largest) = open.last() else {
+            return Stopped::SampleBudget(budget.max_spp);
+        };
+        // The rung the prediction reaches (the largest allowed if none does), cut to
+        // what the time left allows at the seconds per sample so far.
+        let target = (AIM * error.denoised() / 3.0).max(error.noise_rel_rmse / MAX_NOISE_CUT);
+        let wanted = predicted_batch(spp, error.noise_rel_rmse, beta, target, largest - spp)
+            .map_or(largest, |n| open.iter().copied().find(|&r| r >= spp + n).unwrap_or(largest));
+        let per_spp: f64 = tracks.iter().map(|t| t.current.render.seconds / t.current.spp as f64).sum();
+        let affordable = |&r: &u32| rendered_seconds + per_spp * (r - spp) as f64 <= budget.seconds;
+        let smallest = spp + (SMALLEST_ROUND * spp as f64).ceil() as u32;
+        let Some(total) = open.iter().copied().filter(|&r| r <= wanted && r >= smallest.min(wanted)).rfind(affordable)
+        else {
+            return Stopped::TimeBudget(budget.seconds);
+        };
+        let t0 = clock.elapsed().as_secs_f64();
+        for t in tracks.iter_mut() {
+            t.advance(scene, total, cache_dir, progress, notes);
+        }
+        rendered_seconds += clock.elapsed().as_secs_f64() - t0;
+    }
+}
+
 /// The reference for judging `test` (a render of `scene` under lights made from
 /// `probe`): rounds of samples until [`noise_under_a_third`] holds or `budget` ends
 /// ([`Reference::stopped`] says which). Rounds found in `cache_dir` cost nothing and
@@ -190,65 +318,40 @@ pub fn converged_reference(
     progress: &Progress,
     notes: &mut Vec<String>,
 ) -> Reference {
-    let keys = ReferenceKeys::new(probe, scene, seed);
     let first = budget.first_spp.max(2);
-    let mut estimator: Option<ProbeEstimator> = None;
-    let key = keys.of(&[first]);
-    let mut current = reference_keyed(probe, scene, first, seed, key, &mut estimator, cache_dir, progress, notes);
-    let beta = measured_beta(&current.render).unwrap_or(BETA);
-    let mut path = vec![first];
-    let clock = Instant::now();
-    let mut rendered_seconds = if current.cached { 0.0 } else { current.render.seconds };
-    loop {
-        let error = image_error(test, &current.render.image, &current.render.noise, &current.render.hit);
-        if noise_under_a_third(&error) {
-            return Reference { stopped: Some(Stopped::NoiseUnderAThird), ..current };
-        }
-        let k = path.len() as u64;
-        let open: Vec<u32> =
-            rungs(&budget).skip_while(|&r| r <= current.spp).take_while(|&r| r <= budget.max_spp).collect();
-        // A cached round is free: the furthest one on this path first.
-        if let Some(dir) = cache_dir
-            && let Some((total, render)) = open.iter().rev().find_map(|&total| {
-                let key = keys.of(&[path.as_slice(), &[total]].concat());
-                load_reference(&cache_path(dir, key), key, scene, total).map(|r| (total, r))
-            })
-        {
-            path.push(total);
-            current = Reference { render, spp: total, cached: true, cache: Some(dir.to_path_buf()), stopped: None };
-            continue;
-        }
-        let Some(&largest) = open.last() else {
-            return Reference { stopped: Some(Stopped::SampleBudget(budget.max_spp)), ..current };
-        };
-        // The rung the prediction reaches (the largest allowed if none does), cut to
-        // what the time left allows at the seconds per sample so far.
-        let target = (AIM * error.denoised() / 3.0).max(error.noise_rel_rmse / MAX_NOISE_CUT);
-        let wanted = predicted_batch(current.spp, error.noise_rel_rmse, beta, target, largest - current.spp)
-            .map_or(largest, |n| open.iter().copied().find(|&r| r >= current.spp + n).unwrap_or(largest));
-        let per_spp = if current.render.seconds > 0.0 { current.render.seconds / current.spp as f64 } else { 0.0 };
-        let affordable = |&r: &u32| rendered_seconds + per_spp * (r - current.spp) as f64 <= budget.seconds;
-        let smallest = current.spp + (SMALLEST_ROUND * current.spp as f64).ceil() as u32;
-        let Some(total) = open.iter().copied().filter(|&r| r <= wanted && r >= smallest.min(wanted)).rfind(affordable)
-        else {
-            return Reference { stopped: Some(Stopped::TimeBudget(budget.seconds)), ..current };
-        };
-        let batch = total - current.spp;
-        progress.reset(&format!("reference ({total} spp)"), scene.camera.height as u64);
-        let estimator = estimator.get_or_insert_with(|| ProbeEstimator {
-            environment: EnvironmentLight::new(probe),
-            spp: batch,
-            seed,
-        });
-        (estimator.spp, estimator.seed) = (batch, round_seed(seed, k));
-        let t0 = clock.elapsed().as_secs_f64();
-        let part = render(scene, probe, &*estimator, progress);
-        rendered_seconds += clock.elapsed().as_secs_f64() - t0;
-        let render = fold(&current.render, current.spp, &part, batch);
-        path.push(total);
-        let cache = cache_dir.and_then(|dir| cache_reference(dir, keys.of(&path), &render, total, notes));
-        current = Reference { render, spp: total, cached: false, cache, stopped: None };
-    }
+    let mut tracks = [Track::first(probe, scene, seed, first, cache_dir, progress, notes)];
+    let judge = |r: &[&Render]| image_error(test, &r[0].image, &r[0].noise, &r[0].hit);
+    let stopped = converge(&mut tracks, &judge, scene, budget, cache_dir, progress, notes);
+    let [track] = tracks;
+    Reference { stopped: Some(stopped), ..track.current }
+}
+
+/// `convert --sun`'s two renders, grown together: the reference of `probe`, and the
+/// residual sky's render (seed `residual_seed`) that with the sources' exact render
+/// `sources` makes the test image. Its noise adds to the reference's in quadrature
+/// ([`super::check::sources_and_sky_error`]), so both gain samples until the two
+/// together are under a third of the error. Returns `(reference, sky)`.
+#[allow(clippy::too_many_arguments)]
+pub fn converged_with_residual(
+    probe: &Probe,
+    residual: &Probe,
+    sources: &Render,
+    scene: &Scene,
+    (seed, residual_seed): (u64, u64),
+    budget: Budget,
+    cache_dir: Option<&Path>,
+    progress: &Progress,
+    notes: &mut Vec<String>,
+) -> (Reference, Reference) {
+    let first = budget.first_spp.max(2);
+    let mut tracks = [
+        Track::first(probe, scene, seed, first, cache_dir, progress, notes),
+        Track::first(residual, scene, residual_seed, first, cache_dir, progress, notes),
+    ];
+    let judge = |r: &[&Render]| super::check::sources_and_sky_error(sources, r[1], r[0]);
+    let stopped = converge(&mut tracks, &judge, scene, budget, cache_dir, progress, notes);
+    let [reference, sky] = tracks;
+    (Reference { stopped: Some(stopped), ..reference.current }, sky.current)
 }
 
 #[cfg(test)]
