@@ -550,12 +550,25 @@ pub(super) fn reference_keyed<'a>(
         return Reference { render, spp, cached: true, cache: Some(dir.to_path_buf()), stopped: None };
     }
     progress.reset(&format!("reference ({spp} spp)"), scene.camera.height as u64);
+    let r = render_probe(estimator, probe, scene, spp, seed, progress);
+    let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &r, spp, notes));
+    Reference { render: r, spp, cached: false, cache, stopped: None }
+}
+
+/// `scene` under `probe` by the probe estimator in `estimator` (made there if it is
+/// `None`, so that the map's sampling tables are built once) at `spp` and `seed`.
+pub(super) fn render_probe<'a>(
+    estimator: &mut Option<ProbeEstimator<'a>>,
+    probe: &'a Probe,
+    scene: &Scene,
+    spp: u32,
+    seed: u64,
+    progress: &Progress,
+) -> Render {
     let estimator =
         estimator.get_or_insert_with(|| ProbeEstimator { environment: EnvironmentLight::new(probe), spp, seed });
     (estimator.spp, estimator.seed) = (spp, seed);
-    let r = render(scene, probe, &*estimator, progress);
-    let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &r, spp, notes));
-    Reference { render: r, spp, cached: false, cache, stopped: None }
+    render(scene, probe, &*estimator, progress)
 }
 
 /// Everything one check found.

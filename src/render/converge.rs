@@ -25,9 +25,9 @@
 use super::Progress;
 use super::check::{
     ImageError, Reference, ReferenceKeys, cache_path, cache_reference, image_error, load_reference, reference_keyed,
+    render_probe,
 };
-use super::environment::EnvironmentLight;
-use super::estimate::{ProbeEstimator, Render, render};
+use super::estimate::{ProbeEstimator, Render};
 use super::scene::Scene;
 use crate::picture::HdrImage;
 use crate::probe::Probe;
@@ -229,15 +229,10 @@ impl<'a> Track<'a> {
         progress: &Progress,
         notes: &mut Vec<String>,
     ) {
-        let (probe, seed, batch) = (self.probe, self.seed, total - self.current.spp);
+        let batch = total - self.current.spp;
         progress.reset(&format!("reference ({total} spp)"), scene.camera.height as u64);
-        let estimator = self.estimator.get_or_insert_with(|| ProbeEstimator {
-            environment: EnvironmentLight::new(probe),
-            spp: batch,
-            seed,
-        });
-        (estimator.spp, estimator.seed) = (batch, round_seed(seed, self.path.len() as u64));
-        let part = render(scene, probe, &*estimator, progress);
+        let seed = round_seed(self.seed, self.path.len() as u64);
+        let part = render_probe(&mut self.estimator, self.probe, scene, batch, seed, progress);
         let render = fold(&self.current.render, self.current.spp, &part, batch);
         let key = self.key_at(total);
         let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &render, total, notes));
