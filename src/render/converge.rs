@@ -14,9 +14,11 @@
 //! noisy than the same samples in many small independent rounds (on quarry, 1024 spp
 //! in one round gave 0.31% noise where 1944 spp in six rounds gave 0.42%).
 //!
-//! Each round renders an independent batch (its own seed) and folds it into the
-//! running mean, weighted by samples: `m = (S m_old + n m_b) / (S + n)`, with the
-//! standard errors combined as `s = sqrt(S^2 s_old^2 + n^2 s_b^2) / (S + n)`. Every
+//! Each round renders an independent batch (its own seed) and either replaces the
+//! rounds before it, where that is predicted to cost fewer samples
+//! ([`predicted_alone`]), or folds into the running mean, weighted by samples:
+//! `m = (S m_old + n m_b) / (S + n)`, with the standard errors combined as
+//! `s = sqrt(S^2 s_old^2 + n^2 s_b^2) / (S + n)`. Every
 //! running result is cached under the totals it passed through, so a later check of
 //! the same probe and scene takes the cached rounds first and resumes where an
 //! earlier one stopped; the first round is the fixed-count reference of the same
@@ -125,6 +127,10 @@ const AIM: f64 = 0.95;
 /// 0), and a prediction from it would spend the whole budget at once.
 const MAX_NOISE_CUT: f64 = 8.0;
 
+/// In a reference's path of totals, the mark of a round that replaced the ones
+/// before it (no total is 0).
+const REPLACED: u32 = 0;
+
 /// Rounds smaller than this fraction of the samples so far are not worth a render.
 const SMALLEST_ROUND: f64 = 0.25;
 
@@ -146,6 +152,17 @@ fn predicted_batch(s: u32, noise: f64, beta: f64, target: f64, limit: u32) -> Op
         if folded(mid) <= target { hi = mid } else { lo = mid }
     }
     Some(hi.ceil() as u32)
+}
+
+/// The samples `n` of a round that alone (the rounds before it set aside) brings the
+/// noise `noise` of `s` samples per pixel to `target`: `noise (s / n)^beta <= target`.
+/// Where the noise falls faster than `1 / sqrt(n)` (`beta > 0.5`) a large round
+/// alone beats the same round folded with a small noisy one (quarry's quick check:
+/// 697 spp alone against 798 folded with the first round's 64), and being rendered
+/// from its own seed it is independent of the rounds it replaces.
+fn predicted_alone(s: u32, noise: f64, beta: f64, target: f64) -> Option<u32> {
+    (target > 0.0 && noise > target)
+        .then(|| (s as f64 * (noise / target).powf(1.0 / beta)).ceil().min(u32::MAX as f64) as u32)
 }
 
 /// The seed of round `k`'s batch: round 0 is the fixed reference's `seed`; later
@@ -182,7 +199,8 @@ struct Track<'a> {
     seed: u64,
     keys: ReferenceKeys,
     estimator: Option<ProbeEstimator<'a>>,
-    /// The totals its rounds brought it to (its cache key).
+    /// The totals its rounds brought it to (its cache key); [`REPLACED`] before a
+    /// total marks a round that replaced the ones before it.
     path: Vec<u32>,
     current: Reference,
 }
@@ -205,38 +223,46 @@ impl<'a> Track<'a> {
         Track { probe, seed, keys, estimator, path: vec![first], current }
     }
 
-    fn key_at(&self, total: u32) -> u64 {
-        self.keys.of(&[self.path.as_slice(), &[total]].concat())
+    /// The path after a round to `total` (folded in, or replacing the rounds before).
+    fn path_to(&self, total: u32, replace: bool) -> Vec<u32> {
+        let step: &[u32] = if replace { &[REPLACED, total] } else { &[total] };
+        [self.path.as_slice(), step].concat()
     }
 
     /// The round to `total` from the cache, if it holds it.
-    fn cached(&self, total: u32, scene: &Scene, dir: &Path) -> Option<Render> {
-        let key = self.key_at(total);
+    fn cached(&self, total: u32, replace: bool, scene: &Scene, dir: &Path) -> Option<Render> {
+        let key = self.keys.of(&self.path_to(total, replace));
         load_reference(&cache_path(dir, key), key, scene, total)
     }
 
-    fn take(&mut self, total: u32, render: Render, cache: Option<PathBuf>, cached: bool) {
-        self.path.push(total);
+    fn take(&mut self, total: u32, replace: bool, render: Render, cache: Option<PathBuf>, cached: bool) {
+        self.path = self.path_to(total, replace);
         self.current = Reference { render, spp: total, cached, cache, stopped: None };
     }
 
-    /// Render round `path.len()` (its own seed) up to `total` and fold it in.
+    /// Render round `path.len()` (its own seed): up to `total` folded in, or with
+    /// `replace` `total` samples on its own.
     fn advance(
         &mut self,
         scene: &Scene,
-        total: u32,
+        (total, replace): (u32, bool),
         cache_dir: Option<&Path>,
         progress: &Progress,
         notes: &mut Vec<String>,
     ) {
-        let batch = total - self.current.spp;
+        let batch = if replace { total } else { total - self.current.spp };
         progress.reset(&format!("reference ({total} spp)"), scene.camera.height as u64);
         let seed = round_seed(self.seed, self.path.len() as u64);
         let part = render_probe(&mut self.estimator, self.probe, scene, batch, seed, progress);
-        let render = fold(&self.current.render, self.current.spp, &part, batch);
-        let key = self.key_at(total);
+        // A replacing round's time counts what the rounds it replaced cost too.
+        let render = if replace {
+            Render { seconds: part.seconds + self.current.render.seconds, ..part }
+        } else {
+            fold(&self.current.render, self.current.spp, &part, batch)
+        };
+        let key = self.keys.of(&self.path_to(total, replace));
         let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &render, total, notes));
-        self.take(total, render, cache, false);
+        self.take(total, replace, render, cache, false);
     }
 }
 
@@ -265,13 +291,15 @@ fn converge(
         let open: Vec<u32> = rungs(&budget).skip_while(|&r| r <= spp).take_while(|&r| r <= budget.max_spp).collect();
         // A cached round is free: the furthest one every track holds first.
         if let Some(dir) = cache_dir
-            && let Some((total, found)) = open.iter().rev().find_map(|&total| {
-                let found: Option<Vec<Render>> = tracks.iter().map(|t| t.cached(total, scene, dir)).collect();
-                found.map(|f| (total, f))
-            })
+            && let Some((step, found)) =
+                open.iter().rev().flat_map(|&total| [(total, true), (total, false)]).find_map(|(total, replace)| {
+                    let found: Option<Vec<Render>> =
+                        tracks.iter().map(|t| t.cached(total, replace, scene, dir)).collect();
+                    found.map(|f| ((total, replace), f))
+                })
         {
             for (t, render) in tracks.iter_mut().zip(found) {
-                t.take(total, render, Some(dir.to_path_buf()), true);
+                t.take(step.0, step.1, render, Some(dir.to_path_buf()), true);
             }
             continue;
         }
@@ -281,10 +309,15 @@ fn converge(
         // The rung the prediction reaches (the largest allowed if none does), cut to
         // what the time left allows at the seconds per sample so far.
         let target = (AIM * error.denoised() / 3.0).max(error.noise_rel_rmse / MAX_NOISE_CUT);
-        let wanted = predicted_batch(spp, error.noise_rel_rmse, beta, target, largest - spp)
-            .map_or(largest, |n| open.iter().copied().find(|&r| r >= spp + n).unwrap_or(largest));
+        let noise = error.noise_rel_rmse;
+        let folded = predicted_batch(spp, noise, beta, target, largest - spp);
+        // A round on its own where that costs fewer samples than folding one in.
+        let replace = matches!((predicted_alone(spp, noise, beta, target), folded), (Some(a), Some(f)) if a < f);
+        let needed = if replace { predicted_alone(spp, noise, beta, target) } else { folded.map(|n| spp + n) };
+        let wanted = needed.map_or(largest, |n| open.iter().copied().find(|&r| r >= n).unwrap_or(largest));
         let per_spp: f64 = tracks.iter().map(|t| t.current.render.seconds / t.current.spp as f64).sum();
-        let affordable = |&r: &u32| rendered_seconds + per_spp * (r - spp) as f64 <= budget.seconds;
+        let cost = |r: u32| if replace { r } else { r - spp };
+        let affordable = |&r: &u32| rendered_seconds + per_spp * cost(r) as f64 <= budget.seconds;
         let smallest = spp + (SMALLEST_ROUND * spp as f64).ceil() as u32;
         let Some(total) = open.iter().copied().filter(|&r| r <= wanted && r >= smallest.min(wanted)).rfind(affordable)
         else {
@@ -292,7 +325,7 @@ fn converge(
         };
         let t0 = clock.elapsed().as_secs_f64();
         for t in tracks.iter_mut() {
-            t.advance(scene, total, cache_dir, progress, notes);
+            t.advance(scene, (total, replace), cache_dir, progress, notes);
         }
         rendered_seconds += clock.elapsed().as_secs_f64() - t0;
     }
@@ -383,6 +416,29 @@ mod tests {
         assert!(predicted_batch(64, 3.0, 0.85, 0.5, 100_000).unwrap() < n);
         assert_eq!(predicted_batch(64, 3.0, BETA, 0.5, n - 2), None);
         assert_eq!(predicted_batch(64, 3.0, BETA, 0.0, 100_000), None);
+    }
+
+    #[test]
+    fn a_round_replaces_the_ones_before_only_where_that_costs_fewer_samples() {
+        // At noise falling as 1 / sqrt(n) folding is always cheaper (by the samples
+        // kept); where it falls faster, a large round on its own beats one folded
+        // with a small noisy one, and a small step still folds.
+        let alone = |beta: f64, cut: f64| {
+            (
+                predicted_alone(64, 3.0, beta, 3.0 / cut).unwrap(),
+                predicted_batch(64, 3.0, beta, 3.0 / cut, 1 << 20).unwrap(),
+            )
+        };
+        let (a, f) = alone(0.5, 6.0);
+        assert!(a >= f, "{a} {f}");
+        let (a, f) = alone(0.8, 6.0);
+        assert!(a < f, "{a} {f}");
+        // noise (64 / a)^0.8 reaches the target.
+        assert!(3.0 * (64.0 / a as f64).powf(0.8) <= 0.5 + 1e-12);
+        let (a, f) = alone(0.8, 1.2);
+        assert!(a >= f, "{a} {f}");
+        assert_eq!(predicted_alone(64, 3.0, 0.8, 4.0), None, "already under the target");
+        assert_eq!(predicted_alone(64, 3.0, 0.8, 0.0), None);
     }
 
     #[test]
