@@ -673,7 +673,7 @@ fn sources_and_sky(sources: &Render, sky: &Render) -> Render {
     test
 }
 
-/// The error of sources plus residual sky ([`sources_and_sky`]) against `reference`,
+/// The error of sources plus residual sky (their renders summed) against `reference`,
 /// the two renders' noise together in quadrature (they are independent).
 pub fn sources_and_sky_error(sources: &Render, sky: &Render, reference: &Render) -> ImageError {
     let test = sources_and_sky(sources, sky);
