@@ -14,14 +14,11 @@ use std::path::Path;
 /// The quick check: small enough to run on every conversion. Its reference starts at
 /// 64 spp, enough to measure its noise and the lights' error, and gains samples until
 /// its noise is under a third of the error (`render::converge`), within `QUICK_BUDGET`.
-/// `QUICK_SPP` is the fixed count of `convert --sun`'s check.
 const QUICK_SCENE: &str = "sphere-on-plane";
 const QUICK_SIZE: (usize, usize) = (64, 48);
-const QUICK_SPP: u32 = 256;
 const QUICK_BUDGET: Budget = Budget { first_spp: 64, max_spp: 8192, seconds: 1.0 };
 /// The full check (`--check`); `--check-spp` fixes its samples instead.
 const FULL_SCENE: &str = "three-spheres";
-const FULL_SPP: u32 = 512;
 const FULL_BUDGET: Budget = Budget { first_spp: 128, max_spp: 16384, seconds: 30.0 };
 pub const SEED: u64 = 0;
 
@@ -51,9 +48,16 @@ pub struct CheckArgs {
 pub struct Plan {
     label: String,
     scene: Scene,
-    spp: u32,
-    /// Samples added until the noise is under a third of the error; `None`: `spp` fixed.
-    budget: Option<Budget>,
+    samples: Samples,
+}
+
+/// How many samples the check's reference takes.
+#[derive(Clone, Copy)]
+enum Samples {
+    /// This many (`--check-spp`).
+    Fixed(u32),
+    /// Added until the noise is under a third of the error, within the budget.
+    Converge(Budget),
 }
 
 /// The check `args` ask for, or `None` with `--no-check`.
@@ -67,13 +71,12 @@ pub fn plan(args: &CheckArgs) -> anyhow::Result<Option<Plan>> {
         Plan {
             label: spec.to_string(),
             scene: Scene::from_name_or_file(spec)?,
-            spp: args.check_spp.unwrap_or(FULL_SPP),
-            budget: args.check_spp.is_none().then_some(FULL_BUDGET),
+            samples: args.check_spp.map_or(Samples::Converge(FULL_BUDGET), Samples::Fixed),
         }
     } else {
         let mut scene = Scene::preset(QUICK_SCENE).expect("the quick preset exists");
         (scene.camera.width, scene.camera.height) = QUICK_SIZE;
-        Plan { label: format!("quick, {QUICK_SCENE}"), scene, spp: QUICK_SPP, budget: Some(QUICK_BUDGET) }
+        Plan { label: format!("quick, {QUICK_SCENE}"), scene, samples: Samples::Converge(QUICK_BUDGET) }
     }))
 }
 
@@ -100,13 +103,13 @@ pub fn run(
     domain: Domain,
     show_progress: bool,
 ) -> Option<Checked> {
-    let Plan { label, scene, spp, budget } = plan?;
+    let Plan { label, scene, samples } = plan?;
     let progress = Progress::new("check", scene.camera.height as u64, show_progress);
     let mut notes = Vec::new();
     let cache = check::default_cache_dir();
     let cache = cache.as_deref();
-    let report = match (residual, budget) {
-        (Some(sky), Some(budget)) => {
+    let report = match (residual, samples) {
+        (Some(sky), Samples::Converge(budget)) => {
             // The sources first; the reference and the residual's render then gain
             // samples together until their noise can judge the sources plus sky.
             let sources = check::render_lights(probe, lights, &scene, &progress);
@@ -116,18 +119,18 @@ pub fn run(
             );
             check::compare_sources_and_sky(probe, lights, sources, sky, reference, residual, domain, notes)
         }
-        (Some(sky), None) => {
+        (Some(sky), Samples::Fixed(spp)) => {
             let reference = check::reference(probe, &scene, spp, SEED, cache, &progress, &mut notes);
             check::compare_with_residual(probe, lights, sky, spp, &scene, reference, domain, cache, &progress, notes)
         }
-        (None, Some(budget)) => {
+        (None, Samples::Converge(budget)) => {
             // The lights first: the reference's samples are spent until it can judge them.
             let lit = check::render_lights(probe, lights, &scene, &progress);
             let reference =
                 converge::converged_reference(probe, &scene, SEED, &lit.image, budget, cache, &progress, &mut notes);
             check::compare_rendered(probe, lights, lit, reference, domain, notes)
         }
-        (None, None) => {
+        (None, Samples::Fixed(spp)) => {
             let reference = check::reference(probe, &scene, spp, SEED, cache, &progress, &mut notes);
             check::compare(probe, lights, &scene, reference, domain, &progress, notes)
         }

@@ -17,7 +17,7 @@ use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 
 /// Bump when the probe estimator or the cache layout changes: old references become misses.
-const CACHE_VERSION: u32 = 4;
+const CACHE_VERSION: u32 = 5;
 const CACHE_MAGIC: &[u8; 8] = b"PCUTREF1";
 
 /// How big an error is, over the pixels whose camera ray hit geometry.
@@ -454,7 +454,9 @@ pub(super) fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> 
     let bytes = std::fs::read(path).ok()?;
     let (w, h) = (scene.camera.width, scene.camera.height);
     let header = 8 + 8 + 4 + 4 + 4 + 8 + 8;
-    if bytes.len() != header + w * h * 24 + w * h || &bytes[..8] != CACHE_MAGIC {
+    // Three f32 RGB images (the render, its noise, its noise at half the samples) and the hits.
+    let images = w * h * 36;
+    if bytes.len() != header + images + w * h || &bytes[..8] != CACHE_MAGIC {
         return None;
     }
     let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().unwrap());
@@ -464,13 +466,13 @@ pub(super) fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> 
     }
     let (seconds, shadow_rays) = (f64::from_bits(u64_at(28)), u64_at(36));
     let floats: Vec<f32> =
-        bytes[header..header + w * h * 24].chunks_exact(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
+        bytes[header..header + images].chunks_exact(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
     let to_image =
         |f: &[f32]| HdrImage { width: w, height: h, data: f.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect() };
     let image = to_image(&floats[..w * h * 3]);
-    let noise = to_image(&floats[w * h * 3..]);
-    let hit = bytes[header + w * h * 24..].iter().map(|&b| b != 0).collect();
-    let noise_at_half = HdrImage::new(w, h);
+    let noise = to_image(&floats[w * h * 3..w * h * 6]);
+    let noise_at_half = to_image(&floats[w * h * 6..]);
+    let hit = bytes[header + images..].iter().map(|&b| b != 0).collect();
     Some(Render { image, noise, noise_at_half, hit, shadow_rays, seconds })
 }
 
@@ -486,7 +488,7 @@ pub(super) fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> st
         out.write_all(&spp.to_le_bytes())?;
         out.write_all(&r.seconds.to_bits().to_le_bytes())?;
         out.write_all(&r.shadow_rays.to_le_bytes())?;
-        for p in r.image.data.iter().chain(&r.noise.data) {
+        for p in r.image.data.iter().chain(&r.noise.data).chain(&r.noise_at_half.data) {
             out.write_all(bytemuck::cast_slice(p))?;
         }
         out.write_all(&r.hit.iter().map(|&h| h as u8).collect::<Vec<_>>())
@@ -676,7 +678,11 @@ fn sources_and_sky(sources: &Render, sky: &Render) -> Render {
 /// The error of sources plus residual sky (their renders summed) against `reference`,
 /// the two renders' noise together in quadrature (they are independent).
 pub fn sources_and_sky_error(sources: &Render, sky: &Render, reference: &Render) -> ImageError {
-    let test = sources_and_sky(sources, sky);
+    test_image_error(&sources_and_sky(sources, sky), reference)
+}
+
+/// The error of a sources-plus-sky test image against `reference`, the noises together.
+fn test_image_error(test: &Render, reference: &Render) -> ImageError {
     let mut noise = reference.noise.clone();
     for (n, t) in noise.data.iter_mut().zip(&test.noise.data) {
         *n = [0, 1, 2].map(|c| n[c].hypot(t[c]));
@@ -702,7 +708,7 @@ pub fn compare_sources_and_sky(
     if !sky.cached {
         test.seconds += sky.render.seconds;
     }
-    let image = sources_and_sky_error(&sources_render, &sky.render, &reference.render);
+    let image = test_image_error(&test, &reference.render);
     let irradiance = irradiance_error_with_residual(probe, sources, residual, 300, domain);
     notes.push(format!(
         "the test image is the sources ({} lights) plus the residual sky map at {} spp{}; the noise figures are the reference's and that render's together",

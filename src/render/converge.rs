@@ -20,9 +20,10 @@
 //! `m = (S m_old + n m_b) / (S + n)`, with the standard errors combined as
 //! `s = sqrt(S^2 s_old^2 + n^2 s_b^2) / (S + n)`. Every
 //! running result is cached under the totals it passed through, so a later check of
-//! the same probe and scene takes the cached rounds first and resumes where an
-//! earlier one stopped; the first round is the fixed-count reference of the same
-//! spp, bit for bit.
+//! the same probe, scene and lights takes the same rounds from the cache; a check with
+//! other lights takes a cached round only where it goes at least as far as its own
+//! next one (so the cache never costs it samples or changes its result). The first
+//! round is the fixed-count reference of the same spp, bit for bit.
 
 use super::Progress;
 use super::check::{
@@ -45,6 +46,15 @@ pub struct Budget {
     pub max_spp: u32,
     /// No round starts that would end after this many seconds of rendering.
     pub seconds: f64,
+}
+
+impl Budget {
+    /// The first round's samples: at least 2 (two halves for the noise), a multiple of
+    /// 4 (so that each half's first half is exactly half of it, for the exponent
+    /// [`measured_beta`] takes), and within `max_spp` where that allows.
+    fn first(&self) -> u32 {
+        self.first_spp.max(2).next_multiple_of(4).min(self.max_spp.max(2))
+    }
 }
 
 /// Why the rounds stopped.
@@ -84,7 +94,7 @@ pub fn noise_under_a_third(error: &ImageError) -> bool {
 /// the last. A fixed ladder lets checks with other lights or budgets find each
 /// other's cached rounds; its step of 9% is what a prediction may overshoot by.
 fn rungs(budget: &Budget) -> impl Iterator<Item = u32> {
-    let first = budget.first_spp.max(2);
+    let first = budget.first();
     let rung = move |j: u32| ((first as f64 * 2f64.powf(j as f64 / 8.0)).ceil() as u32).next_multiple_of(2);
     let above = |r: u32, last: u32| r.max(last + 1).next_multiple_of(2);
     std::iter::successors(Some((1, above(rung(1), first))), move |&(j, r)| Some((j + 1, above(rung(j + 1), r))))
@@ -92,9 +102,10 @@ fn rungs(budget: &Budget) -> impl Iterator<Item = u32> {
 }
 
 /// How a low-discrepancy reference's noise falls with its samples, `n^-beta`: 0.5 for
-/// independent samples, 0.6-0.85 measured for the probe estimator's scrambled Sobol'
+/// independent samples, 0.58-0.85 measured for the probe estimator's scrambled Sobol'
 /// points on the check scenes (quarry, grace, royal_esplanade; 64 to 4096 spp). The
-/// first round measures it ([`measured_beta`]); this is for a first round from the cache.
+/// first round measures it ([`measured_beta`]); this is for a first round without
+/// that measurement.
 const BETA: f64 = 0.75;
 
 /// The range a measured exponent is kept in: independent samples' 0.5 at the least,
@@ -102,10 +113,12 @@ const BETA: f64 = 0.75;
 /// not promise too much.
 const BETA_RANGE: (f64, f64) = (0.5, 0.85);
 
-/// The exponent `beta` of `noise ~ n^-beta` from one render's noise at its samples and
-/// at half of them (`Render::noise_at_half`): `log2(noise_half / noise)` over the hit
-/// pixels, kept in [`BETA_RANGE`]; `None` where the half's noise was not measured.
-fn measured_beta(r: &Render) -> Option<f64> {
+/// The exponent `beta` of `noise ~ n^-beta` from one render of `spp` samples, its
+/// noise at all of them and at the first half of each half's (`Render::noise_at_half`):
+/// `ln(noise_half / noise) / ln(spp / early)` over the hit pixels, `early` being the
+/// samples behind the latter (half of `spp` when it is a multiple of 4), kept in
+/// [`BETA_RANGE`]; `None` where the half's noise was not measured.
+fn measured_beta(r: &Render, spp: u32) -> Option<f64> {
     let sum2 = |img: &HdrImage| -> f64 {
         img.data
             .iter()
@@ -115,7 +128,17 @@ fn measured_beta(r: &Render) -> Option<f64> {
             .sum()
     };
     let (full, half) = (sum2(&r.noise), sum2(&r.noise_at_half));
-    (full > 0.0 && half > 0.0).then(|| (0.5 * (half / full).log2()).clamp(BETA_RANGE.0, BETA_RANGE.1))
+    let early = spp.div_ceil(2) / 2 + spp / 2 / 2;
+    (full > 0.0 && half > 0.0 && early > 0 && early < spp)
+        .then(|| (0.5 * (half / full).ln() / (spp as f64 / early as f64).ln()).clamp(BETA_RANGE.0, BETA_RANGE.1))
+}
+
+/// The noise after folding a batch of `n` samples into `s` samples of noise `noise`:
+/// the batch alone predicted at `noise (s / n)^beta`, the fold's noise
+/// `sqrt(s^2 noise^2 + n^2 noise_n^2) / (s + n)`.
+fn folded_noise(s: u32, noise: f64, beta: f64, n: u32) -> f64 {
+    let (s, n) = (s as f64, n as f64);
+    noise * (s * s + s.powf(2.0 * beta) * n.powf(2.0 - 2.0 * beta)).sqrt() / (s + n)
 }
 
 /// A round aims this far below the noise the rule asks for: the noise it predicts
@@ -139,19 +162,17 @@ const SMALLEST_ROUND: f64 = 0.25;
 /// `noise (s / n)^beta`, and the fold's noise is `sqrt(s^2 noise^2 + n^2 noise_n^2) / (s + n)`,
 /// which falls as `n` grows. `None` if no batch up to `limit` reaches it.
 fn predicted_batch(s: u32, noise: f64, beta: f64, target: f64, limit: u32) -> Option<u32> {
-    let s = s as f64;
-    let folded = |n: f64| noise * (s * s + s.powf(2.0 * beta) * n.powf(2.0 - 2.0 * beta)).sqrt() / (s + n);
     // A target of 0 (or NaN) is out of reach.
-    if target.is_nan() || target <= 0.0 || folded(limit as f64) > target {
+    if target.is_nan() || target <= 0.0 || folded_noise(s, noise, beta, limit) > target {
         return None;
     }
-    // Bisection on the monotone fold: the smallest n within one sample.
-    let (mut lo, mut hi) = (0.0, limit as f64);
-    while hi - lo > 1.0 {
-        let mid = 0.5 * (lo + hi);
-        if folded(mid) <= target { hi = mid } else { lo = mid }
+    // Bisection on the monotone fold: the smallest n.
+    let (mut lo, mut hi) = (0, limit);
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        if folded_noise(s, noise, beta, mid) <= target { hi = mid } else { lo = mid }
     }
-    Some(hi.ceil() as u32)
+    Some(hi)
 }
 
 /// The samples `n` of a round that alone (the rounds before it set aside) brings the
@@ -203,6 +224,8 @@ struct Track<'a> {
     /// total marks a round that replaced the ones before it.
     path: Vec<u32>,
     current: Reference,
+    /// Seconds a sample per pixel took in its latest render (what the next will take).
+    per_spp: f64,
 }
 
 impl<'a> Track<'a> {
@@ -220,7 +243,8 @@ impl<'a> Track<'a> {
         let mut estimator = None;
         let current =
             reference_keyed(probe, scene, first, seed, keys.of(&[first]), &mut estimator, cache, progress, notes);
-        Track { probe, seed, keys, estimator, path: vec![first], current }
+        let per_spp = current.render.seconds / first as f64;
+        Track { probe, seed, keys, estimator, path: vec![first], current, per_spp }
     }
 
     /// The path after a round to `total` (folded in, or replacing the rounds before).
@@ -254,6 +278,7 @@ impl<'a> Track<'a> {
         progress.reset(&format!("reference ({total} spp)"), scene.camera.height as u64);
         let seed = round_seed(self.seed, self.path.len() as u64);
         let part = render_probe(&mut self.estimator, self.probe, scene, batch, seed, progress);
+        self.per_spp = part.seconds / batch as f64;
         // A replacing round's time counts what the rounds it replaced cost too.
         let render = if replace {
             Render { seconds: part.seconds + self.current.render.seconds, ..part }
@@ -264,6 +289,51 @@ impl<'a> Track<'a> {
         let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &render, total, notes));
         self.take(total, replace, render, cache, false);
     }
+}
+
+/// The next round from `spp` samples per pixel whose error is `error`: its total (a rung
+/// of `open`) and whether it replaces the rounds so far. Each way (folded in, or on its
+/// own) aims at the rung its prediction reaches (the largest if none does), cut to what
+/// the time left allows at `per_spp` seconds a sample; of the two, the cheaper one that
+/// reaches the goal, else the one predicted less noisy (folding on a tie: it keeps the
+/// samples). `None` if no round is allowed.
+fn next_round(
+    open: &[u32],
+    spp: u32,
+    error: &ImageError,
+    beta: f64,
+    rendered_seconds: f64,
+    per_spp: f64,
+    budget: &Budget,
+) -> Option<(u32, bool)> {
+    let &largest = open.last()?;
+    let target = (AIM * error.denoised() / 3.0).max(error.noise_rel_rmse / MAX_NOISE_CUT);
+    let noise = error.noise_rel_rmse;
+    let smallest = spp + (SMALLEST_ROUND * spp as f64).ceil() as u32;
+    let way = |replace: bool| {
+        let needed = if replace {
+            predicted_alone(spp, noise, beta, target)
+        } else {
+            predicted_batch(spp, noise, beta, target, largest - spp).map(|n| spp + n)
+        };
+        let wanted = needed.map_or(largest, |n| open.iter().copied().find(|&r| r >= n).unwrap_or(largest));
+        let cost = |r: u32| if replace { r } else { r - spp };
+        let total = open
+            .iter()
+            .copied()
+            .filter(|&r| r <= wanted && r >= smallest.min(wanted))
+            .rfind(|&r| rendered_seconds + per_spp * cost(r) as f64 <= budget.seconds)?;
+        let predicted = if replace {
+            noise * (spp as f64 / total as f64).powf(beta)
+        } else {
+            folded_noise(spp, noise, beta, total - spp)
+        };
+        Some((total, replace, cost(total), predicted))
+    };
+    let ways = [way(false), way(true)];
+    let reaching = ways.iter().flatten().filter(|w| w.3 <= target).min_by_key(|w| w.2);
+    let best = reaching.or_else(|| ways.iter().flatten().min_by(|a, b| a.3.total_cmp(&b.3)))?;
+    Some((best.0, best.1))
 }
 
 /// Rounds over `tracks` (all at the same samples per pixel) until `judge`'s error of
@@ -278,7 +348,10 @@ fn converge(
     notes: &mut Vec<String>,
 ) -> Stopped {
     // How fast the noise falls: the slowest of the tracks'.
-    let beta = tracks.iter().map(|t| measured_beta(&t.current.render).unwrap_or(BETA)).fold(f64::INFINITY, f64::min);
+    let beta = tracks
+        .iter()
+        .map(|t| measured_beta(&t.current.render, t.current.spp).unwrap_or(BETA))
+        .fold(f64::INFINITY, f64::min);
     let clock = Instant::now();
     let mut rendered_seconds: f64 = tracks.iter().filter(|t| !t.current.cached).map(|t| t.current.render.seconds).sum();
     loop {
@@ -289,10 +362,20 @@ fn converge(
         }
         let spp = tracks[0].current.spp;
         let open: Vec<u32> = rungs(&budget).skip_while(|&r| r <= spp).take_while(|&r| r <= budget.max_spp).collect();
-        // A cached round is free: the furthest one every track holds first.
+        let step =
+            next_round(&open, spp, &error, beta, rendered_seconds, tracks.iter().map(|t| t.per_spp).sum(), &budget);
+        // A cached round is free: the furthest one every track holds, if it goes at
+        // least as far as the round this check would render (so that what an earlier
+        // check with other lights left neither costs samples nor changes the result),
+        // or any where the budget allows no round.
+        let at_least = step.map_or(0, |(total, _)| total);
         if let Some(dir) = cache_dir
-            && let Some((step, found)) =
-                open.iter().rev().flat_map(|&total| [(total, true), (total, false)]).find_map(|(total, replace)| {
+            && let Some((step, found)) = open
+                .iter()
+                .rev()
+                .take_while(|&&total| total >= at_least)
+                .flat_map(|&total| [(total, false), (total, true)])
+                .find_map(|(total, replace)| {
                     let found: Option<Vec<Render>> =
                         tracks.iter().map(|t| t.cached(total, replace, scene, dir)).collect();
                     found.map(|f| ((total, replace), f))
@@ -303,25 +386,12 @@ fn converge(
             }
             continue;
         }
-        let Some(&largest) = open.last() else {
-            return Stopped::SampleBudget(budget.max_spp);
-        };
-        // The rung the prediction reaches (the largest allowed if none does), cut to
-        // what the time left allows at the seconds per sample so far.
-        let target = (AIM * error.denoised() / 3.0).max(error.noise_rel_rmse / MAX_NOISE_CUT);
-        let noise = error.noise_rel_rmse;
-        let folded = predicted_batch(spp, noise, beta, target, largest - spp);
-        // A round on its own where that costs fewer samples than folding one in.
-        let replace = matches!((predicted_alone(spp, noise, beta, target), folded), (Some(a), Some(f)) if a < f);
-        let needed = if replace { predicted_alone(spp, noise, beta, target) } else { folded.map(|n| spp + n) };
-        let wanted = needed.map_or(largest, |n| open.iter().copied().find(|&r| r >= n).unwrap_or(largest));
-        let per_spp: f64 = tracks.iter().map(|t| t.current.render.seconds / t.current.spp as f64).sum();
-        let cost = |r: u32| if replace { r } else { r - spp };
-        let affordable = |&r: &u32| rendered_seconds + per_spp * cost(r) as f64 <= budget.seconds;
-        let smallest = spp + (SMALLEST_ROUND * spp as f64).ceil() as u32;
-        let Some(total) = open.iter().copied().filter(|&r| r <= wanted && r >= smallest.min(wanted)).rfind(affordable)
-        else {
-            return Stopped::TimeBudget(budget.seconds);
+        let Some((total, replace)) = step else {
+            return if open.is_empty() {
+                Stopped::SampleBudget(budget.max_spp)
+            } else {
+                Stopped::TimeBudget(budget.seconds)
+            };
         };
         let t0 = clock.elapsed().as_secs_f64();
         for t in tracks.iter_mut() {
@@ -346,7 +416,7 @@ pub fn converged_reference(
     progress: &Progress,
     notes: &mut Vec<String>,
 ) -> Reference {
-    let first = budget.first_spp.max(2);
+    let first = budget.first();
     let mut tracks = [Track::first(probe, scene, seed, first, cache_dir, progress, notes)];
     let judge = |r: &[&Render]| image_error(test, &r[0].image, &r[0].noise, &r[0].hit);
     let stopped = converge(&mut tracks, &judge, scene, budget, cache_dir, progress, notes);
@@ -371,7 +441,7 @@ pub fn converged_with_residual(
     progress: &Progress,
     notes: &mut Vec<String>,
 ) -> (Reference, Reference) {
-    let first = budget.first_spp.max(2);
+    let first = budget.first();
     let mut tracks = [
         Track::first(probe, scene, seed, first, cache_dir, progress, notes),
         Track::first(residual, scene, residual_seed, first, cache_dir, progress, notes),
@@ -453,12 +523,15 @@ mod tests {
             seconds: 0.0,
         };
         // Noise 2^0.7 times higher at half the samples: beta 0.7.
-        let beta = measured_beta(&render(0.01, 0.01 * 2f32.powf(0.7))).unwrap();
+        let beta = measured_beta(&render(0.01, 0.01 * 2f32.powf(0.7)), 64).unwrap();
         assert!((beta - 0.7).abs() < 1e-6, "{beta}");
         // Kept within the range; not measured (a cached round) is None.
-        assert_eq!(measured_beta(&render(0.01, 0.01)), Some(BETA_RANGE.0));
-        assert_eq!(measured_beta(&render(0.01, 0.04)), Some(BETA_RANGE.1));
-        assert_eq!(measured_beta(&render(0.01, 0.0)), None);
+        assert_eq!(measured_beta(&render(0.01, 0.01), 64), Some(BETA_RANGE.0));
+        assert_eq!(measured_beta(&render(0.01, 0.04), 64), Some(BETA_RANGE.1));
+        assert_eq!(measured_beta(&render(0.01, 0.0), 64), None);
+        // At 6 spp the early sums hold 1 + 1 of the 3 + 3 samples: the ratio is 3, not 2.
+        let beta = measured_beta(&render(0.01, 0.01 * 3f32.powf(0.7)), 6).unwrap();
+        assert!((beta - 0.7).abs() < 1e-6, "{beta}");
     }
 
     #[test]

@@ -56,9 +56,11 @@ impl Pcg32 {
 /// uniform on the unit square, so estimates stay unbiased and differently seeded
 /// sets are independent.
 ///
-/// The probe estimator gives its light sample and its BSDF sample a set each (pbrt-v4's
-/// `PaddedSobolSampler`): the two terms of `EstimateDirect` are separate 2D integrals,
-/// each then as evenly stratified as two dimensions allow. On the quick check's scene
+/// The probe estimator gives its light sample and its BSDF sample a set each, as
+/// pbrt-v4's `PaddedSobolSampler` pads dimensions: the two terms of `EstimateDirect`
+/// are separate 2D integrals, each then as evenly stratified as two dimensions allow.
+/// (pbrt also permutes the sample index per pair of dimensions; with the two terms
+/// summed and scrambled independently that changes nothing here, so it is left out.) On the quick check's scene
 /// under quarry this cut the reference's variance per sample by 30-40% against one
 /// randomly shifted 4D R4 set (whose 2D projections are coarser lattices).
 #[derive(Clone, Copy, Debug)]
