@@ -22,7 +22,7 @@
 //! running result is cached under the totals it passed through, so a later check of
 //! the same probe, scene and lights takes the same rounds from the cache; a check with
 //! other lights takes a cached round only where it goes at least as far as its own
-//! next one (so the cache never costs it samples or changes its result). The first
+//! next one (so that the cache never costs it samples: it can only give more). The first
 //! round is the fixed-count reference of the same spp, bit for bit.
 
 use super::Progress;
@@ -366,8 +366,8 @@ fn converge(
             next_round(&open, spp, &error, beta, rendered_seconds, tracks.iter().map(|t| t.per_spp).sum(), &budget);
         // A cached round is free: the furthest one every track holds, if it goes at
         // least as far as the round this check would render (so that what an earlier
-        // check with other lights left neither costs samples nor changes the result),
-        // or any where the budget allows no round.
+        // check with other lights left never costs samples), or any where the budget
+        // allows no round.
         let at_least = step.map_or(0, |(total, _)| total);
         if let Some(dir) = cache_dir
             && let Some((step, found)) = open
