@@ -101,7 +101,9 @@ impl Split {
 
     /// The check of the sources (as [`as_rendered`] gives them with `disc`) plus the
     /// residual sky rendered as a map at `spp`, against `reference` of the whole
-    /// `probe` over the sphere: what `convert --sun` checks, in one call.
+    /// `probe` over the sphere, in one call: what `convert --sun --check-spp N` checks.
+    /// (Without `--check-spp`, `convert` grows both renders until their noise can judge
+    /// the sources: `render::converge::converged_with_residual`.)
     #[allow(clippy::too_many_arguments)]
     pub fn check_sources(
         &self,

@@ -158,9 +158,8 @@ const REPLACED: u32 = 0;
 const SMALLEST_ROUND: f64 = 0.25;
 
 /// The batch `n` that brings a reference of `s` samples per pixel and noise `noise`
-/// (relative RMS) to at most `target` once folded in: the batch alone is predicted at
-/// `noise (s / n)^beta`, and the fold's noise is `sqrt(s^2 noise^2 + n^2 noise_n^2) / (s + n)`,
-/// which falls as `n` grows. `None` if no batch up to `limit` reaches it.
+/// (relative RMS) to at most `target` once folded in ([`folded_noise`], which falls as
+/// `n` grows). `None` if no batch up to `limit` reaches it.
 fn predicted_batch(s: u32, noise: f64, beta: f64, target: f64, limit: u32) -> Option<u32> {
     // A target of 0 (or NaN) is out of reach.
     if target.is_nan() || target <= 0.0 || folded_noise(s, noise, beta, limit) > target {
