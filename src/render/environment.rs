@@ -14,6 +14,7 @@ use crate::probe::latlong_cells::LatLongCells;
 use crate::probe::layout::{latlong_direction_from, latlong_jacobian};
 use crate::probe::{Layout, PixelGeometry, Probe, pixel_luminance};
 use glam::DVec3;
+use rayon::prelude::*;
 use std::f64::consts::PI;
 
 pub struct EnvironmentLight<'a> {
@@ -55,18 +56,23 @@ impl LatLongTables {
 const COMPENSATED_MIN: f64 = 1e-6;
 
 /// The map's `(sum Y dw, sum dw)` over the pixels that see a direction (an angular
-/// map's circle): its luminance power and solid angle.
+/// map's circle): its luminance power and solid angle. Rows are summed in parallel
+/// and then in order, so the sums are the same bits on any number of threads.
 fn luminance_power(probe: &Probe, geometry: &PixelGeometry) -> (f64, f64) {
-    let (mut power, mut solid_angle) = (0.0, 0.0);
-    for y in 0..probe.height {
-        for x in 0..probe.width {
-            if let Some((dw, _)) = geometry.at(x, y) {
-                power += pixel_luminance(probe.pixel(x, y)) * dw;
-                solid_angle += dw;
+    let rows: Vec<(f64, f64)> = (0..probe.height)
+        .into_par_iter()
+        .map(|y| {
+            let (mut power, mut solid_angle) = (0.0, 0.0);
+            for x in 0..probe.width {
+                if let Some((dw, _)) = geometry.at(x, y) {
+                    power += pixel_luminance(probe.pixel(x, y)) * dw;
+                    solid_angle += dw;
+                }
             }
-        }
-    }
-    (power, solid_angle)
+            (power, solid_angle)
+        })
+        .collect();
+    rows.iter().fold((0.0, 0.0), |(p, s), &(rp, rs)| (p + rp, s + rs))
 }
 
 /// Density over solid angle from density `pdf_uv` over the unit square, where the
@@ -74,6 +80,29 @@ fn luminance_power(probe: &Probe, geometry: &PixelGeometry) -> (f64, f64) {
 #[inline]
 fn solid_angle_pdf(pdf_uv: f64, jacobian: f64, w: usize, h: usize) -> Option<f64> {
     (jacobian > 0.0 && pdf_uv > 0.0).then(|| pdf_uv / (w * h) as f64 / jacobian)
+}
+
+/// Where a direction reads the map ([`EnvironmentLight::look_up`]): its texel and,
+/// for a layout other than lat-long, its image position (for the density).
+#[derive(Clone, Copy, Debug)]
+pub struct MapLookup {
+    texel: usize,
+    position: Option<(f64, f64)>,
+}
+
+/// Asks for the cache line holding `value` without waiting for it (a hint: no effect
+/// on results, and none at all off x86-64).
+#[inline]
+fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults and changes no memory; the pointer comes from a
+    // live reference.
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        _mm_prefetch::<_MM_HINT_T0>((value as *const T).cast::<i8>());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
 }
 
 /// A direction chosen by [`EnvironmentLight::sample_li`].
@@ -123,13 +152,15 @@ impl<'a> EnvironmentLight<'a> {
         };
         let latlong = (probe.layout == Layout::LatLong).then(|| LatLongTables::new(probe.width, probe.height));
         let distribution = PiecewiseConstant2D::from_rows(probe.height, row);
-        let texels = (0..probe.height)
-            .flat_map(|y| (0..probe.width).map(move |x| (x, y)))
-            .map(|(x, y)| {
+        // On huge pages where the map is large: a BSDF sample's lookup lands anywhere
+        // in it, and a TLB miss costs as much as the cache miss.
+        let mut texels = crate::alloc::zeroed([0f32; 4], probe.width * probe.height);
+        texels.par_chunks_mut(probe.width.max(1)).enumerate().for_each(|(y, row)| {
+            for (x, texel) in row.iter_mut().enumerate() {
                 let [r, g, b] = probe.pixel(x, y);
-                [r, g, b, distribution.pdf_cell(x, y) as f32]
-            })
-            .collect();
+                *texel = [r, g, b, distribution.pdf_cell(x, y) as f32];
+            }
+        });
         EnvironmentLight { probe, distribution, texels, latlong }
     }
 
@@ -139,34 +170,57 @@ impl<'a> EnvironmentLight<'a> {
     /// sample needs both.
     #[inline]
     pub fn radiance_and_pdf(&self, wi: DVec3) -> ([f64; 3], f64) {
-        let (w, h) = (self.probe.width, self.probe.height);
-        let layout = self.probe.layout;
-        if let Some(t) = &self.latlong {
-            // The pixel `pixel_of` gives, and sin theta of a unit direction.
-            let (ix, iy) = t.cells.cell(wi);
-            let (radiance, pdf_cell) = self.texel(ix, iy);
-            let sin_theta = (wi.x * wi.x + wi.z * wi.z).sqrt();
-            return (radiance, solid_angle_pdf(pdf_cell, latlong_jacobian(sin_theta, w, h), w, h).unwrap_or(0.0));
-        }
-        // One position for the pixel and the density (its acos and atan2 once).
-        let (px, py) = layout.position_of(wi, w, h);
-        let (ix, iy) = layout.pixel_at(px, py, w, h);
-        // The compensated distribution never picks pixels at or below the mean: they
-        // still shine, with density 0 (the BSDF's samples carry them).
-        let (radiance, pdf_cell) = self.texel(ix, iy);
-        if pdf_cell <= 0.0 {
-            return (radiance, 0.0);
-        }
-        (radiance, self.pdf_at(pdf_cell, px, py).unwrap_or(0.0))
+        self.radiance_and_pdf_at(wi, self.look_up(wi))
     }
 
-    /// Pixel `(x, y)`'s radiance and density over the unit square, in f64. The density
+    /// Where `wi` reads the map, with its texel already requested from memory: a BSDF
+    /// sample's direction falls anywhere in the sky, so its texel is a cache miss
+    /// (a quarter of a reference render's time on quarry, `perf annotate`). Asked for
+    /// before the light sample's work, it arrives while that work is done.
+    #[inline]
+    pub fn look_up(&self, wi: DVec3) -> MapLookup {
+        let (w, h) = (self.probe.width, self.probe.height);
+        let lookup = match &self.latlong {
+            Some(t) => {
+                let (ix, iy) = t.cells.cell(wi);
+                MapLookup { texel: iy * w + ix, position: None }
+            }
+            None => {
+                // One position for the pixel and the density (its acos and atan2 once).
+                let (px, py) = self.probe.layout.position_of(wi, w, h);
+                let (ix, iy) = self.probe.layout.pixel_at(px, py, w, h);
+                MapLookup { texel: iy * w + ix, position: Some((px, py)) }
+            }
+        };
+        prefetch(&self.texels[lookup.texel]);
+        lookup
+    }
+
+    /// [`EnvironmentLight::radiance_and_pdf`] for `wi` where `lookup` is `look_up(wi)`.
+    #[inline]
+    pub fn radiance_and_pdf_at(&self, wi: DVec3, lookup: MapLookup) -> ([f64; 3], f64) {
+        let (w, h) = (self.probe.width, self.probe.height);
+        let (radiance, pdf_cell) = self.texel(lookup.texel);
+        match lookup.position {
+            // sin theta of a unit direction gives the lat-long Jacobian.
+            None => {
+                let sin_theta = (wi.x * wi.x + wi.z * wi.z).sqrt();
+                (radiance, solid_angle_pdf(pdf_cell, latlong_jacobian(sin_theta, w, h), w, h).unwrap_or(0.0))
+            }
+            // The compensated distribution never picks pixels at or below the mean: they
+            // still shine, with density 0 (the BSDF's samples carry them).
+            Some(_) if pdf_cell <= 0.0 => (radiance, 0.0),
+            Some((px, py)) => (radiance, self.pdf_at(pdf_cell, px, py).unwrap_or(0.0)),
+        }
+    }
+
+    /// Texel `i`'s radiance and density over the unit square, in f64. The density
     /// is the f64 one rounded to f32 (relative 6e-8): the light sample's weight, from
     /// the exact density, and the BSDF sample's then sum to 1 within that, far below
     /// any render's noise.
     #[inline]
-    fn texel(&self, x: usize, y: usize) -> ([f64; 3], f64) {
-        let [r, g, b, pdf] = self.texels[y * self.probe.width + x];
+    fn texel(&self, i: usize) -> ([f64; 3], f64) {
+        let [r, g, b, pdf] = self.texels[i];
         ([r, g, b].map(f64::from), pdf as f64)
     }
 
@@ -190,7 +244,7 @@ impl<'a> EnvironmentLight<'a> {
             }
             None => (self.probe.layout.direction_at(px, py, w, h)?, self.pdf_at(pdf_uv, px, py)?),
         };
-        Some(LightSample { wi, radiance: self.texel(ix, iy).0, pdf })
+        Some(LightSample { wi, radiance: self.texel(iy * w + ix).0, pdf })
     }
 
     /// Density over solid angle with which [`EnvironmentLight::sample_li`] picks `wi`.

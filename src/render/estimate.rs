@@ -170,6 +170,13 @@ impl ProbeEstimator<'_> {
         let mut ld = [0.0; 3];
         let mut rays = 0;
 
+        // The BSDF's direction first, so that its map texel is on its way from memory
+        // while the light is sampled ([`EnvironmentLight::look_up`]).
+        let bsdf_sample = material.sample_f(wo, u_bsdf).map(|bs| {
+            let wi = frame.from_local(bs.wi);
+            (bs, wi, self.environment.look_up(wi))
+        });
+
         // Sample the light, weight against the BSDF's density for the same direction.
         if let Some(ls) = self.environment.sample_li(u_light) {
             let wi = frame.to_local(ls.wi);
@@ -186,11 +193,10 @@ impl ProbeEstimator<'_> {
         }
 
         // Sample the BSDF, weight against the light's density for the same direction.
-        if let Some(bs) = material.sample_f(wo, u_bsdf) {
-            let wi = frame.from_local(bs.wi);
+        if let Some((bs, wi, lookup)) = bsdf_sample {
             rays += 1;
             if !scene.occluded(origin, wi) {
-                let (li, light_pdf) = self.environment.radiance_and_pdf(wi);
+                let (li, light_pdf) = self.environment.radiance_and_pdf_at(wi, lookup);
                 if li != [0.0; 3] {
                     let weight = power_heuristic(bs.pdf, light_pdf) / bs.pdf;
                     for c in 0..3 {

@@ -4,6 +4,7 @@
 //! and 2.2.2 (`PowerHeuristic`)).
 
 use glam::DVec3;
+use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// PCG32 (O'Neill 2014), the generator pbrt-v4 uses: a 64-bit LCG state with a
@@ -294,8 +295,10 @@ impl PiecewiseConstant2D {
 
     /// The density of `nv` rows, row `v` given by `row(v)`: built row by row, so that a
     /// large image's function is never held whole beside the rows' own copies.
-    pub fn from_rows(nv: usize, row: impl FnMut(usize) -> Vec<f64>) -> Self {
-        let conditional_v: Vec<_> = (0..nv).map(row).map(PiecewiseConstant1D::new).collect();
+    /// The rows are built in parallel (each row's sums are its own, so the result does
+    /// not depend on the threads).
+    pub fn from_rows(nv: usize, row: impl Fn(usize) -> Vec<f64> + Sync) -> Self {
+        let conditional_v: Vec<_> = (0..nv).into_par_iter().map(|v| PiecewiseConstant1D::new(row(v))).collect();
         let marginal = PiecewiseConstant1D::new(conditional_v.iter().map(|c| c.integral()).collect());
         PiecewiseConstant2D { conditional_v, marginal }
     }
