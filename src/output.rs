@@ -259,11 +259,14 @@ pub fn remove_temporary_files() {
 
 /// Stage an 8-bit RGB image (`width x height`, rows top first) as a PNG for `path`:
 /// the one PNG writer of the overlays, the check pictures and the report's plots.
+/// Fast compression: studio's 3000x1500 overlay takes 15 ms and 900 KB where the
+/// default level took 128 ms and 501 KB, and the check's picture 0.5 against 3.3 ms
+/// (docs/performance.md); these are pictures to look at, written on every run.
 pub fn stage_png(path: &Path, width: u32, height: u32, rgb8: &[u8]) -> io::Result<Staged> {
     use image::ImageEncoder;
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
     stage(path, |out| {
-        PngEncoder::new_with_quality(out, CompressionType::Default, FilterType::Adaptive)
+        PngEncoder::new_with_quality(out, CompressionType::Fast, FilterType::Adaptive)
             .write_image(rgb8, width, height, image::ExtendedColorType::Rgb8)
             .map_err(io::Error::other)
     })

@@ -82,7 +82,7 @@ impl HdrImage {
         };
         let image = exr::image::Image::from_encoded_channels((w, h), encoding, channels);
         let mut buf = io::Cursor::new(Vec::new());
-        image.write().to_buffered(&mut buf).map_err(|e| io::Error::other(format!("encoding EXR: {e}")))?;
+        image.write().non_parallel().to_buffered(&mut buf).map_err(|e| io::Error::other(format!("encoding EXR: {e}")))?;
         crate::output::stage(path, |out| out.write_all(buf.get_ref()))
     }
 
