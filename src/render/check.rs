@@ -393,7 +393,9 @@ impl ReferenceKeys {
         #[allow(deprecated)]
         let mut base = std::hash::SipHasher::new_with_keys(0x7072_6f62_6563_7574, CACHE_VERSION as u64);
         (probe.width, probe.height, probe.layout.name()).hash(&mut base);
-        base.write(bytemuck::cast_slice(&probe.pixels));
+        // The pixels through XXH3 first: SipHash took 4.7 ms of quarry's check and
+        // about 40 ms of studio's, XXH3 a tenth of that; its 64 bits then join the key.
+        base.write_u64(xxhash_rust::xxh3::xxh3_64(bytemuck::cast_slice(&probe.pixels)));
         scene.to_json().hash(&mut base);
         ReferenceKeys { base, seed }
     }
