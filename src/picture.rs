@@ -38,6 +38,9 @@ pub enum ExrCompression {
     Uncompressed,
 }
 
+/// Images from this many pixels up are compressed on exr's threads.
+const PARALLEL_EXR_PIXELS: usize = 1 << 18;
+
 impl HdrImage {
     /// A black image.
     pub fn new(width: usize, height: usize) -> Self {
@@ -82,7 +85,14 @@ impl HdrImage {
         };
         let image = exr::image::Image::from_encoded_channels((w, h), encoding, channels);
         let mut buf = io::Cursor::new(Vec::new());
-        image.write().non_parallel().to_buffered(&mut buf).map_err(|e| io::Error::other(format!("encoding EXR: {e}")))?;
+        // exr's parallel writer starts a thread pool per image: worth it for a map-sized
+        // image (the residual sky), not for a check's 64x48 pictures (docs/performance.md).
+        let written = if w * h >= PARALLEL_EXR_PIXELS {
+            image.write().to_buffered(&mut buf)
+        } else {
+            image.write().non_parallel().to_buffered(&mut buf)
+        };
+        written.map_err(|e| io::Error::other(format!("encoding EXR: {e}")))?;
         crate::output::stage(path, |out| out.write_all(buf.get_ref()))
     }
 

@@ -79,27 +79,27 @@ fn rounds_stop_on_the_noise_the_samples_or_the_time_and_resume_from_the_cache() 
         converged_reference(&probe, &scene, 0, &lit.image, budget, cache, &Progress::hidden(), &mut Vec::new())
     };
     let budget = Budget { first_spp: 16, max_spp: 4096, seconds: 60.0 };
-    // Two lights of a sun and a sky are far off: a few rounds judge them; 256
-    // lights are close and need many more samples.
+    // Two lights of a sun and a sky are far off: a few rounds judge them; 1024
+    // lights are close and need many more samples (20 against 236 spp).
     let (coarse, fine) = (run(2, budget, None), run(1024, budget, None));
     assert_eq!((coarse.stopped, fine.stopped), (Some(Stopped::NoiseUnderAThird), Some(Stopped::NoiseUnderAThird)));
     assert!(coarse.spp < fine.spp, "{} against {}", coarse.spp, fine.spp);
     // Good lights need more samples; a small sample budget stops them.
-    let capped = run(256, Budget { max_spp: 64, ..budget }, None);
-    assert_eq!(capped.stopped, Some(Stopped::SampleBudget(64)));
-    assert!(capped.spp > 16 && capped.spp <= 64, "{}", capped.spp);
-    let timed = run(256, Budget { seconds: 0.0, ..budget }, None);
+    let capped = run(1024, Budget { max_spp: 32, ..budget }, None);
+    assert_eq!(capped.stopped, Some(Stopped::SampleBudget(32)));
+    assert!(capped.spp > 16 && capped.spp <= 32, "{}", capped.spp);
+    let timed = run(1024, Budget { seconds: 0.0, ..budget }, None);
     assert_eq!((timed.stopped, timed.spp), (Some(Stopped::TimeBudget(0.0)), 16));
 
     // Every round is cached: the same check again renders nothing and gives the same
     // bits; a budget that allows more resumes from the last round.
     let dir = tempfile::tempdir().unwrap();
-    let first = run(256, Budget { max_spp: 64, ..budget }, Some(dir.path()));
-    let again = run(256, Budget { max_spp: 64, ..budget }, Some(dir.path()));
+    let first = run(1024, Budget { max_spp: 32, ..budget }, Some(dir.path()));
+    let again = run(1024, Budget { max_spp: 32, ..budget }, Some(dir.path()));
     assert!(!first.cached && again.cached);
     assert_eq!((first.spp, first.render.image.data.clone()), (again.spp, again.render.image.data.clone()));
     assert_eq!(first.render.image, capped.render.image, "the cache does not change the result");
-    let more = run(256, Budget { max_spp: 200, seconds: 0.0, ..budget }, Some(dir.path()));
+    let more = run(1024, Budget { max_spp: 200, seconds: 0.0, ..budget }, Some(dir.path()));
     assert_eq!(more.spp, first.spp, "cached rounds cost no time, and the budget stops the next one");
 }
 

@@ -4,7 +4,7 @@
 
 use super::Progress;
 use super::environment::EnvironmentLight;
-use super::estimate::{LightsEstimator, ProbeEstimator, Render, render};
+use super::estimate::{LightsEstimator, ProbeContinuation, ProbeEstimator, Render, render};
 use super::image::heat_map;
 use super::scene::Scene;
 use crate::lights::Light;
@@ -17,7 +17,7 @@ use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 
 /// Bump when the probe estimator or the cache layout changes: old references become misses.
-const CACHE_VERSION: u32 = 5;
+const CACHE_VERSION: u32 = 6;
 const CACHE_MAGIC: &[u8; 8] = b"PCUTREF1";
 
 /// How big an error is, over the pixels whose camera ray hit geometry.
@@ -374,7 +374,7 @@ pub fn default_cache_dir() -> Option<PathBuf> {
 
 /// Cache key: the probe's contents, the scene, the samples, the seed and the format version.
 pub fn reference_key(probe: &Probe, scene: &Scene, spp: u32, seed: u64) -> u64 {
-    ReferenceKeys::new(probe, scene, seed).of(&[spp])
+    ReferenceKeys::new(probe, scene, seed).of(spp)
 }
 
 /// The cache keys of one probe, scene and seed: the probe's pixels are hashed once,
@@ -400,16 +400,12 @@ impl ReferenceKeys {
         ReferenceKeys { base, seed }
     }
 
-    /// The key of a reference whose rounds brought the samples per pixel to the
-    /// totals of `path` in turn (`[spp]`: the fixed-count reference). A
-    /// [`converged_reference`](super::converge::converged_reference)'s later rounds
-    /// depend on every earlier one, so the whole path is the key.
-    pub(super) fn of(&self, path: &[u32]) -> u64 {
+    /// The key of the reference of `spp` samples per pixel: the same whether it was
+    /// rendered at once or grown by rounds to it (the same points either way,
+    /// [`super::converge`]).
+    pub(super) fn of(&self, spp: u32) -> u64 {
         let mut h = self.base.clone();
-        (path[0], self.seed).hash(&mut h);
-        if path.len() > 1 {
-            path[1..].hash(&mut h);
-        }
+        (spp, self.seed).hash(&mut h);
         h.finish()
     }
 }
@@ -554,25 +550,31 @@ pub(super) fn reference_keyed<'a>(
         return Reference { render, spp, cached: true, cache: Some(dir.to_path_buf()), stopped: None };
     }
     progress.reset(&format!("reference ({spp} spp)"), scene.camera.height as u64);
-    let r = render_probe(estimator, probe, scene, spp, seed, progress);
+    let r = render_probe(estimator, probe, scene, 0..spp, seed, progress);
     let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &r, spp, notes));
     Reference { render: r, spp, cached: false, cache, stopped: None }
 }
 
 /// `scene` under `probe` by the probe estimator in `estimator` (made there if it is
-/// `None`, so that the map's sampling tables are built once) at `spp` and `seed`.
+/// `None`, so that the map's sampling tables are built once): samples `samples` of
+/// `seed`'s sequence (`0..spp` for a render of `spp`; a later range continues it).
 pub(super) fn render_probe<'a>(
     estimator: &mut Option<ProbeEstimator<'a>>,
     probe: &'a Probe,
     scene: &Scene,
-    spp: u32,
+    samples: std::ops::Range<u32>,
     seed: u64,
     progress: &Progress,
 ) -> Render {
+    let spp = samples.end;
     let estimator =
         estimator.get_or_insert_with(|| ProbeEstimator { environment: EnvironmentLight::new(probe), spp, seed });
     (estimator.spp, estimator.seed) = (spp, seed);
-    render(scene, probe, &*estimator, progress)
+    if samples.start == 0 {
+        render(scene, probe, &*estimator, progress)
+    } else {
+        render(scene, probe, &ProbeContinuation { estimator, from_spp: samples.start }, progress)
+    }
 }
 
 /// Everything one check found.

@@ -9,21 +9,21 @@
 //! `sqrt(e^2 - s^2)` is then close to `t` even where the estimate of `s` is rough.
 //!
 //! After the first round the samples the rule needs are predicted from its noise and
-//! error ([`predicted_batch`]), so that most checks take one more round, not a
-//! ladder of small ones: a reference of one large low-discrepancy round is less
-//! noisy than the same samples in many small independent rounds (on quarry, 1024 spp
-//! in one round gave 0.31% noise where 1944 spp in six rounds gave 0.42%).
+//! error ([`predicted_total`]), so that most checks take one more round, not a
+//! ladder of small ones.
 //!
-//! Each round renders an independent batch (its own seed) and either replaces the
-//! rounds before it, where that is predicted to cost fewer samples
-//! ([`predicted_alone`]), or folds into the running mean, weighted by samples:
-//! `m = (S m_old + n m_b) / (S + n)`, with the standard errors combined as
-//! `s = sqrt(S^2 s_old^2 + n^2 s_b^2) / (S + n)`. Every
-//! running result is cached under the totals it passed through, so a later check of
-//! the same probe, scene and lights takes the same rounds from the cache; a check with
-//! other lights takes a cached round only where it goes at least as far as its own
-//! next one (so that the cache never costs it samples: it can only give more). The first
-//! round is the fixed-count reference of the same spp, bit for bit.
+//! A round continues the same points: the reference at `T` samples per pixel is the
+//! render of samples `0..T` of one seed's scrambled Sobol' sequences, whichever
+//! rounds brought it there, a round from `S` to `T` rendering samples `S..T` only
+//! ([`super::estimate::ProbeContinuation`]). So no sample is spent twice or set
+//! aside, and the reference keeps the stratification of one long low-discrepancy
+//! set (independent rounds folded by sample count were noisier: on quarry, 1944 spp
+//! in six such rounds gave 0.42% noise where 1024 spp of one set gave 0.31%). Every
+//! round is cached under its total, so a later check of the same probe and scene
+//! takes it from the cache, and a check with other lights takes a cached total only
+//! where it goes at least as far as its own next round (so that the cache never costs
+//! it samples: it can only give more). The first round is the fixed-count reference
+//! of the same spp, bit for bit.
 
 use super::Progress;
 use super::check::{
@@ -133,14 +133,6 @@ fn measured_beta(r: &Render, spp: u32) -> Option<f64> {
         .then(|| (0.5 * (half / full).ln() / (spp as f64 / early as f64).ln()).clamp(BETA_RANGE.0, BETA_RANGE.1))
 }
 
-/// The noise after folding a batch of `n` samples into `s` samples of noise `noise`:
-/// the batch alone predicted at `noise (s / n)^beta`, the fold's noise
-/// `sqrt(s^2 noise^2 + n^2 noise_n^2) / (s + n)`.
-fn folded_noise(s: u32, noise: f64, beta: f64, n: u32) -> f64 {
-    let (s, n) = (s as f64, n as f64);
-    noise * (s * s + s.powf(2.0 * beta) * n.powf(2.0 - 2.0 * beta)).sqrt() / (s + n)
-}
-
 /// A round aims this far below the noise the rule asks for: the noise it predicts
 /// from is itself an estimate.
 const AIM: f64 = 0.95;
@@ -150,65 +142,49 @@ const AIM: f64 = 0.95;
 /// 0), and a prediction from it would spend the whole budget at once.
 const MAX_NOISE_CUT: f64 = 8.0;
 
-/// In a reference's path of totals, the mark of a round that replaced the ones
-/// before it (no total is 0).
-const REPLACED: u32 = 0;
-
 /// Rounds smaller than this fraction of the samples so far are not worth a render.
 const SMALLEST_ROUND: f64 = 0.25;
 
-/// The batch `n` that brings a reference of `s` samples per pixel and noise `noise`
-/// (relative RMS) to at most `target` once folded in ([`folded_noise`], which falls as
-/// `n` grows). `None` if no batch up to `limit` reaches it.
-fn predicted_batch(s: u32, noise: f64, beta: f64, target: f64, limit: u32) -> Option<u32> {
-    // A target of 0 (or NaN) is out of reach.
-    if target.is_nan() || target <= 0.0 || folded_noise(s, noise, beta, limit) > target {
-        return None;
-    }
-    // Bisection on the monotone fold: the smallest n.
-    let (mut lo, mut hi) = (0, limit);
-    while hi - lo > 1 {
-        let mid = lo + (hi - lo) / 2;
-        if folded_noise(s, noise, beta, mid) <= target { hi = mid } else { lo = mid }
-    }
-    Some(hi)
-}
-
-/// The samples `n` of a round that alone (the rounds before it set aside) brings the
-/// noise `noise` of `s` samples per pixel to `target`: `noise (s / n)^beta <= target`.
-/// Where the noise falls faster than `1 / sqrt(n)` (`beta > 0.5`) a large round
-/// alone beats the same round folded with a small noisy one (quarry's quick check:
-/// 697 spp alone against 798 folded with the first round's 64), and being rendered
-/// from its own seed it is independent of the rounds it replaces.
-fn predicted_alone(s: u32, noise: f64, beta: f64, target: f64) -> Option<u32> {
+/// The samples per pixel `t` that bring the noise `noise` of `s` samples per pixel
+/// to `target` where it falls as `n^-beta`: `noise (s / t)^beta <= target`. `None`
+/// if the noise is at the target already (or the target is 0).
+fn predicted_total(s: u32, noise: f64, beta: f64, target: f64) -> Option<u32> {
     (target > 0.0 && noise > target)
         .then(|| (s as f64 * (noise / target).powf(1.0 / beta)).ceil().min(u32::MAX as f64) as u32)
 }
 
-/// The seed of round `k`'s batch: round 0 is the fixed reference's `seed`; later
-/// rounds get streams far from it (SplitMix64's increment, Steele et al. 2014).
-fn round_seed(seed: u64, k: u64) -> u64 {
-    seed.wrapping_add(k.wrapping_mul(0x9e37_79b9_7f4a_7c15))
-}
-
-/// `(S a + n b) / (S + n)` per pixel and the standard errors combined as independent.
-fn fold(total: &Render, s: u32, batch: &Render, n: u32) -> Render {
-    let (s, n) = (s as f64, n as f64);
-    let mean = |a: f32, b: f32| ((s * a as f64 + n * b as f64) / (s + n)) as f32;
-    let error = |a: f32, b: f32| (((s * a as f64).powi(2) + (n * b as f64).powi(2)).sqrt() / (s + n)) as f32;
-    let zip = |x: &HdrImage, y: &HdrImage, f: &dyn Fn(f32, f32) -> f32| HdrImage {
-        width: x.width,
-        height: x.height,
-        data: x.data.iter().zip(&y.data).map(|(p, q)| [0, 1, 2].map(|c| f(p[c], q[c]))).collect(),
-    };
+/// The render of samples `0..t` from the render `prev` of `0..s` and `part` of `s..t`
+/// (one seed): each half's mean over its points of both, from each render's mean and
+/// signed half difference ([`Render::noise`]), half A holding `ceil(n / 2)` of `n`
+/// samples and half B `floor(n / 2)`. Not measured for it: the noise at half the samples.
+fn extend(prev: &Render, s: u32, part: &Render, t: u32) -> Render {
+    let halves = |n: u32| (n.div_ceil(2) as f64, (n / 2) as f64);
+    let ((pa, pb), (ta, tb)) = (halves(s), halves(t));
+    let (qa, qb) = (ta - pa, tb - pb);
+    let mut image = prev.image.clone();
+    let mut noise = prev.noise.clone();
+    for i in 0..image.data.len() {
+        for c in 0..3 {
+            // A render of n samples, mean m and half difference d = 2 h: the halves'
+            // means are m + (nb / n) d and m - (na / n) d.
+            let means = |m: f32, h: f32, na: f64, nb: f64| {
+                let (m, d) = (m as f64, 2.0 * h as f64);
+                if na + nb == 0.0 { (0.0, 0.0) } else { (m + nb / (na + nb) * d, m - na / (na + nb) * d) }
+            };
+            let (a0, b0) = means(prev.image.data[i][c], prev.noise.data[i][c], pa, pb);
+            let (a1, b1) = means(part.image.data[i][c], part.noise.data[i][c], qa, qb);
+            let (sum_a, sum_b) = (pa * a0 + qa * a1, pb * b0 + qb * b1);
+            image.data[i][c] = ((sum_a + sum_b) / (ta + tb)) as f32;
+            noise.data[i][c] = if ta > 0.0 && tb > 0.0 { (0.5 * (sum_a / ta - sum_b / tb)) as f32 } else { 0.0 };
+        }
+    }
     Render {
-        image: zip(&total.image, &batch.image, &mean),
-        noise: zip(&total.noise, &batch.noise, &error),
-        // Not measured for a fold (it is not one set of points).
-        noise_at_half: HdrImage::new(total.image.width, total.image.height),
-        hit: total.hit.clone(),
-        shadow_rays: total.shadow_rays + batch.shadow_rays,
-        seconds: total.seconds + batch.seconds,
+        image,
+        noise,
+        noise_at_half: HdrImage::new(prev.image.width, prev.image.height),
+        hit: prev.hit.clone(),
+        shadow_rays: prev.shadow_rays + part.shadow_rays,
+        seconds: prev.seconds + part.seconds,
     }
 }
 
@@ -219,9 +195,6 @@ struct Track<'a> {
     seed: u64,
     keys: ReferenceKeys,
     estimator: Option<ProbeEstimator<'a>>,
-    /// The totals its rounds brought it to (its cache key); [`REPLACED`] before a
-    /// total marks a round that replaced the ones before it.
-    path: Vec<u32>,
     current: Reference,
     /// Seconds a sample per pixel took in its latest render (what the next will take).
     per_spp: f64,
@@ -241,61 +214,44 @@ impl<'a> Track<'a> {
         let keys = ReferenceKeys::new(probe, scene, seed);
         let mut estimator = None;
         let current =
-            reference_keyed(probe, scene, first, seed, keys.of(&[first]), &mut estimator, cache, progress, notes);
+            reference_keyed(probe, scene, first, seed, keys.of(first), &mut estimator, cache, progress, notes);
         let per_spp = current.render.seconds / first as f64;
-        Track { probe, seed, keys, estimator, path: vec![first], current, per_spp }
+        Track { probe, seed, keys, estimator, current, per_spp }
     }
 
-    /// The path after a round to `total` (folded in, or replacing the rounds before).
-    fn path_to(&self, total: u32, replace: bool) -> Vec<u32> {
-        let step: &[u32] = if replace { &[REPLACED, total] } else { &[total] };
-        [self.path.as_slice(), step].concat()
-    }
-
-    /// The round to `total` from the cache, if it holds it.
-    fn cached(&self, total: u32, replace: bool, scene: &Scene, dir: &Path) -> Option<Render> {
-        let key = self.keys.of(&self.path_to(total, replace));
+    /// The reference at `total` from the cache, if it holds it.
+    fn cached(&self, total: u32, scene: &Scene, dir: &Path) -> Option<Render> {
+        let key = self.keys.of(total);
         load_reference(&cache_path(dir, key), key, scene, total)
     }
 
-    fn take(&mut self, total: u32, replace: bool, render: Render, cache: Option<PathBuf>, cached: bool) {
-        self.path = self.path_to(total, replace);
+    fn take(&mut self, total: u32, render: Render, cache: Option<PathBuf>, cached: bool) {
         self.current = Reference { render, spp: total, cached, cache, stopped: None };
     }
 
-    /// Render round `path.len()` (its own seed): up to `total` folded in, or with
-    /// `replace` `total` samples on its own.
+    /// Render the samples from the current total to `total` and add them.
     fn advance(
         &mut self,
         scene: &Scene,
-        (total, replace): (u32, bool),
+        total: u32,
         cache_dir: Option<&Path>,
         progress: &Progress,
         notes: &mut Vec<String>,
     ) {
-        let batch = if replace { total } else { total - self.current.spp };
+        let from = self.current.spp;
         progress.reset(&format!("reference ({total} spp)"), scene.camera.height as u64);
-        let seed = round_seed(self.seed, self.path.len() as u64);
-        let part = render_probe(&mut self.estimator, self.probe, scene, batch, seed, progress);
-        self.per_spp = part.seconds / batch as f64;
-        // A replacing round's time counts what the rounds it replaced cost too.
-        let render = if replace {
-            Render { seconds: part.seconds + self.current.render.seconds, ..part }
-        } else {
-            fold(&self.current.render, self.current.spp, &part, batch)
-        };
-        let key = self.keys.of(&self.path_to(total, replace));
+        let part = render_probe(&mut self.estimator, self.probe, scene, from..total, self.seed, progress);
+        self.per_spp = part.seconds / (total - from) as f64;
+        let render = extend(&self.current.render, from, &part, total);
+        let key = self.keys.of(total);
         let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &render, total, notes));
-        self.take(total, replace, render, cache, false);
+        self.take(total, render, cache, false);
     }
 }
 
-/// The next round from `spp` samples per pixel whose error is `error`: its total (a rung
-/// of `open`) and whether it replaces the rounds so far. Each way (folded in, or on its
-/// own) aims at the rung its prediction reaches (the largest if none does), cut to what
-/// the time left allows at `per_spp` seconds a sample; of the two, the cheaper one that
-/// reaches the goal, else the one predicted less noisy (folding on a tie: it keeps the
-/// samples). `None` if no round is allowed.
+/// The total the next round brings `spp` samples per pixel to, whose error is `error`:
+/// the first rung of `open` at or past the prediction (the largest if none is), cut to
+/// what the time left allows at `per_spp` seconds a sample. `None` if no round is allowed.
 fn next_round(
     open: &[u32],
     spp: u32,
@@ -304,35 +260,16 @@ fn next_round(
     rendered_seconds: f64,
     per_spp: f64,
     budget: &Budget,
-) -> Option<(u32, bool)> {
+) -> Option<u32> {
     let &largest = open.last()?;
     let target = (AIM * error.denoised() / 3.0).max(error.noise_rel_rmse / MAX_NOISE_CUT);
-    let noise = error.noise_rel_rmse;
+    let needed = predicted_total(spp, error.noise_rel_rmse, beta, target);
+    let wanted = needed.map_or(largest, |n| open.iter().copied().find(|&r| r >= n).unwrap_or(largest));
     let smallest = spp + (SMALLEST_ROUND * spp as f64).ceil() as u32;
-    let way = |replace: bool| {
-        let needed = if replace {
-            predicted_alone(spp, noise, beta, target)
-        } else {
-            predicted_batch(spp, noise, beta, target, largest - spp).map(|n| spp + n)
-        };
-        let wanted = needed.map_or(largest, |n| open.iter().copied().find(|&r| r >= n).unwrap_or(largest));
-        let cost = |r: u32| if replace { r } else { r - spp };
-        let total = open
-            .iter()
-            .copied()
-            .filter(|&r| r <= wanted && r >= smallest.min(wanted))
-            .rfind(|&r| rendered_seconds + per_spp * cost(r) as f64 <= budget.seconds)?;
-        let predicted = if replace {
-            noise * (spp as f64 / total as f64).powf(beta)
-        } else {
-            folded_noise(spp, noise, beta, total - spp)
-        };
-        Some((total, replace, cost(total), predicted))
-    };
-    let ways = [way(false), way(true)];
-    let reaching = ways.iter().flatten().filter(|w| w.3 <= target).min_by_key(|w| w.2);
-    let best = reaching.or_else(|| ways.iter().flatten().min_by(|a, b| a.3.total_cmp(&b.3)))?;
-    Some((best.0, best.1))
+    open.iter()
+        .copied()
+        .filter(|&r| r <= wanted && r >= smallest.min(wanted))
+        .rfind(|&r| rendered_seconds + per_spp * (r - spp) as f64 <= budget.seconds)
 }
 
 /// Rounds over `tracks` (all at the same samples per pixel) until `judge`'s error of
@@ -363,29 +300,23 @@ fn converge(
         let open: Vec<u32> = rungs(&budget).skip_while(|&r| r <= spp).take_while(|&r| r <= budget.max_spp).collect();
         let step =
             next_round(&open, spp, &error, beta, rendered_seconds, tracks.iter().map(|t| t.per_spp).sum(), &budget);
-        // A cached round is free: the furthest one every track holds, if it goes at
+        // A cached total is free: the furthest one every track holds, if it goes at
         // least as far as the round this check would render (so that what an earlier
         // check with other lights left never costs samples), or any where the budget
         // allows no round.
-        let at_least = step.map_or(0, |(total, _)| total);
+        let at_least = step.unwrap_or(0);
         if let Some(dir) = cache_dir
-            && let Some((step, found)) = open
-                .iter()
-                .rev()
-                .take_while(|&&total| total >= at_least)
-                .flat_map(|&total| [(total, false), (total, true)])
-                .find_map(|(total, replace)| {
-                    let found: Option<Vec<Render>> =
-                        tracks.iter().map(|t| t.cached(total, replace, scene, dir)).collect();
-                    found.map(|f| ((total, replace), f))
-                })
+            && let Some((total, found)) = open.iter().rev().take_while(|&&total| total >= at_least).find_map(|&total| {
+                let found: Option<Vec<Render>> = tracks.iter().map(|t| t.cached(total, scene, dir)).collect();
+                found.map(|f| (total, f))
+            })
         {
             for (t, render) in tracks.iter_mut().zip(found) {
-                t.take(step.0, step.1, render, Some(dir.to_path_buf()), true);
+                t.take(total, render, Some(dir.to_path_buf()), true);
             }
             continue;
         }
-        let Some((total, replace)) = step else {
+        let Some(total) = step else {
             return if open.is_empty() {
                 Stopped::SampleBudget(budget.max_spp)
             } else {
@@ -394,7 +325,7 @@ fn converge(
         };
         let t0 = clock.elapsed().as_secs_f64();
         for t in tracks.iter_mut() {
-            t.advance(scene, (total, replace), cache_dir, progress, notes);
+            t.advance(scene, total, cache_dir, progress, notes);
         }
         rendered_seconds += clock.elapsed().as_secs_f64() - t0;
     }
@@ -466,48 +397,43 @@ mod tests {
     }
 
     #[test]
-    fn the_predicted_batch_brings_the_fold_to_the_target() {
-        // 64 spp at 3% noise, aiming at 0.5%: the fold of 64 + n samples, the batch
-        // predicted at 3% (64 / n)^BETA, is at the target within one sample.
-        let fold =
-            |n: f64| 3.0 * (64f64.powi(2) + 64f64.powf(2.0 * BETA) * n.powf(2.0 - 2.0 * BETA)).sqrt() / (64.0 + n);
-        let n = predicted_batch(64, 3.0, BETA, 0.5, 100_000).unwrap();
-        assert!(
-            fold(n as f64) <= 0.5 && fold(n as f64 - 2.0) > 0.5,
-            "{n}: {} {}",
-            fold(n as f64),
-            fold(n as f64 - 2.0)
-        );
-        // More noise needs more samples; out of reach within the limit is None, as
-        // is a target of 0 (lights that match the reference within its noise).
-        assert!(predicted_batch(64, 4.0, BETA, 0.5, 100_000).unwrap() > n);
-        // Noise that falls faster needs fewer.
-        assert!(predicted_batch(64, 3.0, 0.85, 0.5, 100_000).unwrap() < n);
-        assert_eq!(predicted_batch(64, 3.0, BETA, 0.5, n - 2), None);
-        assert_eq!(predicted_batch(64, 3.0, BETA, 0.0, 100_000), None);
+    fn the_predicted_total_brings_the_noise_to_the_target() {
+        // 64 spp at 3% noise falling as n^-0.8, aiming at 0.5%: 3% (64 / t)^0.8 is at
+        // the target within one sample.
+        let noise = |t: u32| 3.0 * (64.0 / t as f64).powf(0.8);
+        let t = predicted_total(64, 3.0, 0.8, 0.5).unwrap();
+        assert!(noise(t) <= 0.5 + 1e-12 && noise(t - 1) > 0.5, "{t}");
+        // Noise falling as 1 / sqrt(n) needs more; more noise needs more.
+        assert!(predicted_total(64, 3.0, 0.5, 0.5).unwrap() > t);
+        assert!(predicted_total(64, 4.0, 0.8, 0.5).unwrap() > t);
+        assert_eq!(predicted_total(64, 3.0, 0.8, 4.0), None, "already under the target");
+        assert_eq!(predicted_total(64, 3.0, 0.8, 0.0), None, "lights within the noise: no target");
+    }
+
+    fn error(rel_rmse: f64, noise_rel_rmse: f64) -> ImageError {
+        ImageError { rel_rmse, noise_rel_rmse, max_rel: 0.0, max_at: (0, 0), noise_at_max: 0.0, pixels: 1 }
     }
 
     #[test]
-    fn a_round_replaces_the_ones_before_only_where_that_costs_fewer_samples() {
-        // At noise falling as 1 / sqrt(n) folding is always cheaper (by the samples
-        // kept); where it falls faster, a large round on its own beats one folded
-        // with a small noisy one, and a small step still folds.
-        let alone = |beta: f64, cut: f64| {
-            (
-                predicted_alone(64, 3.0, beta, 3.0 / cut).unwrap(),
-                predicted_batch(64, 3.0, beta, 3.0 / cut, 1 << 20).unwrap(),
-            )
-        };
-        let (a, f) = alone(0.5, 6.0);
-        assert!(a >= f, "{a} {f}");
-        let (a, f) = alone(0.8, 6.0);
-        assert!(a < f, "{a} {f}");
-        // noise (64 / a)^0.8 reaches the target.
-        assert!(3.0 * (64.0 / a as f64).powf(0.8) <= 0.5 + 1e-12);
-        let (a, f) = alone(0.8, 1.2);
-        assert!(a >= f, "{a} {f}");
-        assert_eq!(predicted_alone(64, 3.0, 0.8, 4.0), None, "already under the target");
-        assert_eq!(predicted_alone(64, 3.0, 0.8, 0.0), None);
+    fn the_next_round_is_the_first_rung_past_the_prediction_that_the_time_allows() {
+        let budget = Budget { first_spp: 64, max_spp: 1 << 16, seconds: 1.0 };
+        let open: Vec<u32> = rungs(&budget).take_while(|&r| r <= 1 << 16).collect();
+        // 3% noise against a 5.3% error (5% without the noise): aim at 0.95 x 5/3 %.
+        let e = error((5.0f64.powi(2) + 9.0).sqrt(), 3.0);
+        let target = AIM * e.denoised() / 3.0;
+        let needed = predicted_total(64, 3.0, 0.8, target).unwrap();
+        let rung = open.iter().copied().find(|&r| r >= needed).unwrap();
+        assert_eq!(next_round(&open, 64, &e, 0.8, 0.0, 1e-6, &budget), Some(rung));
+        // The time left cuts it to the rung it allows; none allowed, no round.
+        let per_spp = 0.5 / (rung - 64) as f64;
+        let cut = next_round(&open, 64, &e, 0.8, 0.6, per_spp, &budget).unwrap();
+        assert!(cut < rung && 0.6 + per_spp * (cut - 64) as f64 <= 1.0, "{cut} {rung}");
+        assert_eq!(next_round(&open, 64, &e, 0.8, 1.0, per_spp, &budget), None);
+        // Noise that swamps the error is cut by at most MAX_NOISE_CUT in one round.
+        let swamped = error(3.0, 3.0);
+        let capped = next_round(&open, 64, &swamped, 0.8, 0.0, 1e-6, &budget).unwrap();
+        let at_most = predicted_total(64, 3.0, 0.8, 3.0 / MAX_NOISE_CUT).unwrap();
+        assert_eq!(capped, open.iter().copied().find(|&r| r >= at_most).unwrap());
     }
 
     #[test]
@@ -534,20 +460,37 @@ mod tests {
     }
 
     #[test]
-    fn folding_two_batches_is_their_sample_weighted_mean() {
-        let img = |v: f32| HdrImage { width: 1, height: 1, data: vec![[v; 3]] };
-        let r = |m: f32, s: f32| Render {
-            image: img(m),
-            noise: img(s),
-            noise_at_half: img(0.0),
-            hit: vec![true],
-            shadow_rays: 1,
-            seconds: 1.0,
+    fn a_continued_render_is_the_render_of_all_its_samples() {
+        // Samples 0..44 and 44..130 of one seed, put together, are the render of
+        // 0..130 within f32 rounding, its half difference included (odd halves: 22 + 22
+        // then 65 + 65, and 43 against 22 + 21 below).
+        let mut probe = crate::probe::Probe {
+            width: 32,
+            height: 16,
+            layout: crate::probe::Layout::LatLong,
+            pixels: vec![[0.4, 0.5, 0.7]; 32 * 16],
         };
-        let f = fold(&r(1.0, 0.3), 100, &r(4.0, 0.4), 300);
-        assert!((f.image.data[0][0] - 3.25).abs() < 1e-6);
-        // sqrt((100 * 0.3)^2 + (300 * 0.4)^2) / 400
-        assert!((f.noise.data[0][0] - (900.0f32 + 14400.0).sqrt() / 400.0).abs() < 1e-6);
-        assert_eq!((f.shadow_rays, f.seconds), (2, 2.0));
+        probe.pixels[5 * 32 + 9] = [900.0, 800.0, 700.0];
+        let mut scene = Scene::preset("sphere-on-plane").unwrap();
+        (scene.camera.width, scene.camera.height) = (16, 12);
+        let p = Progress::hidden();
+        let mut estimator = None;
+        for (s, t) in [(44, 130), (43, 130), (44, 131)] {
+            let prev = render_probe(&mut estimator, &probe, &scene, 0..s, 3, &p);
+            let part = render_probe(&mut estimator, &probe, &scene, s..t, 3, &p);
+            let whole = render_probe(&mut estimator, &probe, &scene, 0..t, 3, &p);
+            let joined = extend(&prev, s, &part, t);
+            let close = |a: &HdrImage, b: &HdrImage, scale: &HdrImage| {
+                a.data
+                    .iter()
+                    .zip(&b.data)
+                    .zip(&scale.data)
+                    .all(|((x, y), m)| (0..3).all(|c| (x[c] - y[c]).abs() <= 1e-5 * m[c].abs().max(1e-3)))
+            };
+            assert!(close(&joined.image, &whole.image, &whole.image), "{s}..{t}: image");
+            assert!(close(&joined.noise, &whole.noise, &whole.image), "{s}..{t}: half difference");
+            assert!(whole.noise.data.iter().flatten().any(|&c| c != 0.0), "the test can fail");
+            assert_eq!(joined.shadow_rays, whole.shadow_rays);
+        }
     }
 }

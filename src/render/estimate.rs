@@ -45,11 +45,13 @@ pub trait Estimator: Sync {
 #[derive(Clone, Debug)]
 pub struct Render {
     pub image: HdrImage,
-    /// `|first half - second half| / 2` per pixel for sampled estimators (the
-    /// standard error of the mean, from one pair of halves), zero otherwise.
+    /// `(first half - second half) / 2` per pixel for sampled estimators, zero
+    /// otherwise: its magnitude is the standard error of the mean, from one pair of
+    /// halves (only squares and magnitudes of it are read as noise); its sign lets a
+    /// render be continued (`render::converge`), which needs each half's mean.
     pub noise: HdrImage,
     /// The same for a render of half the samples (from the first half of each half),
-    /// zero where not measured (other estimators, references from the cache).
+    /// zero where not measured (other estimators, continued renders).
     pub noise_at_half: HdrImage,
     /// Pixels whose camera ray hit geometry.
     pub hit: Vec<bool>,
@@ -89,8 +91,8 @@ pub fn render(scene: &Scene, probe: &Probe, estimator: &dyn Estimator, progress:
     let mut shadow_rays = 0;
     for (i, (v, is_hit)) in rows.into_iter().flatten().enumerate() {
         image.data[i] = v.radiance.map(|c| c as f32);
-        noise.data[i] = v.half_difference.map(|c| (c * 0.5).abs() as f32);
-        noise_at_half.data[i] = v.early_difference.map(|c| (c * 0.5).abs() as f32);
+        noise.data[i] = v.half_difference.map(|c| (c * 0.5) as f32);
+        noise_at_half.data[i] = v.early_difference.map(|c| (c * 0.5) as f32);
         hit.push(is_hit);
         shadow_rays += v.shadow_rays;
     }
@@ -211,6 +213,19 @@ impl ProbeEstimator<'_> {
 
 impl Estimator for ProbeEstimator<'_> {
     fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64) -> PixelValue {
+        self.shade_samples(scene, h, wo, pixel, 0)
+    }
+}
+
+impl ProbeEstimator<'_> {
+    /// Samples `from..spp` of the pixel's sequence: their mean, and the difference of
+    /// the two halves' means over them (half A holds samples `0..ceil(spp / 2)` of its
+    /// points, half B `0..floor(spp / 2)` of its own; sample `k` of the whole is point
+    /// `k / 2` of half `k % 2`, so samples `from..spp` are points
+    /// `ceil(from / 2)..ceil(spp / 2)` of A and `floor(from / 2)..floor(spp / 2)` of B).
+    /// The points of `0..spp` are the prefix of every longer render's: a render of
+    /// `0..from` and one of `from..spp` together are the render of `0..spp`.
+    fn shade_samples(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64, from: u32) -> PixelValue {
         let frame = ShadingFrame::from_z(h.n);
         let wo = frame.to_local(wo);
         // Each half of the samples takes two scrambled Sobol' sets (light, BSDF) seeded
@@ -218,35 +233,53 @@ impl Estimator for ProbeEstimator<'_> {
         // points, and two independent halves.
         let mut rng = Pcg32::new(pixel, self.seed);
         let spp = self.spp.max(1);
-        let first = spp.div_ceil(2);
-        let (mut a, mut b) = ([0.0; 3], [0.0; 3]);
-        // Each half's sums after its first n / 2 points (a prefix of its Sobol' sets).
-        let (mut early_a, mut early_b) = ([0.0; 3], [0.0; 3]);
+        let from = from.min(spp);
+        let halves = [(from.div_ceil(2), spp.div_ceil(2)), (from / 2, spp / 2)];
+        let (mut sums, mut early) = ([[0.0; 3]; 2], [[0.0; 3]; 2]);
         let mut rays = 0;
-        for (n, acc, early) in [(first, &mut a, &mut early_a), (spp - first, &mut b, &mut early_b)] {
+        for (half, &(start, end)) in halves.iter().enumerate() {
             let (light, bsdf) = (OwenSobol2D::new(&mut rng), OwenSobol2D::new(&mut rng));
-            for i in 0..n {
-                if i == n / 2 {
-                    *early = *acc;
+            for i in start..end {
+                // Each half's sums after its first n / 2 points (a prefix of its
+                // Sobol' sets): measured only on a render from the first sample.
+                if i == end / 2 {
+                    early[half] = sums[half];
                 }
                 let (ld, r) = self.estimate_direct(scene, h, &frame, wo, (light.point(i), bsdf.point(i)));
                 rays += r;
                 for c in 0..3 {
-                    acc[c] += ld[c];
+                    sums[half][c] += ld[c];
                 }
             }
         }
-        let radiance = [0, 1, 2].map(|c| (a[c] + b[c]) / spp as f64);
-        let second = spp - first;
+        let [(a_start, a_end), (b_start, b_end)] = halves;
+        let ([a, b], [early_a, early_b]) = (sums, early);
+        let radiance = [0, 1, 2].map(|c| (a[c] + b[c]) / (spp - from).max(1) as f64);
         let difference = |a: Rgb, na: u32, b: Rgb, nb: u32| {
             if na == 0 || nb == 0 { [0.0; 3] } else { [0, 1, 2].map(|c| a[c] / na as f64 - b[c] / nb as f64) }
         };
+        let early_difference = if from == 0 { difference(early_a, a_end / 2, early_b, b_end / 2) } else { [0.0; 3] };
         PixelValue {
             radiance,
-            half_difference: difference(a, first, b, second),
-            early_difference: difference(early_a, first / 2, early_b, second / 2),
+            half_difference: difference(a, a_end - a_start, b, b_end - b_start),
+            early_difference,
             shadow_rays: rays,
         }
+    }
+}
+
+/// Samples `from_spp..spp` of `estimator`'s sequence ([`ProbeEstimator`]'s `spp`):
+/// what a render of `from_spp` samples lacks to be the render of `spp`. A reference
+/// grows by it without a sample rendered twice or set aside
+/// (`render::converge`).
+pub struct ProbeContinuation<'e, 'a> {
+    pub estimator: &'e ProbeEstimator<'a>,
+    pub from_spp: u32,
+}
+
+impl Estimator for ProbeContinuation<'_, '_> {
+    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64) -> PixelValue {
+        self.estimator.shade_samples(scene, h, wo, pixel, self.from_spp)
     }
 }
 
