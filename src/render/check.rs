@@ -205,15 +205,22 @@ const LANES: usize = 8;
 /// Pixels per side of a tile of [`MapIrradiance`].
 const TILE: usize = 16;
 
+/// Tiles per side of a block of [`MapIrradiance`].
+const BLOCK: usize = 8;
+
 /// The map's exact irradiance `E(n) = sum_p Y_p dw_p max(0, n . w_p)` on any normal,
 /// fast: the pixels are grouped in image tiles, and a tile whose directions all lie
 /// on one side of `n`'s horizon contributes `n . M` (`M = sum Y dw w`, exact there
 /// because the clamp does nothing) or 0; only tiles the horizon crosses are summed
-/// pixel by pixel. A great circle crosses few tiles, so this is about an order of
-/// magnitude less work than summing every pixel for every normal.
+/// pixel by pixel. The tiles are grouped the same way in blocks of `BLOCK x BLOCK`,
+/// so that only the blocks the horizon crosses are looked into: a great circle
+/// crosses few blocks, few tiles of those and few pixels of those, and a normal
+/// costs about the square root of the work of its level below at each level
+/// (studio's 17 600 tiles were 270 us a normal, 90% of them decided one by one).
 struct MapIrradiance {
     /// One entry per row of tiles, each with its own arrays (built in parallel, never copied).
     rows: Vec<TileRow>,
+    blocks: Vec<Block>,
 }
 
 /// A row of tiles: the tiles, and their pixels as a structure of arrays in f32 for
@@ -231,16 +238,75 @@ struct Tile {
     /// `sum Y dw w` over the tile, and its pixels' range in its row's arrays.
     moment: DVec3,
     pixels: std::ops::Range<usize>,
-    /// A cone holding every direction of the tile: axis, and cosine and sine of its half-angle.
+    cone: Cone,
+    /// Its column among the map's tiles.
+    column: usize,
+}
+
+/// Up to `BLOCK x BLOCK` tiles: their moment, a cone holding all their directions,
+/// and for each of its rows of tiles the range of its tiles in that row.
+struct Block {
+    moment: DVec3,
+    cone: Cone,
+    parts: Vec<(usize, std::ops::Range<usize>)>,
+}
+
+/// A cone holding a set of directions: its axis, and the cosine and sine of its
+/// half-angle.
+#[derive(Clone, Copy, Debug)]
+struct Cone {
     axis: DVec3,
     cos_r: f64,
     sin_r: f64,
 }
 
+/// Where a cone's directions lie against the horizon of a normal.
+enum Side {
+    Above,
+    Below,
+    Across,
+}
+
+impl Cone {
+    /// The cone about `axis` holding every direction of `dirs`.
+    fn around(axis: DVec3, dirs: impl Iterator<Item = DVec3>) -> Cone {
+        let cos_r = dirs.map(|w| axis.dot(w)).fold(1.0f64, f64::min).clamp(-1.0, 1.0);
+        Cone { axis, cos_r, sin_r: (1.0 - cos_r * cos_r).max(0.0).sqrt() }
+    }
+
+    /// The cone about `axis` holding every one of `cones` (the spherical triangle
+    /// inequality: angle to the cone's axis plus its half-angle), a whole sphere where
+    /// that passes pi.
+    fn holding(axis: DVec3, cones: impl Iterator<Item = Cone>) -> Cone {
+        let r = cones
+            .map(|c| axis.dot(c.axis).clamp(-1.0, 1.0).acos() + c.cos_r.clamp(-1.0, 1.0).acos())
+            .fold(0.0f64, f64::max);
+        // A hair wider than computed, for the rounding of the acos and cos above.
+        let r = (r + 1e-12).min(std::f64::consts::PI);
+        Cone { axis, cos_r: r.cos(), sin_r: r.sin() }
+    }
+
+    fn side(&self, n: DVec3) -> Side {
+        // A margin keeps cones that graze the horizon on the exact per-pixel path.
+        const MARGIN: f64 = 1e-9;
+        let cos_a = n.dot(self.axis).clamp(-1.0, 1.0);
+        let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
+        // Every direction within the cone is above the horizon iff cos(a + r) > 0,
+        // below iff cos(a - r) < 0 (a: the angle from n to the axis, r: the cone's).
+        if self.cos_r > 0.0 && cos_a * self.cos_r - sin_a * self.sin_r > MARGIN {
+            Side::Above
+        } else if self.cos_r > 0.0 && cos_a * self.cos_r + sin_a * self.sin_r < -MARGIN {
+            Side::Below
+        } else {
+            Side::Across
+        }
+    }
+}
+
 impl MapIrradiance {
     fn new(probe: &Probe, domain: Domain) -> Self {
         let geometry = PixelGeometry::new(probe);
-        let rows = (0..probe.height)
+        let rows: Vec<TileRow> = (0..probe.height)
             .into_par_iter()
             .step_by(TILE)
             .map(|ty| {
@@ -266,33 +332,29 @@ impl MapIrradiance {
                             }
                         }
                     }
-                    row.push_tile(&members);
+                    row.push_tile(&members, tx / TILE);
                 }
                 row
             })
             .collect();
-        MapIrradiance { rows }
+        let blocks = blocks_of(&rows, probe.width.div_ceil(TILE));
+        MapIrradiance { rows, blocks }
     }
 
     /// `E(n)`.
     fn at(&self, n: DVec3) -> f64 {
-        // A margin keeps tiles that graze the horizon on the exact per-pixel path.
-        const MARGIN: f64 = 1e-9;
         let mut total = 0.0;
-        for row in &self.rows {
-            for t in &row.tiles {
-                let cos_a = n.dot(t.axis).clamp(-1.0, 1.0);
-                let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
-                // Every direction within the cone is above the horizon iff cos(a + r) > 0,
-                // below iff cos(a - r) < 0 (a: the angle from n to the axis, r: the cone's).
-                if t.cos_r > 0.0 && cos_a * t.cos_r - sin_a * t.sin_r > MARGIN {
-                    total += n.dot(t.moment);
-                } else if t.cos_r > 0.0 && cos_a * t.cos_r + sin_a * t.sin_r < -MARGIN {
-                    // Entirely below: no light.
-                } else {
-                    let r = t.pixels.clone();
-                    total +=
-                        clamped_cosine_sum(&row.e[r.clone()], &row.wx[r.clone()], &row.wy[r.clone()], &row.wz[r], n);
+        for block in &self.blocks {
+            match block.cone.side(n) {
+                Side::Above => total += n.dot(block.moment),
+                Side::Below => {}
+                Side::Across => {
+                    for (r, tiles) in &block.parts {
+                        let row = &self.rows[*r];
+                        for t in &row.tiles[tiles.clone()] {
+                            total += row.tile_irradiance(t, n);
+                        }
+                    }
                 }
             }
         }
@@ -300,15 +362,43 @@ impl MapIrradiance {
     }
 }
 
+/// The blocks over `rows` of tiles, `columns` tiles wide: each band of `BLOCK` rows
+/// of tiles cut every `BLOCK` columns (tiles are in column order within a row).
+fn blocks_of(rows: &[TileRow], columns: usize) -> Vec<Block> {
+    let mut blocks = Vec::new();
+    for band in (0..rows.len()).step_by(BLOCK) {
+        for bx in (0..columns).step_by(BLOCK) {
+            let parts: Vec<(usize, std::ops::Range<usize>)> = (band..(band + BLOCK).min(rows.len()))
+                .map(|r| {
+                    let tiles = &rows[r].tiles;
+                    let start = tiles.partition_point(|t| t.column < bx);
+                    let end = tiles.partition_point(|t| t.column < bx + BLOCK);
+                    (r, start..end)
+                })
+                .filter(|(_, tiles)| !tiles.is_empty())
+                .collect();
+            let members = || parts.iter().flat_map(|(r, tiles)| rows[*r].tiles[tiles.clone()].iter());
+            if parts.is_empty() {
+                continue;
+            }
+            let moment: DVec3 = members().map(|t| t.moment).sum();
+            let sum_axes: DVec3 = members().map(|t| t.cone.axis).sum();
+            let axis = if sum_axes.length() > 0.0 { sum_axes.normalize() } else { members().next().unwrap().cone.axis };
+            blocks.push(Block { moment, cone: Cone::holding(axis, members().map(|t| t.cone)), parts });
+        }
+    }
+    blocks
+}
+
 impl TileRow {
-    fn push_tile(&mut self, members: &[(f64, DVec3)]) {
+    fn push_tile(&mut self, members: &[(f64, DVec3)], column: usize) {
         if members.is_empty() {
             return;
         }
         let moment: DVec3 = members.iter().map(|&(e, w)| e * w).sum();
         let sum_w: DVec3 = members.iter().map(|&(_, w)| w).sum();
         let axis = if sum_w.length() > 0.0 { sum_w.normalize() } else { members[0].1 };
-        let cos_r = members.iter().map(|&(_, w)| axis.dot(w)).fold(1.0f64, f64::min).clamp(-1.0, 1.0);
+        let cone = Cone::around(axis, members.iter().map(|&(_, w)| w));
         let start = self.e.len();
         for &(e, w) in members {
             self.e.push(e as f32);
@@ -321,8 +411,20 @@ impl TileRow {
         for v in [&mut self.e, &mut self.wx, &mut self.wy, &mut self.wz] {
             v.resize(end, 0.0);
         }
-        let sin_r = (1.0 - cos_r * cos_r).max(0.0).sqrt();
-        self.tiles.push(Tile { moment, pixels: start..end, axis, cos_r, sin_r });
+        self.tiles.push(Tile { moment, pixels: start..end, cone, column });
+    }
+
+    /// Tile `t`'s share of `E(n)`: `n . M` or 0 where its cone is on one side, else
+    /// its pixels summed.
+    fn tile_irradiance(&self, t: &Tile, n: DVec3) -> f64 {
+        match t.cone.side(n) {
+            Side::Above => n.dot(t.moment),
+            Side::Below => 0.0,
+            Side::Across => {
+                let r = t.pixels.clone();
+                clamped_cosine_sum(&self.e[r.clone()], &self.wx[r.clone()], &self.wy[r.clone()], &self.wz[r], n)
+            }
+        }
     }
 }
 
@@ -794,16 +896,25 @@ mod irradiance_tests {
     use super::*;
 
     /// The tiled irradiance equals the plain per-pixel sum (f64) on every normal,
-    /// for both layouts and a hemisphere domain.
+    /// for both layouts and a hemisphere domain, on maps small and large enough for
+    /// whole blocks of tiles to be decided at once (counted: the test can fail).
     #[test]
     fn tiled_map_irradiance_is_the_per_pixel_sum() {
         use crate::synthetic::sky_with_suns;
+        let mut blocks_decided = 0;
         for probe in [
             sky_with_suns(crate::probe::Layout::LatLong, 200, 100, 0.3, &[(120, 30, 500.0), (10, 90, 50.0)]),
             sky_with_suns(crate::probe::Layout::Angular, 120, 120, 0.3, &[(70, 40, 500.0)]),
+            sky_with_suns(crate::probe::Layout::LatLong, 1024, 512, 0.3, &[(700, 100, 5000.0)]),
+            sky_with_suns(crate::probe::Layout::Angular, 512, 512, 0.3, &[(300, 200, 5000.0)]),
         ] {
             for domain in [Domain::Sphere, Domain::Hemisphere(DVec3::new(0.2, 1.0, 0.1).normalize())] {
                 let tiled = MapIrradiance::new(&probe, domain);
+                blocks_decided += fibonacci_sphere(97)
+                    .iter()
+                    .flat_map(|&n| tiled.blocks.iter().map(move |b| b.cone.side(n)))
+                    .filter(|side| !matches!(side, Side::Across))
+                    .count();
                 let geometry = PixelGeometry::new(&probe);
                 for n in fibonacci_sphere(97) {
                     let mut exact = 0.0;
@@ -821,5 +932,6 @@ mod irradiance_tests {
                 }
             }
         }
+        assert!(blocks_decided > 1000, "{blocks_decided}");
     }
 }
