@@ -58,7 +58,7 @@ fn converged_reference_measures_the_error_a_converged_one_does() {
     assert!(fixed.rel_rmse / truth - 1.0 > 0.2, "fixed {fixed:?} against {truth}");
 }
 
-/// A sky with a sun: its 16 lights are far off, its 1024 close.
+/// A sky with a sun: its 2 lights are far off, its 1024 close.
 fn sunny() -> Probe {
     let mut p = common::constant(probecut::probe::Layout::LatLong, 64, 32, [0.3, 0.4, 0.6]);
     for (i, px) in p.pixels.iter_mut().enumerate() {
@@ -84,6 +84,9 @@ fn rounds_stop_on_the_noise_the_samples_or_the_time_and_resume_from_the_cache() 
     let (coarse, fine) = (run(2, budget, None), run(1024, budget, None));
     assert_eq!((coarse.stopped, fine.stopped), (Some(Stopped::NoiseUnderAThird), Some(Stopped::NoiseUnderAThird)));
     assert!(coarse.spp < fine.spp, "{} against {}", coarse.spp, fine.spp);
+    // Its rounds continued one set of points: the render of all its samples at once.
+    let at_once = check::reference(&probe, &scene, fine.spp, 0, None, &Progress::hidden(), &mut Vec::new());
+    assert_close(&fine.render, &at_once.render);
     // Good lights need more samples; a small sample budget stops them.
     let capped = run(1024, Budget { max_spp: 32, ..budget }, None);
     assert_eq!(capped.stopped, Some(Stopped::SampleBudget(32)));
@@ -92,7 +95,7 @@ fn rounds_stop_on_the_noise_the_samples_or_the_time_and_resume_from_the_cache() 
     assert_eq!((timed.stopped, timed.spp), (Some(Stopped::TimeBudget(0.0)), 16));
 
     // Every round is cached: the same check again renders nothing and gives the same
-    // bits; a budget that allows more resumes from the last round.
+    // bits; cached rounds cost no time, so a check that may not render stops there.
     let dir = tempfile::tempdir().unwrap();
     let first = run(1024, Budget { max_spp: 32, ..budget }, Some(dir.path()));
     let again = run(1024, Budget { max_spp: 32, ..budget }, Some(dir.path()));
@@ -101,6 +104,33 @@ fn rounds_stop_on_the_noise_the_samples_or_the_time_and_resume_from_the_cache() 
     assert_eq!(first.render.image, capped.render.image, "the cache does not change the result");
     let more = run(1024, Budget { max_spp: 200, seconds: 0.0, ..budget }, Some(dir.path()));
     assert_eq!(more.spp, first.spp, "cached rounds cost no time, and the budget stops the next one");
+    // A budget that allows more continues from the cached rounds to where the check
+    // without a cache goes, with the same result within f32 rounding.
+    let resumed = run(1024, budget, Some(dir.path()));
+    assert_eq!((resumed.spp, resumed.stopped), (fine.spp, fine.stopped));
+    assert_close(&resumed.render, &fine.render);
+    // The fixed-count reference of a total the rounds grew to is still rendered at
+    // once (grown totals are cached apart), so it is the cold render, bit for bit.
+    let fixed = check::reference(&probe, &scene, first.spp, 0, Some(dir.path()), &Progress::hidden(), &mut Vec::new());
+    let cold = check::reference(&probe, &scene, first.spp, 0, None, &Progress::hidden(), &mut Vec::new());
+    assert!(
+        !fixed.cached
+            && fixed.render.image == cold.render.image
+            && fixed.render.noise_at_half == cold.render.noise_at_half
+    );
+}
+
+/// Two renders of the same samples within f32 rounding: image and (signed) noise.
+fn assert_close(a: &probecut::render::Render, b: &probecut::render::Render) {
+    let close = |x: &probecut::picture::HdrImage, y: &probecut::picture::HdrImage| {
+        x.data
+            .iter()
+            .zip(&y.data)
+            .zip(&b.image.data)
+            .all(|((p, q), m)| (0..3).all(|c| (p[c] - q[c]).abs() <= 1e-5 * m[c].abs().max(1e-3)))
+    };
+    assert!(close(&a.image, &b.image), "images differ");
+    assert!(close(&a.noise, &b.noise), "noise differs");
 }
 
 #[test]

@@ -17,7 +17,7 @@ use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 
 /// Bump when the probe estimator or the cache layout changes: old references become misses.
-const CACHE_VERSION: u32 = 6;
+const CACHE_VERSION: u32 = 7;
 const CACHE_MAGIC: &[u8; 8] = b"PCUTREF1";
 
 /// How big an error is, over the pixels whose camera ray hit geometry.
@@ -502,12 +502,21 @@ impl ReferenceKeys {
         ReferenceKeys { base, seed }
     }
 
-    /// The key of the reference of `spp` samples per pixel: the same whether it was
-    /// rendered at once or grown by rounds to it (the same points either way,
-    /// [`super::converge`]).
+    /// The key of the reference of `spp` samples per pixel rendered at once (a
+    /// fixed-count reference, a converged reference's first round).
     pub(super) fn of(&self, spp: u32) -> u64 {
         let mut h = self.base.clone();
         (spp, self.seed).hash(&mut h);
+        h.finish()
+    }
+
+    /// The key of the reference of `spp` samples grown by rounds to it
+    /// ([`super::converge`]): the same points as [`ReferenceKeys::of`]'s, equal to it
+    /// within f32 rounding but not bit for bit, and without the noise at half the
+    /// samples, so kept apart from it.
+    pub(super) fn grown(&self, spp: u32) -> u64 {
+        let mut h = self.base.clone();
+        (spp, self.seed, "grown").hash(&mut h);
         h.finish()
     }
 }

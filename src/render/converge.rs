@@ -22,8 +22,10 @@
 //! round is cached under its total, so a later check of the same probe and scene
 //! takes it from the cache, and a check with other lights takes a cached total only
 //! where it goes at least as far as its own next round (so that the cache never costs
-//! it samples: it can only give more). The first round is the fixed-count reference
-//! of the same spp, bit for bit.
+//! it samples: it can only give more), or one short of its next round to continue
+//! from. The first round is the fixed-count reference of the same spp, bit for bit;
+//! a grown total equals the render of its samples at once within f32 rounding, and
+//! is cached apart from it ([`ReferenceKeys::grown`]).
 
 use super::Progress;
 use super::check::{
@@ -219,10 +221,12 @@ impl<'a> Track<'a> {
         Track { probe, seed, keys, estimator, current, per_spp }
     }
 
-    /// The reference at `total` from the cache, if it holds it.
+    /// The reference at `total` from the cache, if it holds it (rendered at once or
+    /// grown: the same within f32 rounding).
     fn cached(&self, total: u32, scene: &Scene, dir: &Path) -> Option<Render> {
-        let key = self.keys.of(total);
-        load_reference(&cache_path(dir, key), key, scene, total)
+        [self.keys.of(total), self.keys.grown(total)]
+            .into_iter()
+            .find_map(|key| load_reference(&cache_path(dir, key), key, scene, total))
     }
 
     fn take(&mut self, total: u32, render: Render, cache: Option<PathBuf>, cached: bool) {
@@ -243,7 +247,7 @@ impl<'a> Track<'a> {
         let part = render_probe(&mut self.estimator, self.probe, scene, from..total, self.seed, progress);
         self.per_spp = part.seconds / (total - from) as f64;
         let render = extend(&self.current.render, from, &part, total);
-        let key = self.keys.of(total);
+        let key = self.keys.grown(total);
         let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &render, total, notes));
         self.take(total, render, cache, false);
     }
@@ -323,6 +327,19 @@ fn converge(
                 Stopped::TimeBudget(budget.seconds)
             };
         };
+        // A cached total short of the round still saves its samples: the round then
+        // continues from it to the same total (the same points, so the same result
+        // within f32 rounding), not re-planned from there.
+        if let Some(dir) = cache_dir
+            && let Some((below, found)) = open.iter().rev().filter(|&&t| t < total).find_map(|&t| {
+                let found: Option<Vec<Render>> = tracks.iter().map(|tr| tr.cached(t, scene, dir)).collect();
+                found.map(|f| (t, f))
+            })
+        {
+            for (t, render) in tracks.iter_mut().zip(found) {
+                t.take(below, render, Some(dir.to_path_buf()), true);
+            }
+        }
         let t0 = clock.elapsed().as_secs_f64();
         for t in tracks.iter_mut() {
             t.advance(scene, total, cache_dir, progress, notes);
@@ -450,7 +467,7 @@ mod tests {
         // Noise 2^0.7 times higher at half the samples: beta 0.7.
         let beta = measured_beta(&render(0.01, 0.01 * 2f32.powf(0.7)), 64).unwrap();
         assert!((beta - 0.7).abs() < 1e-6, "{beta}");
-        // Kept within the range; not measured (a cached round) is None.
+        // Kept within the range; not measured (a continued render) is None.
         assert_eq!(measured_beta(&render(0.01, 0.01), 64), Some(BETA_RANGE.0));
         assert_eq!(measured_beta(&render(0.01, 0.04), 64), Some(BETA_RANGE.1));
         assert_eq!(measured_beta(&render(0.01, 0.0), 64), None);
