@@ -154,6 +154,13 @@ pub fn sample_cosine_hemisphere(u: [f64; 2]) -> DVec3 {
 /// A piecewise-constant density on [0, 1] with `func.len()` equal cells
 /// (pbrt-v4 `PiecewiseConstant1D`), sampled by inverting its CDF.
 ///
+/// Only the cells of positive weight are stored, with their CDF entries: a sample
+/// never lands in a cell of zero weight, and pbrt-v4's compensated map distribution
+/// zeroes every pixel at or below the map's mean, 81-95% of them on the shared
+/// probes (studio 81%, quarry 95%; many rows wholly). The CDF values are pbrt's over
+/// all cells, so a sample is the same bits as from the full table (tested); studio's
+/// rows take 20 MB instead of 72, and the search runs over their support alone.
+///
 /// The inversion is pbrt's `FindInterval` (the last CDF entry `<= u`), found through
 /// a guide table (Chen and Asau 1974, the "cutpoint method" of Devroye's
 /// "Non-Uniform Random Variate Generation", section III.2.4): bucket `k` of `m`
@@ -163,9 +170,12 @@ pub fn sample_cosine_hemisphere(u: [f64; 2]) -> DVec3 {
 /// cache misses: a reference render spends most of its light samples' time there.
 #[derive(Clone, Debug)]
 pub struct PiecewiseConstant1D {
-    /// `(cdf[i], func[i])` side by side (`func[n]` = 0): a sample reads `cdf[o]`,
-    /// `cdf[o + 1]` and `func[o]`, one cache line instead of two.
+    /// Per cell of positive weight, in order: the CDF at its start, its weight and
+    /// its index; then the CDF's end (1) at index `n`. A sample reads an entry and
+    /// the next, one cache line. (Only the two ends for an all-zero function.)
     entries: Vec<Entry>,
+    /// The number of cells.
+    n: usize,
     func_int: f64,
     guide: Vec<u32>,
 }
@@ -174,10 +184,11 @@ pub struct PiecewiseConstant1D {
 struct Entry {
     cdf: f64,
     func: f64,
+    cell: u32,
 }
 
-/// Cells per guide-table bucket: a quarter of a byte a cell beside the 16 bytes of
-/// `func` and `cdf`, and a search over a handful of entries.
+/// Entries per guide-table bucket: a byte an entry beside its 24, and a search over
+/// a handful of entries.
 const CELLS_PER_BUCKET: usize = 4;
 
 /// `#{i : cdf[i] <= k / m}` for `k` in `0..m`, by one merge-like sweep.
@@ -207,27 +218,27 @@ impl PiecewiseConstant1D {
     pub fn new(func: Vec<f64>) -> Self {
         let n = func.len();
         assert!(n > 0, "PiecewiseConstant1D needs at least one cell");
-        let mut cdf = vec![0.0; n + 1];
-        for i in 1..=n {
-            cdf[i] = cdf[i - 1] + func[i - 1] / n as f64;
-        }
-        let func_int = cdf[n];
-        if func_int == 0.0 {
-            for (i, c) in cdf.iter_mut().enumerate() {
-                *c = i as f64 / n as f64;
+        assert!(n < u32::MAX as usize, "PiecewiseConstant1D holds under 2^32 cells");
+        // pbrt's CDF over all cells: cdf[i + 1] = cdf[i] + func[i] / n, normalised.
+        let mut total = 0.0;
+        let mut starts = Vec::new();
+        for (i, &f) in func.iter().enumerate() {
+            if f > 0.0 {
+                starts.push(Entry { cdf: total, func: f, cell: i as u32 });
             }
+            total += f / n as f64;
+        }
+        let func_int = total;
+        // An all-zero function (the rows of a map wholly under its mean, most of some
+        // maps) keeps no cells: it samples uniformly from `cdf[i] = i / n` ([`Self::sample`]).
+        let entries: Vec<Entry> = if func_int == 0.0 {
+            vec![Entry { cdf: 0.0, func: 0.0, cell: 0 }, Entry { cdf: 1.0, func: 0.0, cell: n as u32 }]
         } else {
-            for c in &mut cdf {
-                *c /= func_int;
-            }
-        }
-        let entries: Vec<Entry> = cdf
-            .into_iter()
-            .enumerate()
-            .map(|(i, cdf)| Entry { cdf, func: func.get(i).copied().unwrap_or(0.0) })
-            .collect();
-        let guide = guide_table(&entries, n.div_ceil(CELLS_PER_BUCKET));
-        PiecewiseConstant1D { entries, func_int, guide }
+            let end = Entry { cdf: func_int, func: 0.0, cell: n as u32 };
+            starts.into_iter().chain([end]).map(|e| Entry { cdf: e.cdf / func_int, ..e }).collect()
+        };
+        let guide = guide_table(&entries, (entries.len() - 1).div_ceil(CELLS_PER_BUCKET).max(1));
+        PiecewiseConstant1D { entries, n, func_int, guide }
     }
 
     /// pbrt's `FindInterval` before clamping: `#{i : cdf[i] <= u}`, through the guide.
@@ -248,13 +259,14 @@ impl PiecewiseConstant1D {
     }
 
     pub fn size(&self) -> usize {
-        self.entries.len() - 1
+        self.n
     }
 
-    /// `func[i]`, the function's value in cell `i`.
-    #[inline]
+    /// `func[i]`, the function's value in cell `i` (a search among the cells of
+    /// positive weight).
     pub fn func(&self, i: usize) -> f64 {
-        self.entries[i].func
+        let k = self.entries.partition_point(|e| (e.cell as usize) < i);
+        self.entries.get(k).filter(|e| e.cell as usize == i).map_or(0.0, |e| e.func)
     }
 
     /// `integral over [0, 1]` of the function.
@@ -265,15 +277,38 @@ impl PiecewiseConstant1D {
     /// `(x in [0, 1), pdf(x), cell)` for `u` in [0, 1).
     #[inline]
     pub fn sample(&self, u: f64) -> (f64, f64, usize) {
+        if self.func_int == 0.0 {
+            return self.sample_uniformly(u);
+        }
         // The last cdf entry <= u (pbrt's FindInterval), clamped to a valid cell.
-        let o = self.entries_at_or_below(u).saturating_sub(1).min(self.size() - 1);
-        let (e, next) = (self.entries[o], self.entries[o + 1]);
+        let k = self.entries_at_or_below(u).saturating_sub(1).min(self.entries.len() - 2);
+        let (e, next) = (self.entries[k], self.entries[k + 1]);
         let width = next.cdf - e.cdf;
         let du = if width > 0.0 { (u - e.cdf) / width } else { 0.0 };
-        let pdf = if self.func_int > 0.0 { e.func / self.func_int } else { 0.0 };
-        // Keep x inside cell o even when rounding pushes (o + du) / n to its upper edge.
-        let x = ((o as f64 + du) / self.size() as f64).min((o as f64 + 1.0) / self.size() as f64 - f64::EPSILON);
-        (x, pdf, o)
+        (self.position(e.cell as usize, du), e.func / self.func_int, e.cell as usize)
+    }
+
+    /// An all-zero function's sample (pdf 0): pbrt's inversion of `cdf[i] = i / n`,
+    /// the cell found from `u n` and set right against those entries.
+    fn sample_uniformly(&self, u: f64) -> (f64, f64, usize) {
+        let n = self.n;
+        let cdf = |i: usize| i as f64 / n as f64;
+        let mut o = ((u * n as f64).max(0.0) as usize).min(n - 1);
+        while o > 0 && cdf(o) > u {
+            o -= 1;
+        }
+        while o + 1 < n && cdf(o + 1) <= u {
+            o += 1;
+        }
+        let du = (u - cdf(o)) / (cdf(o + 1) - cdf(o));
+        (self.position(o, du), 0.0, o)
+    }
+
+    /// `(o + du) / n`, kept inside cell `o` even when rounding pushes it to its upper edge.
+    #[inline]
+    fn position(&self, o: usize, du: f64) -> f64 {
+        let n = self.n as f64;
+        ((o as f64 + du) / n).min((o as f64 + 1.0) / n - f64::EPSILON)
     }
 }
 
@@ -347,6 +382,57 @@ mod tests {
         assert!((pdf - 3.0).abs() < 1e-15 && (0.5..0.75).contains(&x));
         // Zero-weight cells are never chosen, even at u = 0.
         assert_eq!(d.sample(0.0).2, 1);
+    }
+
+    /// pbrt-v4's `PiecewiseConstant1D::Sample` over the full table of `n + 1` CDF
+    /// entries, zero-weight cells included (what this module did before keeping only
+    /// the support).
+    fn full_table_sample(func: &[f64], u: f64) -> (f64, f64, usize) {
+        let n = func.len();
+        let mut cdf = vec![0.0; n + 1];
+        for i in 1..=n {
+            cdf[i] = cdf[i - 1] + func[i - 1] / n as f64;
+        }
+        let func_int = cdf[n];
+        if func_int == 0.0 {
+            cdf.iter_mut().enumerate().for_each(|(i, c)| *c = i as f64 / n as f64);
+        } else {
+            cdf.iter_mut().for_each(|c| *c /= func_int);
+        }
+        let o = cdf.partition_point(|&c| c <= u).saturating_sub(1).min(n - 1);
+        let width = cdf[o + 1] - cdf[o];
+        let du = if width > 0.0 { (u - cdf[o]) / width } else { 0.0 };
+        let pdf = if func_int > 0.0 { func[o] / func_int } else { 0.0 };
+        let x = ((o as f64 + du) / n as f64).min((o as f64 + 1.0) / n as f64 - f64::EPSILON);
+        (x, pdf, o)
+    }
+
+    #[test]
+    fn the_support_alone_samples_as_the_full_table_bit_for_bit() {
+        // Zero runs at the start, the end and between, single cells, all zero, and u
+        // at and beside every CDF entry.
+        let mut rng = Pcg32::new(3, 14);
+        for n in [1, 2, 3, 5, 17, 300, 3000] {
+            let funcs = [
+                (0..n).map(|i| if (i * 7 + 3) % 10 < 2 { rng.uniform() * 5.0 } else { 0.0 }).collect::<Vec<_>>(),
+                (0..n).map(|i| if i == n - 1 { 2.0 } else { 0.0 }).collect(),
+                (0..n).map(|i| if i == 0 { 2.0 } else { 0.0 }).collect(),
+                (0..n).map(|_| rng.uniform()).collect(),
+                vec![0.0; n],
+            ];
+            for func in funcs {
+                let d = PiecewiseConstant1D::new(func.clone());
+                let mut us: Vec<f64> = (0..3000).map(|_| rng.uniform()).collect();
+                us.extend(d.entries.iter().flat_map(|e| [e.cdf, e.cdf.next_down(), e.cdf.next_up()]));
+                us.extend((0..=n).map(|i| i as f64 / n as f64));
+                for u in us.into_iter().filter(|u| (0.0..1.0).contains(u)) {
+                    assert_eq!(d.sample(u), full_table_sample(&func, u), "n {n}, u {u}");
+                }
+                for (i, &f) in func.iter().enumerate() {
+                    assert_eq!(d.func(i), f);
+                }
+            }
+        }
     }
 
     #[test]
