@@ -240,8 +240,15 @@ fn convert_one(
     }
     .map_err(|e| at(path, e))?;
     let t_cut = t1.elapsed();
-    let notes = notes.into_iter().chain(outcome.notes.iter().cloned()).collect();
-    let mut doc = Document::new(source_info(path, &probe, &decoded), &outcome, &options, style(args), notes);
+    let probecut::convert::Outcome { grid, conversion, notes: cut_notes } = outcome;
+    let overlay = super::overlay::draw_if_asked(&args.overlay, &probe, &grid, &conversion)?;
+    let grid_info = probecut::emit::GridInfo::of(&grid);
+    // The grid's tables go before the check: the check's peak memory is then the
+    // probe and the reference's tables (studio: 188 -> 154 MB, the --no-check peak).
+    drop(grid);
+    let notes = notes.into_iter().chain(cut_notes).collect();
+    let mut doc =
+        Document::from_parts(source_info(path, &probe, &decoded), grid_info, &conversion, &options, style(args), notes);
     let residual = split.as_ref().map(|split| {
         let residual = residual_as(&options);
         let snippet = outputs.iter().find(|(f, _)| f.name() == "pbrt").map(|(_, p)| p.as_path());
@@ -253,7 +260,7 @@ fn convert_one(
         doc.notes.push(r.sh9_note(&probe));
     }
     doc.photometry = photometry;
-    let conversion = &outcome.conversion;
+    let conversion = &conversion;
     // The check renders before anything is written, so that its pictures join the
     // same all-or-none set as the lights.
     let residual_map = split
@@ -272,8 +279,7 @@ fn convert_one(
         Some(c)
     });
     let extras = || -> anyhow::Result<Extras> {
-        let mut files: Vec<_> =
-            super::overlay::stage_if_asked(&args.overlay, &probe, &outcome.grid, conversion)?.into_iter().collect();
+        let mut files: Vec<_> = super::overlay::stage_drawn(&overlay)?.into_iter().collect();
         if let Some(r) = &residual {
             files.extend(r.stage()?);
         }

@@ -84,19 +84,28 @@ impl StyleArgs {
     }
 }
 
-/// For `convert`: the overlay, staged (not yet in place), if `--overlay` was given.
-pub fn stage_if_asked(
+/// For `convert`: the overlay drawn, to be written with the other outputs, if
+/// `--overlay` was given (drawn early, so that the grid can go before the check).
+pub fn draw_if_asked(
     args: &OverlayArgs,
     probe: &Probe,
     grid: &EnergyGrid,
     conversion: &Conversion,
-) -> anyhow::Result<Option<(probecut::output::Staged, String)>> {
+) -> anyhow::Result<Option<(probecut::picture::Picture, PathBuf)>> {
     let Some(path) = &args.overlay else { return Ok(None) };
     if path.as_os_str() == "-" {
         bail!("the overlay is a PNG file: give it a path, not `-`");
     }
     let drawn = overlay::render_overlay(probe, grid, conversion, &args.style.options());
-    let staged = drawn.image.stage_png(path).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(Some((drawn.image, path.clone())))
+}
+
+/// A drawn overlay ([`draw_if_asked`]), staged (not yet in place).
+pub fn stage_drawn(
+    drawn: &Option<(probecut::picture::Picture, PathBuf)>,
+) -> anyhow::Result<Option<(probecut::output::Staged, String)>> {
+    let Some((image, path)) = drawn else { return Ok(None) };
+    let staged = image.stage_png(path).with_context(|| format!("cannot write {}", path.display()))?;
     Ok(Some((staged, path.display().to_string())))
 }
 

@@ -61,18 +61,37 @@ pub struct Document<'a> {
     pub photometry: Option<photometry::Photometry>,
 }
 
+impl GridInfo {
+    /// What the document says of `grid`.
+    pub fn of(grid: &crate::partition::EnergyGrid) -> Self {
+        GridInfo {
+            image: if grid.is_resampled() { "latlong-resampled" } else { "probe" },
+            width: grid.width,
+            height: grid.height,
+        }
+    }
+}
+
 impl<'a> Document<'a> {
     /// The document of a finished conversion of `source` made with `options`.
     pub fn new(source: SourceInfo, outcome: &'a Outcome, options: &Options, style: Style, notes: Vec<String>) -> Self {
-        let grid = &outcome.grid;
+        Self::from_parts(source, GridInfo::of(&outcome.grid), &outcome.conversion, options, style, notes)
+    }
+
+    /// [`Document::new`] from an outcome's parts, for a caller that lets the grid go
+    /// (its tables are the largest memory of a conversion) before writing.
+    pub fn from_parts(
+        source: SourceInfo,
+        grid: GridInfo,
+        conversion: &'a Conversion,
+        options: &Options,
+        style: Style,
+        notes: Vec<String>,
+    ) -> Self {
         Document {
             source,
-            grid: GridInfo {
-                image: if grid.is_resampled() { "latlong-resampled" } else { "probe" },
-                width: grid.width,
-                height: grid.height,
-            },
-            conversion: &outcome.conversion,
+            grid,
+            conversion,
             frame: style.frame,
             intensity: options.intensity,
             pbrt_version: style.pbrt_version,
