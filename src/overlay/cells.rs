@@ -19,12 +19,22 @@ pub fn cell_image(
     w: usize,
     h: usize,
 ) -> Vec<Option<u32>> {
+    // A lat-long picture of a lat-long probe at its own size: each picture pixel is
+    // the probe's pixel (the round trip through its direction gives it back), without
+    // the trigonometry that was a third of a 3000x1500 overlay's time. (An angular
+    // picture's corners look at no direction, so it keeps the round trip.)
+    let same_pixels =
+        layout == Layout::LatLong && probe.layout == Layout::LatLong && (w, h) == (probe.width, probe.height);
     (0..h)
         .into_par_iter()
         .flat_map_iter(|y| {
             (0..w).map(move |x| {
-                let d = layout.direction_at(x as f64 + 0.5, y as f64 + 0.5, w, h)?;
-                let (px, py) = probe.layout.pixel_of(d, probe.width, probe.height);
+                let (px, py) = if same_pixels {
+                    (x, y)
+                } else {
+                    let d = layout.direction_at(x as f64 + 0.5, y as f64 + 0.5, w, h)?;
+                    probe.layout.pixel_of(d, probe.width, probe.height)
+                };
                 cells.cell_of_pixel(grid, px, py)
             })
         })

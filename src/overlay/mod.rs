@@ -26,6 +26,7 @@ use crate::partition::{CellBox, EnergyGrid};
 use crate::picture::{self, Picture};
 use crate::probe::{Layout, Probe};
 use draw::Canvas;
+use rayon::prelude::*;
 use std::collections::HashMap;
 use std::io;
 use std::path::Path;
@@ -199,7 +200,9 @@ pub fn render_overlay(probe: &Probe, grid: &EnergyGrid, conversion: &Conversion,
     let hdr = resample::resample(probe, layout, w, h);
     let carries_light = |i: usize| layout.carries_light(i % w, i / w, w, h);
     let exposure = Exposure::measure(&hdr.data, carries_light, options.exposure);
-    let image = Picture { width: w, height: h, data: hdr.data.iter().map(|&p| exposure.apply(p)).collect() };
+    // In parallel: three sRGB encodings (a `powf` each) a pixel were a fifth of a
+    // 3000x1500 overlay's time.
+    let image = Picture { width: w, height: h, data: hdr.data.par_iter().map(|&p| exposure.apply(p)).collect() };
 
     let mut canvas = Canvas::new(image, layout == Layout::Angular);
     let style = Style::new(w, h, conversion.lights.len());
