@@ -64,6 +64,15 @@ fn two_outputs_to_one_file_are_refused() {
 }
 
 #[test]
+fn an_overlay_to_stdout_is_refused_before_anything_is_rendered_or_written() {
+    // The overlay is drawn before the check (so that the grid can go): a PNG to `-`
+    // is refused there, with the quick check on, and nothing is left behind.
+    let dir = tempfile::tempdir().unwrap();
+    let q = quarry();
+    refused(dir.path(), &["convert", &q, "--overlay", "-"], "give it a path, not `-`");
+}
+
+#[test]
 fn intensities_beyond_f32_are_refused_not_written_as_inf() {
     let dir = tempfile::tempdir().unwrap();
     let probe = dir.path().join("hot.pfm");

@@ -251,12 +251,15 @@ mod tests {
 
     #[test]
     fn position_of_inverts_direction_at() {
-        for layout in [Layout::LatLong, Layout::Angular] {
-            let (w, h) = if layout == Layout::LatLong { (64, 32) } else { (64, 64) };
+        // Odd, single-row and single-column sizes too: the overlay takes a lat-long
+        // probe's pixel for its own picture's pixel on the strength of this.
+        let latlong = [(64, 32), (1, 1), (7, 3), (1, 4096), (4096, 1), (3, 1000), (1023, 511), (3000, 1500)];
+        let sizes = latlong.iter().map(|&s| (Layout::LatLong, s)).chain([(Layout::Angular, (64, 64))]);
+        for (layout, (w, h)) in sizes {
             for y in 0..h {
                 for x in 0..w {
                     let Some(d) = layout.pixel_direction(x, y, w, h) else { continue };
-                    assert_eq!(layout.pixel_of(d, w, h), (x, y), "{layout:?} {x} {y}");
+                    assert_eq!(layout.pixel_of(d, w, h), (x, y), "{layout:?} {w}x{h}: {x} {y}");
                 }
             }
         }

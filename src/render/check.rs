@@ -278,8 +278,10 @@ impl Cone {
     /// inequality: angle to the cone's axis plus its half-angle), a whole sphere where
     /// that passes pi.
     fn holding(axis: DVec3, cones: impl Iterator<Item = Cone>) -> Cone {
+        // The angle between unit vectors as atan2(|a x b|, a . b): acos of a dot near 1
+        // is off by up to sqrt(ulp), 1.5e-8 rad; this is good to a few ulp everywhere.
         let r = cones
-            .map(|c| axis.dot(c.axis).clamp(-1.0, 1.0).acos() + c.cos_r.clamp(-1.0, 1.0).acos())
+            .map(|c| axis.cross(c.axis).length().atan2(axis.dot(c.axis)) + c.cos_r.clamp(-1.0, 1.0).acos())
             .fold(0.0f64, f64::max);
         // A hair wider than computed, for the rounding of the acos and cos above.
         let r = (r + 1e-12).min(std::f64::consts::PI);

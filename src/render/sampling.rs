@@ -172,7 +172,8 @@ pub fn sample_cosine_hemisphere(u: [f64; 2]) -> DVec3 {
 pub struct PiecewiseConstant1D {
     /// Per cell of positive weight, in order: the CDF at its start, its weight and
     /// its index; then the CDF's end (1) at index `n`. A sample reads an entry and
-    /// the next, one cache line. (Only the two ends for an all-zero function.)
+    /// the next (24 bytes each, side by side). (Only the two ends for an all-zero
+    /// function.)
     entries: Vec<Entry>,
     /// The number of cells.
     n: usize,
@@ -219,6 +220,7 @@ impl PiecewiseConstant1D {
         let n = func.len();
         assert!(n > 0, "PiecewiseConstant1D needs at least one cell");
         assert!(n < u32::MAX as usize, "PiecewiseConstant1D holds under 2^32 cells");
+        debug_assert!(func.iter().all(|f| f.is_finite() && *f >= 0.0), "a density's weights are finite and >= 0");
         // pbrt's CDF over all cells: cdf[i + 1] = cdf[i] + func[i] / n, normalised.
         let mut total = 0.0;
         let mut starts = Vec::new();
