@@ -379,10 +379,10 @@ fn blocks_of(rows: &[TileRow], columns: usize) -> Vec<Block> {
                 })
                 .filter(|(_, tiles)| !tiles.is_empty())
                 .collect();
-            let members = || parts.iter().flat_map(|(r, tiles)| rows[*r].tiles[tiles.clone()].iter());
             if parts.is_empty() {
                 continue;
             }
+            let members = || parts.iter().flat_map(|(r, tiles)| rows[*r].tiles[tiles.clone()].iter());
             let moment: DVec3 = members().map(|t| t.moment).sum();
             let sum_axes: DVec3 = members().map(|t| t.cone.axis).sum();
             let axis = if sum_axes.length() > 0.0 { sum_axes.normalize() } else { members().next().unwrap().cone.axis };
@@ -638,32 +638,32 @@ pub fn reference(
     progress: &Progress,
     notes: &mut Vec<String>,
 ) -> Reference {
-    let key = reference_key(probe, scene, spp, seed);
-    reference_keyed(probe, scene, spp, seed, key, &mut None, cache_dir, progress, notes)
+    reference_keyed(probe, scene, spp, &ReferenceKeys::new(probe, scene, seed), &mut None, cache_dir, progress, notes)
 }
 
-/// [`reference`] with its cache key computed already, rendered (on a miss) by the
-/// estimator in `estimator`, which is made there if it is `None`: the map's sampling
-/// tables are then built once for all of a converged reference's rounds.
+/// [`reference`] with the probe's cache keys made already (their seed is the
+/// render's), rendered (on a miss) by the estimator in `estimator`, which is made
+/// there if it is `None`: the map's sampling tables are then built once for all of a
+/// converged reference's rounds.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn reference_keyed<'a>(
     probe: &'a Probe,
     scene: &Scene,
     spp: u32,
-    seed: u64,
-    key: u64,
+    keys: &ReferenceKeys,
     estimator: &mut Option<ProbeEstimator<'a>>,
     cache_dir: Option<&Path>,
     progress: &Progress,
     notes: &mut Vec<String>,
 ) -> Reference {
+    let key = keys.of(spp);
     if let Some(dir) = cache_dir
         && let Some(render) = load_reference(&cache_path(dir, key), key, scene, spp)
     {
         return Reference { render, spp, cached: true, cache: Some(dir.to_path_buf()), stopped: None };
     }
     progress.reset(&format!("reference ({spp} spp)"), scene.camera.height as u64);
-    let r = render_probe(estimator, probe, scene, 0..spp, seed, progress);
+    let r = render_probe(estimator, probe, scene, 0..spp, keys.seed, progress);
     let cache = cache_dir.and_then(|dir| cache_reference(dir, key, &r, spp, notes));
     Reference { render: r, spp, cached: false, cache, stopped: None }
 }

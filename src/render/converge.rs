@@ -163,16 +163,16 @@ fn extend(prev: &Render, s: u32, part: &Render, t: u32) -> Render {
     let halves = |n: u32| (n.div_ceil(2) as f64, (n / 2) as f64);
     let ((pa, pb), (ta, tb)) = (halves(s), halves(t));
     let (qa, qb) = (ta - pa, tb - pb);
+    // A render of n = na + nb samples, mean m and half difference d = 2 h: the
+    // halves' means are m + (nb / n) d and m - (na / n) d.
+    let means = |m: f32, h: f32, na: f64, nb: f64| {
+        let (m, d) = (m as f64, 2.0 * h as f64);
+        if na + nb == 0.0 { (0.0, 0.0) } else { (m + nb / (na + nb) * d, m - na / (na + nb) * d) }
+    };
     let mut image = prev.image.clone();
     let mut noise = prev.noise.clone();
     for i in 0..image.data.len() {
         for c in 0..3 {
-            // A render of n samples, mean m and half difference d = 2 h: the halves'
-            // means are m + (nb / n) d and m - (na / n) d.
-            let means = |m: f32, h: f32, na: f64, nb: f64| {
-                let (m, d) = (m as f64, 2.0 * h as f64);
-                if na + nb == 0.0 { (0.0, 0.0) } else { (m + nb / (na + nb) * d, m - na / (na + nb) * d) }
-            };
             let (a0, b0) = means(prev.image.data[i][c], prev.noise.data[i][c], pa, pb);
             let (a1, b1) = means(part.image.data[i][c], part.noise.data[i][c], qa, qb);
             let (sum_a, sum_b) = (pa * a0 + qa * a1, pb * b0 + qb * b1);
@@ -215,8 +215,7 @@ impl<'a> Track<'a> {
     ) -> Self {
         let keys = ReferenceKeys::new(probe, scene, seed);
         let mut estimator = None;
-        let current =
-            reference_keyed(probe, scene, first, seed, keys.of(first), &mut estimator, cache, progress, notes);
+        let current = reference_keyed(probe, scene, first, &keys, &mut estimator, cache, progress, notes);
         let per_spp = current.render.seconds / first as f64;
         Track { probe, seed, keys, estimator, current, per_spp }
     }
@@ -304,21 +303,26 @@ fn converge(
         let open: Vec<u32> = rungs(&budget).skip_while(|&r| r <= spp).take_while(|&r| r <= budget.max_spp).collect();
         let step =
             next_round(&open, spp, &error, beta, rendered_seconds, tracks.iter().map(|t| t.per_spp).sum(), &budget);
-        // A cached total is free: the furthest one every track holds, if it goes at
-        // least as far as the round this check would render (so that what an earlier
-        // check with other lights left never costs samples), or any where the budget
-        // allows no round.
-        let at_least = step.unwrap_or(0);
-        if let Some(dir) = cache_dir
-            && let Some((total, found)) = open.iter().rev().take_while(|&&total| total >= at_least).find_map(|&total| {
+        // The furthest cached total every track holds is free. If it goes at least as
+        // far as the round this check would render (or no round is allowed), it is
+        // taken instead, so that what an earlier check with other lights left never
+        // costs samples; if it falls short, the round continues from it to the same
+        // total (the same points, so the same result within f32 rounding), not
+        // re-planned from there.
+        let cached = cache_dir.and_then(|dir| {
+            open.iter().rev().find_map(|&total| {
                 let found: Option<Vec<Render>> = tracks.iter().map(|t| t.cached(total, scene, dir)).collect();
-                found.map(|f| (total, f))
+                found.map(|renders| (total, renders, dir))
             })
-        {
-            for (t, render) in tracks.iter_mut().zip(found) {
+        });
+        if let Some((total, renders, dir)) = cached {
+            let replaces_the_round = step.is_none_or(|step| total >= step);
+            for (t, render) in tracks.iter_mut().zip(renders) {
                 t.take(total, render, Some(dir.to_path_buf()), true);
             }
-            continue;
+            if replaces_the_round {
+                continue;
+            }
         }
         let Some(total) = step else {
             return if open.is_empty() {
@@ -327,19 +331,6 @@ fn converge(
                 Stopped::TimeBudget(budget.seconds)
             };
         };
-        // A cached total short of the round still saves its samples: the round then
-        // continues from it to the same total (the same points, so the same result
-        // within f32 rounding), not re-planned from there.
-        if let Some(dir) = cache_dir
-            && let Some((below, found)) = open.iter().rev().filter(|&&t| t < total).find_map(|&t| {
-                let found: Option<Vec<Render>> = tracks.iter().map(|tr| tr.cached(t, scene, dir)).collect();
-                found.map(|f| (t, f))
-            })
-        {
-            for (t, render) in tracks.iter_mut().zip(found) {
-                t.take(below, render, Some(dir.to_path_buf()), true);
-            }
-        }
         let t0 = clock.elapsed().as_secs_f64();
         for t in tracks.iter_mut() {
             t.advance(scene, total, cache_dir, progress, notes);

@@ -154,16 +154,13 @@ impl<'a> EnvironmentLight<'a> {
         let distribution = PiecewiseConstant2D::from_rows(probe.height, row);
         // On huge pages where the map is large: a BSDF sample's lookup lands anywhere
         // in it, and a TLB miss costs as much as the cache miss.
-        // The density of each pixel, `func / integral` (PiecewiseConstant2D::pdf_cell),
-        // from the row's function made again: the distribution keeps only the pixels
-        // it can pick.
-        let integral = distribution.integral();
         let mut texels = crate::alloc::zeroed([0f32; 4], probe.width * probe.height);
+        // Each pixel's density from the row's weights made again: the distribution
+        // keeps only the pixels it can pick.
         texels.par_chunks_mut(probe.width.max(1)).enumerate().for_each(|(y, texels)| {
             for ((x, texel), func) in texels.iter_mut().enumerate().zip(row(y)) {
                 let [r, g, b] = probe.pixel(x, y);
-                let pdf = if integral > 0.0 { func / integral } else { 0.0 };
-                *texel = [r, g, b, pdf as f32];
+                *texel = [r, g, b, distribution.pdf_of_weight(func) as f32];
             }
         });
         EnvironmentLight { probe, distribution, texels, latlong }

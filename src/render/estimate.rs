@@ -209,15 +209,7 @@ impl ProbeEstimator<'_> {
         }
         (ld, rays)
     }
-}
 
-impl Estimator for ProbeEstimator<'_> {
-    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64) -> PixelValue {
-        self.shade_samples(scene, h, wo, pixel, 0)
-    }
-}
-
-impl ProbeEstimator<'_> {
     /// Samples `from..spp` of the pixel's sequence: their mean, and the difference of
     /// the two halves' means over them (half A holds samples `0..ceil(spp / 2)` of its
     /// points, half B `0..floor(spp / 2)` of its own; sample `k` of the whole is point
@@ -265,6 +257,12 @@ impl ProbeEstimator<'_> {
             early_difference,
             shadow_rays: rays,
         }
+    }
+}
+
+impl Estimator for ProbeEstimator<'_> {
+    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64) -> PixelValue {
+        self.shade_samples(scene, h, wo, pixel, 0)
     }
 }
 

@@ -353,10 +353,17 @@ impl PiecewiseConstant2D {
     }
 
     /// Density over `[0,1]^2` in cell `(iu, iv)`.
-    #[inline]
     pub fn pdf_cell(&self, iu: usize, iv: usize) -> f64 {
+        self.pdf_of_weight(self.conditional_v[iv].func(iu))
+    }
+
+    /// Density over `[0,1]^2` in a cell of weight `func` (as `row(v)` gave it to
+    /// [`PiecewiseConstant2D::from_rows`]): what [`PiecewiseConstant2D::pdf_cell`]
+    /// returns, for a caller that has the weights at hand.
+    #[inline]
+    pub fn pdf_of_weight(&self, func: f64) -> f64 {
         let int = self.marginal.integral();
-        if int > 0.0 { self.conditional_v[iv].func(iu) / int } else { 0.0 }
+        if int > 0.0 { func / int } else { 0.0 }
     }
 }
 
