@@ -47,8 +47,11 @@ pub fn partition_at_horizon(grid: &EnergyGrid, n: usize, method: Method) -> Part
     let (a, b) = (energy[0].powf(SHARE_EXPONENT), energy[1].powf(SHARE_EXPONENT));
     let upper = ((n as f64 * a / (a + b)).round() as usize).clamp(1, n - 1);
     let cutter = Cutter::new(grid, method);
-    let mut regions = partition_box(&cutter, lit[0], upper);
-    regions.extend(partition_box(&cutter, lit[1], n - upper));
+    // The two parts are cut independently, so at once (each pass within a part is
+    // parallel too, but a part's first cuts are one or two regions wide).
+    let (mut regions, lower) =
+        rayon::join(|| partition_box(&cutter, lit[0], upper), || partition_box(&cutter, lit[1], n - upper));
+    regions.extend(lower);
     if regions.len() < n {
         regions = split_most_energetic(&cutter, regions, n);
     }
