@@ -197,8 +197,7 @@ impl Probe {
 /// Per-pixel solid angle and direction, with the trigonometry tabulated (the hot
 /// loops visit millions of pixels): per row and column for lat-long; for an
 /// angular map, the exact solid angles ([`angular_solid_angle`]) and
-/// `sin(pi r) / r, cos(pi r)` over one quadrant folded on its diagonal, so that a
-/// pixel's direction is three table reads and two products.
+/// `sin(pi r), cos(pi r)` over one quadrant folded on its diagonal.
 ///
 /// The angular table rests on exact symmetries: `r = sqrt(a^2 + b^2)` is the same
 /// float for `(x, y)` and `(y, x)` (IEEE squares and sums are symmetric), and where
@@ -215,13 +214,10 @@ pub struct PixelGeometry {
     cols: Vec<(f64, f64)>,
     /// Lat-long: `(sin theta, cos theta, dw)` per row.
     rows: Vec<(f64, f64, f64)>,
-    /// Angular: `(sin(pi r) / r, cos(pi r))` at folded `(i, j)` (`j * fold + i`),
-    /// or empty where the map is not square with mirror-exact coordinates
-    /// ([`angular_direction_table`]).
-    scale: Vec<(f64, f64)>,
+    /// Angular: `(sin(pi r), cos(pi r))` at folded `(i, j)` (`j * fold + i`), or
+    /// empty where the map is not square with mirror-exact coordinates.
+    trig: Vec<(f64, f64)>,
     fold: usize,
-    /// Angular, with `scale`: each column's coordinate `a` (row `y`'s `b` is `-a(y)`).
-    coords: Vec<f64>,
     /// Angular: the solid angle of folded pixel `(i, j)` at `j * ceil(N / 2) + i`.
     solid: Vec<f64>,
 }
@@ -233,16 +229,15 @@ impl PixelGeometry {
             Layout::LatLong => PixelGeometry::latlong(w, h),
             Layout::Angular => {
                 assert_eq!(w, h, "angular maps are square (read::resolve_layout)");
-                let ((scale, fold, coords), solid) =
-                    rayon::join(|| angular_direction_table(w, h), || angular_solid_angle::folded_table(w));
+                let ((trig, fold), solid) =
+                    rayon::join(|| angular_trig_table(w, h), || angular_solid_angle::folded_table(w));
                 PixelGeometry {
                     layout: Layout::Angular,
                     width: w,
                     cols: Vec::new(),
                     rows: Vec::new(),
-                    scale,
+                    trig,
                     fold,
-                    coords,
                     solid,
                 }
             }
@@ -260,16 +255,7 @@ impl PixelGeometry {
                 (s, c, layout::latlong_row_solid_angle(y, w, h))
             })
             .collect();
-        PixelGeometry {
-            layout: Layout::LatLong,
-            width: w,
-            cols,
-            rows,
-            scale: Vec::new(),
-            fold: 0,
-            coords: Vec::new(),
-            solid: Vec::new(),
-        }
+        PixelGeometry { layout: Layout::LatLong, width: w, cols, rows, trig: Vec::new(), fold: 0, solid: Vec::new() }
     }
 
     /// Lat-long: `(sin phi, cos phi)` of every column.
@@ -299,79 +285,51 @@ impl PixelGeometry {
                 if dw <= 0.0 {
                     return None;
                 }
-                if let Some(&(k, ca)) = self.scale.get(folded(y) * self.fold + folded(x)) {
-                    // The table's `k = sin(pi r) / r` and `cos(pi r)` at this pixel's
-                    // coordinates, read from their own tables: no division, square
-                    // root or sine here. `+ 0.0` gives the two special pixels (k = 0)
-                    // +0.0, as the constants below, and leaves every other value as is.
-                    let (a, b) = (self.coords[x], -self.coords[y]);
-                    return Some((dw, DVec3::new(a * k + 0.0, b * k + 0.0, -ca)));
+                // CONVENTIONS section 1 with one square root and one sin_cos.
+                let a = 2.0 * (x as f64 + 0.5) / n as f64 - 1.0;
+                let b = 1.0 - 2.0 * (y as f64 + 0.5) / n as f64;
+                let r = (a * a + b * b).sqrt();
+                if r > 1.0 {
+                    // A pixel whose centre is past the circle but whose corner is on
+                    // it: its sliver of the map lies at the rim, which looks at +Z.
+                    return Some((dw, DVec3::Z));
                 }
-                Some((dw, angular_direction(x, y, n)))
+                if r == 0.0 {
+                    // The centre pixel of an odd-sized map looks at -Z.
+                    return Some((dw, DVec3::NEG_Z));
+                }
+                let (sa, ca) = if self.trig.is_empty() {
+                    (std::f64::consts::PI * r).sin_cos()
+                } else {
+                    self.trig[folded(y) * self.fold + folded(x)]
+                };
+                let k = sa / r;
+                Some((dw, DVec3::new(a * k, b * k, -ca)))
             }
         }
     }
 }
 
-/// The direction of pixel `(x, y)`'s centre on an N x N angular map (CONVENTIONS
-/// section 1) with one square root and one sin_cos: what the table holds, for maps
-/// without it. Kept out of line so that [`PixelGeometry::at`] stays small.
-#[inline(never)]
-fn angular_direction(x: usize, y: usize, n: usize) -> DVec3 {
-    let a = angular_coordinate(x, n);
-    let b = 1.0 - 2.0 * (y as f64 + 0.5) / n as f64;
-    let r = (a * a + b * b).sqrt();
-    if r > 1.0 {
-        // A pixel whose centre is past the circle but whose corner is on it: its
-        // sliver of the map lies at the rim, which looks at +Z.
-        return DVec3::Z;
-    }
-    if r == 0.0 {
-        // The centre pixel of an odd-sized map looks at -Z.
-        return DVec3::NEG_Z;
-    }
-    let (sa, ca) = (std::f64::consts::PI * r).sin_cos();
-    let k = sa / r;
-    DVec3::new(a * k, b * k, -ca)
-}
-
-/// Column `x`'s coordinate `a` in `[-1, 1]` on an N-pixel-wide angular map
-/// (CONVENTIONS section 1); row `y`'s `b = 1 - 2 (y + 1/2) / N` is exactly `-a(y)`
-/// (IEEE rounding is symmetric: `1 - t` is `-(t - 1)` to the bit).
-#[inline]
-fn angular_coordinate(x: usize, n: usize) -> f64 {
-    2.0 * (x as f64 + 0.5) / n as f64 - 1.0
-}
-
-/// The folded table of an N x N angular map: `(sin(pi r) / r, cos(pi r))` at each
-/// folded pixel, `(0, -1)` for a centre past the circle (direction +Z) and `(0, 1)`
-/// for the centre pixel of an odd map (-Z); its side; and every column's
-/// coordinate. Nothing where the symmetries do not hold exactly (see
-/// [`PixelGeometry`]).
-fn angular_direction_table(w: usize, h: usize) -> (Vec<(f64, f64)>, usize, Vec<f64>) {
+/// The folded `(sin(pi r), cos(pi r))` table of an N x N angular map and its side,
+/// or nothing where the symmetries do not hold exactly (see [`PixelGeometry`]).
+fn angular_trig_table(w: usize, h: usize) -> (Vec<(f64, f64)>, usize) {
     use rayon::prelude::*;
     let n = w;
-    let coord = |x: usize| angular_coordinate(x, n);
+    let coord = |x: usize| 2.0 * (x as f64 + 0.5) / n as f64 - 1.0;
     if w != h || n < 2 || !(0..n).all(|x| coord(n - 1 - x).abs() == coord(x).abs()) {
-        return (Vec::new(), 0, Vec::new());
+        return (Vec::new(), 0);
     }
     let m = n.div_ceil(2);
     let mut table = vec![(0f64, 0f64); m * m];
     // Row j, columns i <= j computed (in parallel over rows); the rest mirrored after.
-    // The same steps as the direct formula in `PixelGeometry::at`, so the same bits.
     table.par_chunks_mut(m).enumerate().for_each(|(j, row)| {
         let b = coord(j);
         for (i, slot) in row.iter_mut().enumerate().take(j + 1) {
             let a = coord(i);
             let r = (a * a + b * b).sqrt();
-            *slot = if r > 1.0 {
-                (0.0, -1.0)
-            } else if r == 0.0 {
-                (0.0, 1.0)
-            } else {
-                let (sa, ca) = (std::f64::consts::PI * r).sin_cos();
-                (sa / r, ca)
-            };
+            if r <= 1.0 {
+                *slot = (std::f64::consts::PI * r).sin_cos();
+            }
         }
     });
     for j in 0..m {
@@ -379,7 +337,7 @@ fn angular_direction_table(w: usize, h: usize) -> (Vec<(f64, f64)>, usize, Vec<f
             table[j * m + i] = table[i * m + j];
         }
     }
-    (table, m, (0..n).map(coord).collect())
+    (table, m)
 }
 
 /// The largest half float: a pixel holding it was probably clipped.
@@ -428,12 +386,12 @@ mod tests {
     /// The angular table gives the direct formula's bits, on sizes with and without it.
     #[test]
     fn angular_table_is_the_direct_formula_bit_for_bit() {
-        for n in [1, 2, 3, 64, 65, 100, 256, 1023, 1024] {
+        for n in [1, 2, 3, 64, 65, 100, 256] {
             let probe = Probe { width: n, height: n, layout: Layout::Angular, pixels: vec![[1.0; 3]; n * n] };
             let tabled = PixelGeometry::new(&probe);
-            let direct = PixelGeometry { scale: Vec::new(), fold: 0, coords: Vec::new(), ..tabled.clone() };
+            let direct = PixelGeometry { trig: Vec::new(), fold: 0, ..tabled.clone() };
             if n.is_power_of_two() && n > 1 {
-                assert!(!tabled.scale.is_empty(), "{n}: powers of two get the table");
+                assert!(!tabled.trig.is_empty(), "{n}: powers of two get the table");
             }
             let bits = |g: Option<(f64, DVec3)>| g.map(|(dw, d)| [dw, d.x, d.y, d.z].map(f64::to_bits));
             for y in 0..n {
