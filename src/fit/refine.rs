@@ -642,6 +642,30 @@ fn exact_cells(grid: &EnergyGrid, atoms: &Atoms, centres: &[DVec3], sides: &Side
     (total, labels)
 }
 
+/// For every part of `cells` split pixel by pixel ([`CellMap::MIXED`]), the lights
+/// that can be nearest to one of its pixels, in index order (at `2 * block + side`;
+/// empty for the other parts): its pixels' cone and [`near_cone`], as the exact cells
+/// were made. With them [`CellMap::cell_of_pixel_near`] compares a pixel with a few
+/// lights, not all: a 3000x1500 overlay at 256 lights spent 45% of its time there.
+pub fn near_lights(grid: &EnergyGrid, cells: &CellMap) -> Vec<Vec<u32>> {
+    (0..cells.labels.len() * 2)
+        .into_par_iter()
+        .map(|part| {
+            let (b, side) = (part / 2, part % 2);
+            if cells.labels[b][side] != CellMap::MIXED {
+                return Vec::new();
+            }
+            let directions = cells.part_directions(grid, b, side);
+            let Some(&any) = directions.first() else { return Vec::new() };
+            let axis = directions.iter().copied().sum::<DVec3>().normalize_or(any);
+            let cos_r = directions.iter().map(|w| axis.dot(*w)).fold(1f64, f64::min);
+            let radius = cos_r.clamp(-1.0, 1.0).acos() + BOUND_SLACK;
+            let group: Vec<usize> = (0..cells.centres.len()).filter(|&i| cells.allows(i, side)).collect();
+            near_cone(&group, &cells.centres, axis, radius).into_iter().map(|i| i as u32).collect()
+        })
+        .collect()
+}
+
 /// The lights of `group` (in its order) that can be nearest to a direction within
 /// `radius` of `axis`: those within `a1 + 2 radius` of the axis, `a1` the nearest's
 /// angle (a farther one is farther than `a1 + radius` from every such direction).
@@ -701,6 +725,56 @@ mod tests {
         let p = median_cut(grid, n);
         let sums = crate::lights::region_sums(grid, &p.regions);
         sums.iter().map(|s| s.luminance_moment().normalize()).collect()
+    }
+
+    /// The near lists give every pixel the cell the scan of all allowed lights
+    /// gives, on both layouts and domains, with and without the horizon split, and
+    /// on a lat-long map rolled for its seam; the lists are short and the test
+    /// covers mixed parts.
+    #[test]
+    fn near_lights_give_the_cells_of_the_full_scan() {
+        let mut cases = Vec::new();
+        for layout in [Layout::LatLong, Layout::Angular] {
+            let probe = if layout == Layout::LatLong { textured(512, 256, layout) } else { textured(384, 384, layout) };
+            cases.push((probe, Domain::Sphere));
+            cases
+                .push((textured(256, 128, Layout::LatLong), Domain::Hemisphere(DVec3::new(0.1, 1.0, 0.2).normalize())));
+        }
+        // A sun across the seam: the default conversion partitions the map rolled.
+        let mut seam = textured(512, 256, Layout::LatLong);
+        for y in 100..104 {
+            for x in [0, 1, 510, 511] {
+                seam.pixels[y * 512 + x] = [5000.0; 3];
+            }
+        }
+        cases.push((seam, Domain::Sphere));
+        let (mut mixed, mut listed, mut rolled) = (0usize, 0usize, false);
+        for (probe, domain) in &cases {
+            let grid = EnergyGrid::new(probe, *domain);
+            let conversion =
+                crate::fit::convert(&grid, 24, crate::lights::Intensity::Sum, &crate::fit::Options::DEFAULT);
+            let cells = conversion.cells.expect("the default relaxes");
+            rolled |= cells.roll != 0;
+            let near = near_lights(&grid, &cells);
+            for list in near.iter().filter(|l| !l.is_empty()) {
+                mixed += 1;
+                listed += list.len();
+                assert!(list.windows(2).all(|w| w[0] < w[1]), "in index order");
+            }
+            for y in 0..probe.height {
+                for x in 0..probe.width {
+                    assert_eq!(
+                        cells.cell_of_pixel_near(&grid, x, y, Some(&near)),
+                        cells.cell_of_pixel(&grid, x, y),
+                        "{:?} {domain:?} ({x}, {y})",
+                        probe.layout
+                    );
+                }
+            }
+        }
+        assert!(rolled, "the seam case rolls");
+        assert!(mixed > 50, "{mixed} mixed parts");
+        assert!((listed as f64 / mixed as f64) < 8.0, "{:.1} lights a list of 24", listed as f64 / mixed as f64);
     }
 
     /// Every pixel of the domain is in the cell of its nearest light (checked

@@ -25,9 +25,11 @@ pub fn cell_image(
     // picture's corners look at no direction, so it keeps the round trip.)
     let same_pixels =
         layout == Layout::LatLong && probe.layout == Layout::LatLong && (w, h) == (probe.width, probe.height);
+    let near = crate::fit::refine::near_lights(grid, cells);
     (0..h)
         .into_par_iter()
         .flat_map_iter(|y| {
+            let near = &near;
             (0..w).map(move |x| {
                 let (px, py) = if same_pixels {
                     (x, y)
@@ -35,7 +37,7 @@ pub fn cell_image(
                     let d = layout.direction_at(x as f64 + 0.5, y as f64 + 0.5, w, h)?;
                     probe.layout.pixel_of(d, probe.width, probe.height)
                 };
-                cells.cell_of_pixel(grid, px, py)
+                cells.cell_of_pixel_near(grid, px, py, Some(near))
             })
         })
         .collect()
