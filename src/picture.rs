@@ -14,10 +14,68 @@ use std::path::Path;
 
 /// The sRGB opto-electronic transfer function (IEC 61966-2-1) of a linear value,
 /// clamped to [0, 1] (NaN as 0), to 8 bits.
+///
+/// The formula's code for `linear` is the number of its 255 thresholds (the least
+/// value that reaches each code, found once from the formula itself) at or below
+/// `linear`, counted up from the code at the start of `linear`'s 1/4096 of the
+/// range (the curve's steepest stretch climbs less than one code in that), instead
+/// of a `powf`, which was 15% of a 3000x1500 overlay's time. The same byte as
+/// [`srgb_formula`] for every value (tested at and beside every threshold), as the
+/// formula never decreases.
 pub fn srgb_encode(linear: f64) -> u8 {
+    if linear.is_nan() || linear <= 0.0 {
+        return 0;
+    }
+    if linear >= 1.0 {
+        return 255;
+    }
+    let (thresholds, starts) = srgb_tables();
+    // Exact: `linear * 4096` only shifts the exponent, so its floor is the bucket.
+    let mut code = starts[(linear * SRGB_BUCKETS as f64) as usize] as usize;
+    while code < 255 && thresholds[code] <= linear {
+        code += 1;
+    }
+    code as u8
+}
+
+/// Buckets of [`srgb_encode`]'s start table over `[0, 1]`.
+const SRGB_BUCKETS: usize = 4096;
+
+/// The formula [`srgb_encode`] tabulates.
+fn srgb_formula(linear: f64) -> u8 {
     let v = if linear.is_nan() { 0.0 } else { linear.clamp(0.0, 1.0) };
     let e = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
     (e * 255.0 + 0.5) as u8
+}
+
+/// `t[k - 1]`, the least f64 in `(0, 1]` whose [`srgb_formula`] code is at least
+/// `k`, for `k = 1..=255` (by bisection on the bits: non-negative f64s order like
+/// their bit patterns, 62 steps a threshold), and the code at the start of each
+/// bucket `b / 4096`; made once per process.
+#[allow(clippy::type_complexity)]
+fn srgb_tables() -> &'static ([f64; 255], [u8; SRGB_BUCKETS + 1]) {
+    static TABLES: std::sync::OnceLock<([f64; 255], [u8; SRGB_BUCKETS + 1])> = std::sync::OnceLock::new();
+    TABLES.get_or_init(|| {
+        let thresholds: [f64; 255] = std::array::from_fn(|i| {
+            let code = i as u8 + 1;
+            // Invariant: the code at `lo` is below `code`, at `hi` it is not.
+            let (mut lo, mut hi) = (0f64.to_bits(), 1f64.to_bits());
+            while hi - lo > 1 {
+                let mid = lo + (hi - lo) / 2;
+                if srgb_formula(f64::from_bits(mid)) >= code {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            f64::from_bits(hi)
+        });
+        let starts = std::array::from_fn(|b| {
+            let v = b as f64 / SRGB_BUCKETS as f64;
+            thresholds.partition_point(|&t| t <= v) as u8
+        });
+        (thresholds, starts)
+    })
 }
 
 /// A linear RGB image, row-major, `y = 0` the top row.
@@ -254,9 +312,33 @@ pub fn draw_text(
 mod tests {
     use super::*;
 
+    /// The table gives the formula's byte at, just below and just above every
+    /// threshold (where a non-monotone step would show), and on a dense sweep.
+    #[test]
+    fn srgb_table_is_the_formula() {
+        let (thresholds, starts) = srgb_tables();
+        // Within a bucket the code climbs by at most one: the start is never far.
+        assert!(starts.windows(2).all(|w| w[1] - w[0] <= 1), "buckets narrower than a code");
+        assert!(thresholds.windows(2).all(|w| w[0] < w[1]), "one threshold per code, ascending");
+        for &t in thresholds {
+            let bits = t.to_bits();
+            for v in (bits - 3..=bits + 3).map(f64::from_bits) {
+                assert_eq!(srgb_encode(v), srgb_formula(v), "{v:e}");
+            }
+        }
+        for i in 0..=2_000_000u32 {
+            let v = i as f64 / 1_500_000.0 - 0.1;
+            assert_eq!(srgb_encode(v), srgb_formula(v), "{v:e}");
+        }
+    }
+
     #[test]
     fn srgb_end_points_and_mid_grey() {
         assert_eq!(srgb_encode(0.0), 0);
+        assert_eq!(srgb_encode(-0.0), 0);
+        assert_eq!(srgb_encode(-1.0), 0);
+        assert_eq!(srgb_encode(f64::INFINITY), 255);
+        assert_eq!(srgb_encode(f64::NEG_INFINITY), 0);
         assert_eq!(srgb_encode(1.0), 255);
         assert_eq!(srgb_encode(2.0), 255);
         assert_eq!(srgb_encode(f64::NAN), 0);
