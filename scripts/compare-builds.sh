@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Two or more probecut builds on one probe, interleaved run by run (so that a
+# machine whose speed drifts slows them alike): each run's `convert PROBE -n N
+# --no-check` total, decode and cut times as the CLI prints them, then their medians.
+#
+#   scripts/compare-builds.sh PROBE N RUNS BIN [BIN...]
+#
+# Example: build the older tree into another target directory, then
+#   scripts/compare-builds.sh ../shared/probes/nv_default_studio_latlong.hdr 256 21 \
+#       /tmp/old/release/probecut target/release/probecut
+set -euo pipefail
+[[ $# -ge 4 ]] || { sed -n '2,11p' "$0" >&2; exit 2; }
+probe="$1" n="$2" runs="$3"
+shift 3
+out="$(mktemp -d)"
+trap 'rm -rf "$out"' EXIT
+for i in $(seq "$runs"); do
+    for k in $(seq $#); do
+        bin="${!k}"
+        line="$("$bin" convert "$probe" -n "$n" --no-check --out-dir "$out/o" 2>&1)" || { echo "failed: $bin" >&2; exit 1; }
+        # "... 150.9 ms (decode 26.7 ms, cut 121.7 ms) -> ..."
+        grep -oE '[0-9.]+ ms \(decode [0-9.]+ ms, cut [0-9.]+ ms\)' <<<"$line" | tr -d '(),' | awk '{ print $1, $4, $7 }' >>"$out/$k"
+    done
+done
+for k in $(seq $#); do
+    awk -v bin="${!k}" '
+        { t[NR] = $1; d[NR] = $2; c[NR] = $3 }
+        function median(a, n,   i, j, x) {
+            for (i = 2; i <= n; i++) { x = a[i]; for (j = i - 1; j > 0 && a[j] > x; j--) a[j + 1] = a[j]; a[j + 1] = x }
+            return (n % 2) ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
+        }
+        END { printf "%s: total %.1f ms, decode %.1f ms, cut %.1f ms (medians of %d)\n", bin, median(t, NR), median(d, NR), median(c, NR), NR }
+    ' "$out/$k"
+done
