@@ -36,7 +36,7 @@
 
 use crate::lights::{RegionSums, fold_row, row_sums};
 use crate::partition::EnergyGrid;
-use crate::partition::cells::{CellMap, nearest_centre, pixel_side};
+use crate::partition::cells::{CellMap, nearest_centre, pixel_side, pixel_side_at};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -236,7 +236,7 @@ fn tile_row(
     r: usize,
     gather: &mut Vec<[Gather; 2]>,
 ) -> TileRow {
-    let (probe, geometry) = grid.probe();
+    let (probe, _) = grid.probe();
     let BlockShape { block, blocks_x, blocks_y } = shape;
     let rows = r * TILE_BLOCKS..((r + 1) * TILE_BLOCKS).min(blocks_y);
     gather.clear();
@@ -252,8 +252,7 @@ fn tile_row(
         for y in pixel_rows {
             let line = &mut gather[(y / block - rows.start) * blocks_x..][..blocks_x];
             for x in 0..probe.width {
-                let Some(side) = pixel_side(grid, x, y) else { continue };
-                let Some((dw, w)) = geometry.at(x, y) else { continue };
+                let Some((side, (dw, w))) = pixel_side_at(grid, x, y) else { continue };
                 let g = &mut line[x / block][side];
                 g.sums.add(probe.pixel(x, y), dw, w);
                 g.geometric += dw * w;
@@ -313,14 +312,14 @@ fn tile_row(
 /// pixel farthest from any axis within that span is at one of its ends: two
 /// pixels a row. Elsewhere every pixel is measured.
 fn atom_radius(grid: &EnergyGrid, shape: BlockShape, b: usize, side: usize, axis: DVec3) -> f64 {
-    let (probe, geometry) = grid.probe();
+    let (probe, _) = grid.probe();
     let (xs, ys) = shape.pixels(b, probe.width, probe.height);
     let ends = [xs.start, xs.end - 1];
     let mut cos_r = 1f64;
     for y in ys {
         let mut visit = |x: usize| {
-            if pixel_side(grid, x, y) == Some(side)
-                && let Some((_, w)) = geometry.at(x, y)
+            if let Some((s, (_, w))) = pixel_side_at(grid, x, y)
+                && s == side
             {
                 cos_r = cos_r.min(axis.dot(w));
             }
@@ -619,10 +618,11 @@ fn exact_cells(grid: &EnergyGrid, atoms: &Atoms, centres: &[DVec3], sides: &Side
                         // A plain lat-long row lies on one side of the horizon.
                         let row_side = grid.is_plain_latlong().then(|| pixel_side(grid, xs.start, y));
                         for x in xs.clone() {
-                            if row_side.unwrap_or_else(|| pixel_side(grid, x, y)) != Some(side) {
-                                continue;
-                            }
-                            let Some((dw, w)) = geometry.at(x, y) else { continue };
+                            let at = match row_side {
+                                Some(row) => (row == Some(side)).then(|| geometry.at(x, y)).flatten(),
+                                None => pixel_side_at(grid, x, y).filter(|&(s, _)| s == side).map(|(_, at)| at),
+                            };
+                            let Some((dw, w)) = at else { continue };
                             if let Some(light) = nearest_centre(near.iter().copied(), centres, w) {
                                 sums[light].add(probe.pixel(x, y), dw, w);
                             }

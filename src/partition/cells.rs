@@ -112,11 +112,19 @@ pub fn nearest_centre(candidates: impl Iterator<Item = usize>, centres: &[DVec3]
 /// pixel outside the domain (or outside an angular map's circle).
 #[inline]
 pub fn pixel_side(grid: &EnergyGrid, x: usize, y: usize) -> Option<usize> {
+    pixel_side_at(grid, x, y).map(|(side, _)| side)
+}
+
+/// [`pixel_side`] with the pixel's `(solid angle, direction)` from the same
+/// lookup, for loops that need both (on an angular map the direction is the
+/// cost).
+#[inline]
+pub fn pixel_side_at(grid: &EnergyGrid, x: usize, y: usize) -> Option<(usize, (f64, DVec3))> {
     let (_, geometry) = grid.probe();
-    let (_, w) = geometry.at(x, y)?;
+    let at @ (_, w) = geometry.at(x, y)?;
     if !grid.domain.contains(w) {
         return None;
     }
     let cell = grid.source_cell(x, y)?;
-    Some((cell / grid.width >= horizon_row(grid)) as usize)
+    Some(((cell / grid.width >= horizon_row(grid)) as usize, at))
 }
