@@ -616,11 +616,14 @@ fn exact_cells(grid: &EnergyGrid, atoms: &Atoms, centres: &[DVec3], sides: &Side
                     let (xs, ys) = atoms.shape.pixels(row.block_of[a] as usize, probe.width, probe.height);
                     for y in ys {
                         // A plain lat-long row lies on one side of the horizon.
-                        let row_side = grid.is_plain_latlong().then(|| pixel_side(grid, xs.start, y));
+                        let plain = grid.is_plain_latlong();
+                        if plain && pixel_side(grid, xs.start, y) != Some(side) {
+                            continue;
+                        }
                         for x in xs.clone() {
-                            let at = match row_side {
-                                Some(row) => (row == Some(side)).then(|| geometry.at(x, y)).flatten(),
-                                None => pixel_side_at(grid, x, y).filter(|&(s, _)| s == side).map(|(_, at)| at),
+                            let at = match plain {
+                                true => geometry.at(x, y),
+                                false => pixel_side_at(grid, x, y).filter(|&(s, _)| s == side).map(|(_, at)| at),
                             };
                             let Some((dw, w)) = at else { continue };
                             if let Some(light) = nearest_centre(near.iter().copied(), centres, w) {
