@@ -251,12 +251,16 @@ fn tile_row(
     } else {
         for y in pixel_rows {
             let line = &mut gather[(y / block - rows.start) * blocks_x..][..blocks_x];
-            for x in 0..probe.width {
-                let Some((side, (dw, w))) = pixel_side_at(grid, x, y) else { continue };
-                let g = &mut line[x / block][side];
-                g.sums.add(probe.pixel(x, y), dw, w);
-                g.geometric += dw * w;
-                g.pixels += 1;
+            // Block by block along the row (each block's pixels in order, as pixel by
+            // pixel), so that no pixel pays an integer division for its block.
+            for (bx, parts) in line.iter_mut().enumerate() {
+                for x in bx * block..((bx + 1) * block).min(probe.width) {
+                    let Some((side, (dw, w))) = pixel_side_at(grid, x, y) else { continue };
+                    let g = &mut parts[side];
+                    g.sums.add(probe.pixel(x, y), dw, w);
+                    g.geometric += dw * w;
+                    g.pixels += 1;
+                }
             }
         }
     }
