@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Two or more probecut builds on one probe, interleaved run by run (so that a
+# Probecut builds (two or more, to compare) on one probe, interleaved run by run (so that a
 # machine whose speed drifts slows them alike): each run's `convert PROBE -n N
 # --no-check` total, decode and cut times as the CLI prints them, then their medians.
 #
@@ -9,17 +9,25 @@
 #   scripts/compare-builds.sh ../shared/probes/nv_default_studio_latlong.hdr 256 21 \
 #       /tmp/old/release/probecut target/release/probecut
 set -euo pipefail
-[[ $# -ge 4 ]] || { sed -n '2,11p' "$0" >&2; exit 2; }
+usage() { sed -n '2,10p' "$0" >&2; exit 2; }
+[[ $# -ge 4 ]] || usage
 probe="$1" n="$2" runs="$3"
+[[ "$runs" =~ ^[1-9][0-9]*$ ]] || { echo "RUNS must be a positive integer, not '$runs'" >&2; usage; }
 shift 3
 out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
-for i in $(seq "$runs"); do
+for _ in $(seq "$runs"); do
     for k in $(seq $#); do
         bin="${!k}"
-        line="$("$bin" convert "$probe" -n "$n" --no-check --out-dir "$out/o" 2>&1)" || { echo "failed: $bin" >&2; exit 1; }
+        if ! line="$("$bin" convert "$probe" -n "$n" --no-check --out-dir "$out/o" 2>&1)"; then
+            echo "failed: $bin convert $probe -n $n --no-check:" >&2
+            echo "$line" >&2
+            exit 1
+        fi
         # "... 150.9 ms (decode 26.7 ms, cut 121.7 ms) -> ..."
-        grep -oE '[0-9.]+ ms \(decode [0-9.]+ ms, cut [0-9.]+ ms\)' <<<"$line" | tr -d '(),' | awk '{ print $1, $4, $7 }' >>"$out/$k"
+        times="$(grep -oE '[0-9.]+ ms \(decode [0-9.]+ ms, cut [0-9.]+ ms\)' <<<"$line" | tr -d '(),' | awk '{ print $1, $4, $7 }')" || true
+        [[ -n "$times" ]] || { echo "no 'N ms (decode N ms, cut N ms)' in $bin's output:" >&2; echo "$line" >&2; exit 1; }
+        echo "$times" >>"$out/$k"
     done
 done
 for k in $(seq $#); do

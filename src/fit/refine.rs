@@ -666,7 +666,10 @@ pub fn near_lights(grid: &EnergyGrid, cells: &CellMap) -> Vec<Vec<u32>> {
             let Some(&any) = directions.first() else { return Vec::new() };
             let axis = directions.iter().copied().sum::<DVec3>().normalize_or(any);
             let cos_r = directions.iter().map(|w| axis.dot(*w)).fold(1f64, f64::min);
-            let radius = cos_r.clamp(-1.0, 1.0).acos() + BOUND_SLACK;
+            // The library acos of a dot product rounded by ~1e-16 can be short of the
+            // angle by up to sqrt(2e-16) ~ 1.5e-8 near 1: ANGLE_ERROR covers it (the
+            // cone may only be too wide, never too narrow).
+            let radius = cos_r.clamp(-1.0, 1.0).acos() + ANGLE_ERROR;
             let group: Vec<usize> = (0..cells.centres.len()).filter(|&i| cells.allows(i, side)).collect();
             near_cone(&group, &cells.centres, axis, radius).into_iter().map(|i| i as u32).collect()
         })

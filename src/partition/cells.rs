@@ -57,7 +57,10 @@ impl CellMap {
         // pixel in the frame the cells were made in.
         let (_, w) = geometry.at(xr, y)?;
         let nearest = match near {
-            Some(near) => nearest_centre(near[2 * block + side].iter().map(|&i| i as usize), &self.centres, w),
+            Some(near) => {
+                debug_assert_eq!(near.len(), 2 * self.labels.len(), "near lists of another cell map");
+                nearest_centre(near[2 * block + side].iter().map(|&i| i as usize), &self.centres, w)
+            }
             None => nearest_centre((0..self.centres.len()).filter(|&i| self.allows(i, side)), &self.centres, w),
         };
         nearest.map(|i| i as u32)
