@@ -103,8 +103,8 @@ pub fn relax(grid: &EnergyGrid, start: &[DVec3], upper: Option<&[bool]>, iterati
             break;
         }
     }
-    let (sums, labels) = exact_cells(grid, &atoms, &centres, &sides);
-    let cells = atoms.cell_map(&labels, &centres, &sides);
+    let (sums, atom_cells) = exact_cells(grid, &atoms, &centres, &sides);
+    let cells = atoms.cell_map(&atom_cells, &centres);
     Relaxed { sums, directions: centres, iterations: ran, cells }
 }
 
@@ -190,21 +190,25 @@ impl Atoms {
         Atoms { rows, shape }
     }
 
-    /// The cell map of `labels` (one list per tile row, in atom order).
-    fn cell_map(&self, labels: &[Vec<u32>], centres: &[DVec3], sides: &Sides) -> CellMap {
+    /// The cell map of the exact cells' `atom_cells` (one per tile row, in atom order).
+    fn cell_map(&self, atom_cells: &[AtomCells], centres: &[DVec3]) -> CellMap {
         let BlockShape { block, blocks_x, blocks_y } = self.shape;
         let mut cells = vec![[u32::MAX; 2]; blocks_x * blocks_y];
-        for (row, labels) in self.rows.iter().zip(labels) {
-            for ((&b, &s), &l) in row.block_of.iter().zip(&row.side).zip(labels) {
+        let mut lists: Vec<&[u32]> = vec![&[]; 2 * blocks_x * blocks_y];
+        for (row, atoms) in self.rows.iter().zip(atom_cells) {
+            for (((&b, &s), &l), near) in row.block_of.iter().zip(&row.side).zip(&atoms.labels).zip(&atoms.near) {
                 cells[b as usize][s as usize] = l;
+                lists[2 * b as usize + s as usize] = near;
             }
         }
-        let light_side = sides.split.then(|| {
-            let mut side = vec![0u8; centres.len()];
-            sides.groups[1].iter().for_each(|&i| side[i] = 1);
-            side
-        });
-        CellMap { block, blocks_x, labels: cells, roll: 0, centres: centres.to_vec(), light_side }
+        let mut near_start = Vec::with_capacity(lists.len() + 1);
+        near_start.push(0);
+        let mut near = Vec::new();
+        for list in lists {
+            near.extend_from_slice(list);
+            near_start.push(near.len() as u32);
+        }
+        CellMap { block, blocks_x, labels: cells, roll: 0, centres: centres.to_vec(), near_start, near }
     }
 }
 
@@ -597,14 +601,20 @@ fn nearest_two(candidates: &[usize], centres: &[DVec3], w: DVec3) -> Option<(usi
 /// other atoms (those a cell boundary crosses) each join their own nearest
 /// allowed light. Returns each light's sums and each atom's light per tile row
 /// (`CellMap::MIXED` for an atom split pixel by pixel). Deterministic as [`moments`].
-fn exact_cells(grid: &EnergyGrid, atoms: &Atoms, centres: &[DVec3], sides: &Sides) -> (Vec<RegionSums>, Vec<Vec<u32>>) {
+fn exact_cells(
+    grid: &EnergyGrid,
+    atoms: &Atoms,
+    centres: &[DVec3],
+    sides: &Sides,
+) -> (Vec<RegionSums>, Vec<AtomCells>) {
     let (probe, geometry) = grid.probe();
-    let rows: Vec<(Vec<RegionSums>, Vec<u32>)> = atoms
+    let rows: Vec<(Vec<RegionSums>, AtomCells)> = atoms
         .rows
         .par_iter()
         .map(|row| {
             let mut sums = vec![RegionSums::default(); centres.len()];
             let mut labels = vec![u32::MAX; row.dir.len()];
+            let mut near_lists = vec![Vec::new(); row.dir.len()];
             for t in &row.tiles {
                 let candidates = sides.candidates(t, centres, 0.0);
                 for a in t.atoms.clone() {
@@ -617,6 +627,7 @@ fn exact_cells(grid: &EnergyGrid, atoms: &Atoms, centres: &[DVec3], sides: &Side
                     }
                     labels[a] = CellMap::MIXED;
                     let near = near_cone(group, centres, row.axis[a], row.radius[a]);
+                    near_lists[a] = near.iter().map(|&i| i as u32).collect();
                     let (xs, ys) = atoms.shape.pixels(row.block_of[a] as usize, probe.width, probe.height);
                     for y in ys {
                         // A plain lat-long row lies on one side of the horizon.
@@ -637,43 +648,23 @@ fn exact_cells(grid: &EnergyGrid, atoms: &Atoms, centres: &[DVec3], sides: &Side
                     }
                 }
             }
-            (sums, labels)
+            (sums, AtomCells { labels, near: near_lists })
         })
         .collect();
     let mut total = vec![RegionSums::default(); centres.len()];
-    let mut labels = Vec::with_capacity(rows.len());
-    for (sums, l) in rows {
+    let mut cells = Vec::with_capacity(rows.len());
+    for (sums, c) in rows {
         total.iter_mut().zip(&sums).for_each(|(t, s)| t.merge(s));
-        labels.push(l);
+        cells.push(c);
     }
-    (total, labels)
+    (total, cells)
 }
 
-/// For every part of `cells` split pixel by pixel ([`CellMap::MIXED`]), the lights
-/// that can be nearest to one of its pixels, in index order (at `2 * block + side`;
-/// empty for the other parts): its pixels' cone and [`near_cone`], as the exact cells
-/// were made. With them [`CellMap::cell_of_pixel_near`] compares a pixel with a few
-/// lights, not all: a 3000x1500 overlay at 256 lights spent 45% of its time there.
-pub fn near_lights(grid: &EnergyGrid, cells: &CellMap) -> Vec<Vec<u32>> {
-    (0..cells.labels.len() * 2)
-        .into_par_iter()
-        .map(|part| {
-            let (b, side) = (part / 2, part % 2);
-            if cells.labels[b][side] != CellMap::MIXED {
-                return Vec::new();
-            }
-            let directions = cells.part_directions(grid, b, side);
-            let Some(&any) = directions.first() else { return Vec::new() };
-            let axis = directions.iter().copied().sum::<DVec3>().normalize_or(any);
-            let cos_r = directions.iter().map(|w| axis.dot(*w)).fold(1f64, f64::min);
-            // The library acos of a dot product rounded by ~1e-16 can be short of the
-            // angle by up to sqrt(2e-16) ~ 1.5e-8 near 1: ANGLE_ERROR covers it (the
-            // cone may only be too wide, never too narrow).
-            let radius = cos_r.clamp(-1.0, 1.0).acos() + ANGLE_ERROR;
-            let group: Vec<usize> = (0..cells.centres.len()).filter(|&i| cells.allows(i, side)).collect();
-            near_cone(&group, &cells.centres, axis, radius).into_iter().map(|i| i as u32).collect()
-        })
-        .collect()
+/// One tile row's atoms as the exact cells left them: each atom's light (or
+/// [`CellMap::MIXED`]), and for a mixed atom the lights its pixels were compared with.
+struct AtomCells {
+    labels: Vec<u32>,
+    near: Vec<Vec<u32>>,
 }
 
 /// The lights of `group` (in its order) that can be nearest to a direction within
@@ -737,52 +728,66 @@ mod tests {
         sums.iter().map(|s| s.luminance_moment().normalize()).collect()
     }
 
-    /// The near lists give every pixel the cell the scan of all allowed lights
-    /// gives, on both layouts and domains, with and without the horizon split, and
-    /// on a lat-long map rolled for its seam; the lists are short and the test
-    /// covers mixed parts.
+    /// A cell map's pixels are in the cell a scan of all the lights they may join
+    /// gives (the first nearest), though it compares a mixed part's pixels only with
+    /// its near list: on both layouts, both domains, with lights held to their side of
+    /// the horizon, and on a lat-long map rolled for its seam; the lists are short and
+    /// the test covers mixed parts.
     #[test]
-    fn near_lights_give_the_cells_of_the_full_scan() {
-        let mut cases = Vec::new();
+    fn cells_from_the_near_lists_are_the_cells_of_the_full_scan() {
+        let mut maps = Vec::new();
         for layout in [Layout::LatLong, Layout::Angular] {
             let probe = if layout == Layout::LatLong { textured(512, 256, layout) } else { textured(384, 384, layout) };
-            cases.push((probe, Domain::Sphere));
-            cases
-                .push((textured(256, 128, Layout::LatLong), Domain::Hemisphere(DVec3::new(0.1, 1.0, 0.2).normalize())));
+            maps.push((probe, Domain::Sphere));
         }
-        // A sun across the seam: the default conversion partitions the map rolled.
+        maps.push((textured(256, 128, Layout::LatLong), Domain::Hemisphere(DVec3::new(0.1, 1.0, 0.2).normalize())));
+        // (cell map, lights each side may take from (None: all), grid)
+        let mut cases = Vec::new();
+        for (probe, domain) in &maps {
+            let start = starts(&EnergyGrid::new(probe, *domain), 24);
+            let upper: Vec<bool> = start.iter().map(|d| d.y > 0.0).collect();
+            // Lights all on one side take every pixel (Sides::new).
+            let split = upper.contains(&true) && upper.contains(&false);
+            for sides in [None, split.then_some(upper.clone())] {
+                let grid = EnergyGrid::new(probe, *domain);
+                cases.push((relax(&grid, &start, sides.as_deref(), 5).cells, sides, grid));
+            }
+        }
+        // A sun across the seam: the conversion partitions the map rolled.
         let mut seam = textured(512, 256, Layout::LatLong);
         for y in 100..104 {
             for x in [0, 1, 510, 511] {
                 seam.pixels[y * 512 + x] = [5000.0; 3];
             }
         }
-        cases.push((seam, Domain::Sphere));
-        let (mut mixed, mut listed, mut rolled) = (0usize, 0usize, false);
-        for (probe, domain) in &cases {
-            let grid = EnergyGrid::new(probe, *domain);
-            let conversion =
-                crate::fit::convert(&grid, 24, crate::lights::Intensity::Sum, &crate::fit::Options::DEFAULT);
-            let cells = conversion.cells.expect("the default relaxes");
-            rolled |= cells.roll != 0;
-            let near = near_lights(&grid, &cells);
-            for list in near.iter().filter(|l| !l.is_empty()) {
-                mixed += 1;
-                listed += list.len();
+        let grid = EnergyGrid::new(&seam, Domain::Sphere);
+        let options = crate::fit::Options { horizon: false, ..crate::fit::Options::DEFAULT };
+        let rolled = crate::fit::convert(&grid, 24, crate::lights::Intensity::Sum, &options).cells.unwrap();
+        assert_ne!(rolled.roll, 0, "the seam case rolls");
+        cases.push((rolled, None, grid));
+        assert!(cases.iter().filter(|c| c.1.is_some()).count() >= 2, "lights held to their side");
+        let (mut mixed, mut listed) = (0usize, 0usize);
+        for (cells, upper, grid) in &cases {
+            for part in 0..cells.labels.len() * 2 {
+                let list = &cells.near[cells.near_start[part] as usize..cells.near_start[part + 1] as usize];
+                assert_eq!(!list.is_empty(), cells.labels[part / 2][part % 2] == CellMap::MIXED);
                 assert!(list.windows(2).all(|w| w[0] < w[1]), "in index order");
+                mixed += !list.is_empty() as usize;
+                listed += list.len();
             }
+            let (probe, geometry) = grid.probe();
             for y in 0..probe.height {
                 for x in 0..probe.width {
-                    assert_eq!(
-                        cells.cell_of_pixel_near(&grid, x, y, Some(&near)),
-                        cells.cell_of_pixel(&grid, x, y),
-                        "{:?} {domain:?} ({x}, {y})",
-                        probe.layout
-                    );
+                    let scan = pixel_side(grid, x, y).and_then(|side| {
+                        let xr = (x + probe.width - cells.roll) % probe.width;
+                        let may = |i: &usize| upper.as_ref().is_none_or(|u| u[*i] == (side == 0));
+                        let w = geometry.at(xr, y)?.1;
+                        nearest_centre((0..cells.centres.len()).filter(may), &cells.centres, w).map(|i| i as u32)
+                    });
+                    assert_eq!(cells.cell_of_pixel(grid, x, y), scan, "{:?} ({x}, {y})", probe.layout);
                 }
             }
         }
-        assert!(rolled, "the seam case rolls");
         assert!(mixed > 50, "{mixed} mixed parts");
         assert!((listed as f64 / mixed as f64) < 8.0, "{:.1} lights a list of 24", listed as f64 / mixed as f64);
     }

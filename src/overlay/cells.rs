@@ -22,11 +22,9 @@ pub fn cell_image(probe: &Probe, grid: &EnergyGrid, cells: &CellMap, layout: Lay
     // picture's corners look at no direction, so it keeps the round trip.)
     let same_pixels =
         layout == Layout::LatLong && probe.layout == Layout::LatLong && (w, h) == (probe.width, probe.height);
-    let near = crate::fit::refine::near_lights(grid, cells);
     (0..h)
         .into_par_iter()
         .flat_map_iter(|y| {
-            let near = &near;
             (0..w).map(move |x| {
                 let (px, py) = if same_pixels {
                     (x, y)
@@ -34,7 +32,7 @@ pub fn cell_image(probe: &Probe, grid: &EnergyGrid, cells: &CellMap, layout: Lay
                     let Some(d) = layout.direction_at(x as f64 + 0.5, y as f64 + 0.5, w, h) else { return NO_CELL };
                     probe.layout.pixel_of(d, probe.width, probe.height)
                 };
-                cells.cell_of_pixel_near(grid, px, py, Some(near)).unwrap_or(NO_CELL)
+                cells.cell_of_pixel(grid, px, py).unwrap_or(NO_CELL)
             })
         })
         .collect()

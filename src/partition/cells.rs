@@ -24,11 +24,15 @@ pub struct CellMap {
     /// probe column `x` is column `(x + W - roll) mod W` of the blocks, and the
     /// centres are in the rolled map's frame.
     pub roll: usize,
-    /// The directions the cells are the nearest-light cells of...
+    /// The directions the cells are the nearest-light cells of.
     pub centres: Vec<DVec3>,
-    /// ...and the side each may take pixels on (0 above the horizon, 1 below), or
-    /// `None` when any light may take any pixel.
-    pub light_side: Option<Vec<u8>>,
+    /// For each [`CellMap::MIXED`] part `2 * block + side`, the lights (indices into
+    /// `centres`, in index order) one of its pixels can be nearest to among those it
+    /// may join: `near[near_start[part]..near_start[part + 1]]`, empty for the other
+    /// parts. The lists the exact cells were summed with (`fit::refine`), so a
+    /// pixel's cell here is the one its light was given.
+    pub near_start: Vec<u32>,
+    pub near: Vec<u32>,
 }
 
 impl CellMap {
@@ -37,61 +41,19 @@ impl CellMap {
 
     /// The cell of probe pixel `(x, y)` of `grid`'s probe, `None` outside the domain.
     pub fn cell_of_pixel(&self, grid: &EnergyGrid, x: usize, y: usize) -> Option<u32> {
-        self.cell_of_pixel_near(grid, x, y, None)
-    }
-
-    /// [`CellMap::cell_of_pixel`], with a mixed part's pixels compared only with the
-    /// lights `near[2 * block + side]` lists (a list that holds, in index order, every
-    /// light that can be nearest to a pixel of that part: `fit::refine::near_lights`)
-    /// instead of with every allowed light. The same cell for every pixel.
-    pub fn cell_of_pixel_near(&self, grid: &EnergyGrid, x: usize, y: usize, near: Option<&[Vec<u32>]>) -> Option<u32> {
         let side = pixel_side(grid, x, y)?;
         let (probe, geometry) = grid.probe();
         let xr = (x + probe.width - self.roll % probe.width) % probe.width;
-        let block = (y / self.block) * self.blocks_x + xr / self.block;
-        let cell = self.labels.get(block)?[side];
+        let part = 2 * ((y / self.block) * self.blocks_x + xr / self.block) + side;
+        let cell = self.labels.get(part / 2)?[side];
         if cell != Self::MIXED {
             return (cell != u32::MAX).then_some(cell);
         }
-        // The nearest allowed centre (the first on ties), from the direction of the
-        // pixel in the frame the cells were made in.
+        // The nearest of the part's lights (the first on ties), from the direction of
+        // the pixel in the frame the cells were made in.
         let (_, w) = geometry.at(xr, y)?;
-        let nearest = match near {
-            Some(near) => {
-                debug_assert_eq!(near.len(), 2 * self.labels.len(), "near lists of another cell map");
-                nearest_centre(near[2 * block + side].iter().map(|&i| i as usize), &self.centres, w)
-            }
-            None => nearest_centre((0..self.centres.len()).filter(|&i| self.allows(i, side)), &self.centres, w),
-        };
-        nearest.map(|i| i as u32)
-    }
-
-    /// Whether light `i` may take pixels on `side`.
-    #[inline]
-    pub fn allows(&self, i: usize, side: usize) -> bool {
-        self.light_side.as_ref().is_none_or(|s| s[i] as usize == side)
-    }
-
-    /// The probe pixels of block `b`'s part on `side`, in the frame the cells were
-    /// made in (rolled columns), each with its direction there.
-    pub fn part_directions(&self, grid: &EnergyGrid, b: usize, side: usize) -> Vec<DVec3> {
-        let (probe, geometry) = grid.probe();
-        let (bx, by) = (b % self.blocks_x, b / self.blocks_x);
-        let columns = bx * self.block..((bx + 1) * self.block).min(probe.width);
-        let rows = by * self.block..((by + 1) * self.block).min(probe.height);
-        let roll = self.roll % probe.width.max(1);
-        let mut out = Vec::new();
-        for y in rows {
-            for xr in columns.clone() {
-                let x = (xr + roll) % probe.width;
-                if pixel_side(grid, x, y) == Some(side)
-                    && let Some((_, w)) = geometry.at(xr, y)
-                {
-                    out.push(w);
-                }
-            }
-        }
-        out
+        let lights = &self.near[self.near_start[part] as usize..self.near_start[part + 1] as usize];
+        nearest_centre(lights.iter().map(|&i| i as usize), &self.centres, w).map(|i| i as u32)
     }
 }
 
