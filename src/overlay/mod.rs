@@ -197,17 +197,10 @@ fn view_layout(probe: &Probe, view: View) -> Layout {
 pub fn render_overlay(probe: &Probe, grid: &EnergyGrid, conversion: &Conversion, options: &OverlayOptions) -> Overlay {
     let layout = view_layout(probe, options.view);
     let (w, h) = overlay_size(probe, grid, options);
-    // The probe's own pixels when the picture is the probe at its own size (the box
-    // filter's identity), not a copy: 54 MB of fresh pages on the studio probe.
-    let resampled;
-    let radiance: &[[f32; 3]] = if layout == probe.layout && (w, h) == (probe.width, probe.height) {
-        &probe.pixels
-    } else {
-        resampled = resample::resample(probe, layout, w, h);
-        &resampled.data
-    };
+    // The probe's own pixels at its own size, not a copy (54 MB of fresh pages on studio).
+    let radiance = resample::radiance(probe, layout, w, h);
     let carries_light = |i: usize| layout.carries_light(i % w, i / w, w, h);
-    let exposure = Exposure::measure(radiance, carries_light, options.exposure);
+    let exposure = Exposure::measure(&radiance, carries_light, options.exposure);
     // In parallel: three sRGB encodings a pixel were a fifth of a 3000x1500 overlay's time.
     let image = Picture { width: w, height: h, data: radiance.par_iter().map(|&p| exposure.apply(p)).collect() };
 

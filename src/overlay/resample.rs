@@ -7,6 +7,7 @@ use crate::picture::HdrImage;
 use crate::probe::{Layout, Probe};
 use glam::DVec3;
 use rayon::prelude::*;
+use std::borrow::Cow;
 use std::f64::consts::PI;
 
 /// Supersamples per axis when the view's layout differs from the probe's.
@@ -20,7 +21,16 @@ const SUPERSAMPLES: usize = 3;
 /// they are (text and all); they carry no light and only the overlay leaves them plain.
 /// In another layout each output pixel averages `SUPERSAMPLES^2` directional lookups.
 pub fn resample(probe: &Probe, layout: Layout, width: usize, height: usize) -> HdrImage {
-    let data = if layout == probe.layout {
+    HdrImage { width, height, data: radiance(probe, layout, width, height).into_owned() }
+}
+
+/// [`resample`]'s pixels, the probe's own (not a copy) where the picture is the
+/// probe in its own layout at its own size.
+pub fn radiance(probe: &Probe, layout: Layout, width: usize, height: usize) -> Cow<'_, [[f32; 3]]> {
+    if layout == probe.layout && (width, height) == (probe.width, probe.height) {
+        return Cow::Borrowed(&probe.pixels);
+    }
+    Cow::Owned(if layout == probe.layout {
         box_filter(probe, width, height)
     } else {
         let n = SUPERSAMPLES;
@@ -53,8 +63,7 @@ pub fn resample(probe: &Probe, layout: Layout, width: usize, height: usize) -> H
             sum.map(|s| (s / (n * n) as f64) as f32)
         };
         (0..height).into_par_iter().flat_map_iter(|y| (0..width).map(move |x| pixel(x, y))).collect()
-    };
-    HdrImage { width, height, data }
+    })
 }
 
 /// Radiance of the probe pixel seen along `d`. On an angular map a direction near
@@ -80,9 +89,6 @@ fn lookup(probe: &Probe, d: DVec3) -> [f32; 3] {
 }
 
 fn box_filter(probe: &Probe, width: usize, height: usize) -> Vec<[f32; 3]> {
-    if (width, height) == (probe.width, probe.height) {
-        return probe.pixels.clone();
-    }
     // Source index range [lo, hi) of output index `i` along an axis of `n` -> `m` pixels.
     let span = |i: usize, n: usize, m: usize| {
         let s = n as f64 / m as f64;

@@ -476,11 +476,6 @@ pub fn default_cache_dir() -> Option<PathBuf> {
         .or_else(|| var("HOME").map(|d| d.join(".cache").join("probecut")))
 }
 
-/// Cache key: the probe's contents, the scene, the samples, the seed and the format version.
-pub fn reference_key(probe: &Probe, scene: &Scene, spp: u32, seed: u64) -> u64 {
-    ReferenceKeys::new(probe, scene, seed).of(spp)
-}
-
 /// The cache keys of one probe, scene and seed: the probe's pixels are hashed once,
 /// not once a round.
 #[derive(Clone)]

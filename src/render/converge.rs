@@ -169,8 +169,8 @@ fn extend(prev: &Render, s: u32, part: &Render, t: u32) -> Render {
         let (m, d) = (m as f64, 2.0 * h as f64);
         if na + nb == 0.0 { (0.0, 0.0) } else { (m + nb / (na + nb) * d, m - na / (na + nb) * d) }
     };
-    let mut image = prev.image.clone();
-    let mut noise = prev.noise.clone();
+    let (w, h) = (prev.image.width, prev.image.height);
+    let (mut image, mut noise) = (HdrImage::new(w, h), HdrImage::new(w, h));
     for i in 0..image.data.len() {
         for c in 0..3 {
             let (a0, b0) = means(prev.image.data[i][c], prev.noise.data[i][c], pa, pb);
@@ -183,7 +183,7 @@ fn extend(prev: &Render, s: u32, part: &Render, t: u32) -> Render {
     Render {
         image,
         noise,
-        noise_at_half: HdrImage::new(prev.image.width, prev.image.height),
+        noise_at_half: HdrImage::new(w, h),
         hit: prev.hit.clone(),
         shadow_rays: prev.shadow_rays + part.shadow_rays,
         seconds: prev.seconds + part.seconds,
