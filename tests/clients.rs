@@ -16,10 +16,13 @@
 //! `.ci/clients cargo test --release --test clients`.
 
 mod common;
+#[path = "common/mitsuba.rs"]
+mod mitsuba;
 
 use assert_cmd::Command;
 use common::*;
 use glam::DVec3;
+use mitsuba::*;
 use probecut::color::luminance;
 use probecut::picture::HdrImage;
 use probecut::probe::Layout;
@@ -40,10 +43,8 @@ const MAX_STRENGTH: f64 = 1e-3;
 /// (by the poles), and two ordinary ones.
 const PLACES: [(usize, usize); 6] = [(0, 12), (63, 20), (20, 0), (45, 31), (16, 8), (40, 14)];
 
-// The clients' documented conventions, from a probe direction d towards the light.
-fn mitsuba_axes(d: DVec3) -> DVec3 {
-    DVec3::new(-d.x, d.y, -d.z)
-}
+// The clients' documented conventions, from a probe direction d towards the light
+// (Mitsuba's in common/mitsuba.rs).
 fn blender_axes(d: DVec3) -> DVec3 {
     DVec3::new(-d.z, -d.x, d.y)
 }
@@ -317,78 +318,6 @@ fn mitsuba_renders_the_sphere_on_plane_as_probecut_does() {
     assert!(disagreeing <= 3, "{disagreeing} pixels disagree on the shadows");
 }
 
-/// A Mitsuba 3 scene of a probecut scene (spheres, planes, diffuse materials),
-/// including the written lights. Probecut's scenes are in the probe frame and the
-/// lights in Mitsuba's (`envmap`) axes, so every point and vector of the scene goes
-/// through the same map (a rotation: the picture is the same). The camera takes
-/// one sample at each pixel centre through a box filter, as probecut's renderer does.
-fn mitsuba_scene(scene: &probecut::render::Scene, lights: &Path) -> String {
-    use probecut::render::bsdf::Material;
-    use probecut::render::geometry::Shape;
-    let v = |p: DVec3| format!("x=\"{}\" y=\"{}\" z=\"{}\"", p.x, p.y, p.z);
-    let mut cam = scene.camera;
-    (cam.from, cam.to, cam.up) = (mitsuba_axes(cam.from), mitsuba_axes(cam.to), mitsuba_axes(cam.up));
-    let mut xml = format!(
-        r#"<scene version="3.0.0">
-    <integrator type="direct"/>
-    <sensor type="perspective">
-        <float name="fov" value="{}"/>
-        <string name="fov_axis" value="y"/>
-        <float name="far_clip" value="1e6"/>
-        <transform name="to_world"><lookat origin="{}, {}, {}" target="{}, {}, {}" up="{}, {}, {}"/></transform>
-        <sampler type="stratified"><integer name="sample_count" value="1"/><boolean name="jitter" value="false"/></sampler>
-        <film type="hdrfilm">
-            <integer name="width" value="{}"/><integer name="height" value="{}"/>
-            <string name="pixel_format" value="rgb"/><rfilter type="box"/>
-        </film>
-    </sensor>
-    <include filename="{}"/>
-"#,
-        cam.vfov,
-        cam.from.x,
-        cam.from.y,
-        cam.from.z,
-        cam.to.x,
-        cam.to.y,
-        cam.to.z,
-        cam.up.x,
-        cam.up.y,
-        cam.up.z,
-        cam.width,
-        cam.height,
-        lights.display()
-    );
-    for o in &scene.objects {
-        let Material::Diffuse { albedo } = o.material else { panic!("only diffuse materials are written") };
-        let bsdf = format!(
-            r#"<bsdf type="diffuse"><rgb name="reflectance" value="{}, {}, {}"/></bsdf>"#,
-            albedo[0], albedo[1], albedo[2]
-        );
-        match o.shape {
-            Shape::Sphere { center, radius } => {
-                let center = mitsuba_axes(center);
-                xml.push_str(&format!(
-                    "    <shape type=\"sphere\"><point name=\"center\" {}/><float name=\"radius\" value=\"{radius}\"/>{bsdf}</shape>\n",
-                    v(center)
-                ));
-            }
-            Shape::Plane { point, normal, radius } => {
-                let (point, normal) = (mitsuba_axes(point), mitsuba_axes(normal));
-                // A rectangle (local [-1, 1]^2, normal +Z) scaled out towards the horizon.
-                let size = radius.unwrap_or(1e4);
-                let t = point + normal;
-                let up = if normal.y.abs() < 0.9 { DVec3::Y } else { DVec3::Z };
-                xml.push_str(&format!(
-                    "    <shape type=\"rectangle\"><transform name=\"to_world\"><scale value=\"{size}\"/><lookat origin=\"{}, {}, {}\" target=\"{}, {}, {}\" up=\"{}, {}, {}\"/></transform>{bsdf}</shape>\n",
-                    point.x, point.y, point.z, t.x, t.y, t.z, up.x, up.y, up.z
-                ));
-            }
-        }
-    }
-    xml.push_str("</scene>\n");
-    xml
-}
-
 #[test]
 fn blender_renders_the_sun_on_a_diffuse_sphere_analytically() {
     let dir = tempfile::tempdir().unwrap();
@@ -511,27 +440,6 @@ fn blender_world_is_the_residual_sky_in_the_lights_frame() {
         assert!((r - 1.0).abs() < 0.01, "quadrant {k}: Cycles renders {r} times the expected shading");
     }
     assert!(turned.iter().any(|r| (r - 1.0).abs() > 0.1), "the test cannot tell the orientation: {turned:?}");
-}
-
-/// `mitsuba_scene` with sampled lighting for a reference: the `direct` integrator
-/// taking `$shading` emitter and BSDF samples (a parameter of the file), emitters
-/// hidden from camera rays (the check measures lit geometry), and independent pixel
-/// samples over each pixel (box filter), since Mitsuba's samplers cannot keep the
-/// pixel centre fixed while the light samples vary.
-fn mitsuba_sampled_scene(scene: &probecut::render::Scene, include: &Path) -> String {
-    let xml = mitsuba_scene(scene, include);
-    let sampled = xml
-        .replace(
-            r#"<integrator type="direct"/>"#,
-            r#"<default name="shading" value="1"/>
-    <integrator type="direct"><integer name="shading_samples" value="$shading"/><boolean name="hide_emitters" value="true"/></integrator>"#,
-        )
-        .replace(
-            r#"<sampler type="stratified"><integer name="sample_count" value="1"/><boolean name="jitter" value="false"/></sampler>"#,
-            r#"<sampler type="independent"/>"#,
-        );
-    assert!(sampled.contains("shading_samples") && sampled.contains("independent"), "{sampled}");
-    sampled
 }
 
 /// An EXR as an image.
