@@ -10,7 +10,7 @@
 
 use crate::color;
 use crate::probe::latlong_cells::LatLongCells;
-use crate::probe::{Layout, PixelGeometry, Probe, pixel_luminance};
+use crate::probe::{AngularTerms, Layout, PixelGeometry, Probe, pixel_luminance};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -644,48 +644,41 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
     let gh = (probe.height / 2).max(1);
     let gw = 2 * gh;
     // Per pixel: its cell (u32::MAX for none), kept for the region sums.
-    // The solid angles are only needed for the sums, so they go through a buffer of
-    // one band of rows: each band's trigonometry (the cost) runs in parallel, then
-    // its pixels are summed in order. (A (cell, dw) pair per pixel was 16 bytes a
-    // pixel, more than the image itself.)
+    // The solid angles are only needed for the sums, so they go through buffers of
+    // one band of rows: each band's geometry and cells (the cost) are found in
+    // parallel while the band before is summed, in pixel order, beside them. (A
+    // (cell, dw) pair per pixel was 16 bytes a pixel, more than the image itself.)
     let pw = probe.width;
+    let band_len = SPLAT_BAND_ROWS * pw;
     let mut cells = vec![u32::MAX; pw * probe.height];
-    let mut dws = vec![0f64; SPLAT_BAND_ROWS * pw];
-    let mut energy = vec![0f64; gw * gh];
-    let (mut domain_power, mut outside_power) = ([0.0; 3], [0.0; 3]);
+    let mut dws = [vec![0f64; band_len], vec![0f64; band_len]];
+    let mut sums = SplatSums { energy: vec![0f64; gw * gh], domain_power: [0.0; 3], outside_power: [0.0; 3] };
     // Layout::LatLong.pixel_of's cells, from tables instead of acos and atan2.
     let lookup = LatLongCells::new(gw, gh);
-    for (band, band_cells) in cells.chunks_mut(SPLAT_BAND_ROWS * pw).enumerate() {
-        let dws = &mut dws[..band_cells.len()];
-        // Pixels outside the domain keep the cell u32::MAX but their solid angle, so
-        // that their power is counted as left out; outside the circle dw stays 0.
-        band_cells.par_chunks_mut(pw).zip(dws.par_chunks_mut(pw)).enumerate().for_each(|(i, (crow, drow))| {
-            let y = band * SPLAT_BAND_ROWS + i;
-            for (x, (cell, dw_out)) in crow.iter_mut().zip(drow.iter_mut()).enumerate() {
-                *dw_out = 0.0;
-                if let Some((dw, d)) = geometry.at(x, y) {
-                    *dw_out = dw;
-                    if domain.contains(d) {
-                        let (cx, cy) = lookup.cell(d);
-                        *cell = (cy * gw + cx) as u32;
-                    }
+    let mut bands: Vec<&mut [u32]> = cells.chunks_mut(band_len).collect();
+    for band in 0..=bands.len() {
+        let (done, todo) = bands.split_at_mut(band);
+        let (even, odd) = dws.split_at_mut(1);
+        let (this_dws, last_dws) = if band % 2 == 0 { (&mut even[0], &odd[0]) } else { (&mut odd[0], &even[0]) };
+        rayon::join(
+            || {
+                // Pixels outside the domain keep the cell u32::MAX but their solid angle, so
+                // that their power is counted as left out; outside the circle dw stays 0.
+                let Some(band_cells) = todo.first_mut() else { return };
+                let rows = band_cells.par_chunks_mut(pw).zip(this_dws.par_chunks_mut(pw));
+                rows.enumerate().for_each(|(i, (crow, drow))| {
+                    splat_row(&geometry, &lookup, domain, band * SPLAT_BAND_ROWS + i, crow, drow)
+                });
+            },
+            || {
+                if let Some(last_cells) = done.last() {
+                    let pixels = &probe.pixels[(band - 1) * band_len..][..last_cells.len()];
+                    sums.add_band(last_cells, &last_dws[..last_cells.len()], pixels);
                 }
-            }
-        });
-        let band_pixels = &probe.pixels[band * SPLAT_BAND_ROWS * pw..][..band_cells.len()];
-        for ((&c, &dw), p) in band_cells.iter().zip(dws.iter()).zip(band_pixels) {
-            if dw <= 0.0 {
-                continue; // outside an angular map's circle: carries no light, whatever it holds
-            }
-            let power = [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw];
-            if c != u32::MAX {
-                energy[c as usize] += pixel_luminance(*p) * dw;
-                domain_power = color::add(domain_power, power);
-            } else {
-                outside_power = color::add(outside_power, power);
-            }
-        }
+            },
+        );
     }
+    let SplatSums { energy, domain_power, outside_power } = sums;
     EnergyGrid {
         width: gw,
         height: gh,
@@ -700,6 +693,72 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
         total: 0.0,
         domain_power,
         outside_power,
+    }
+}
+
+/// What splatting an angular probe sums: each grid cell's energy, and the probe's
+/// power inside the domain and outside it.
+struct SplatSums {
+    energy: Vec<f64>,
+    domain_power: [f64; 3],
+    outside_power: [f64; 3],
+}
+
+impl SplatSums {
+    /// Add a band's pixels, in pixel order, given their cells and solid angles.
+    fn add_band(&mut self, cells: &[u32], dws: &[f64], pixels: &[[f32; 3]]) {
+        for ((&c, &dw), p) in cells.iter().zip(dws).zip(pixels) {
+            if dw <= 0.0 {
+                continue; // outside an angular map's circle: carries no light, whatever it holds
+            }
+            let power = [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw];
+            if c != u32::MAX {
+                self.energy[c as usize] += pixel_luminance(*p) * dw;
+                self.domain_power = color::add(self.domain_power, power);
+            } else {
+                self.outside_power = color::add(self.outside_power, power);
+            }
+        }
+    }
+}
+
+/// Row `y` of an angular probe: each pixel's solid angle (0 outside the circle)
+/// and, inside the domain, the grid cell its direction falls in.
+///
+/// Over the whole sphere a pixel's cell is found by a walk from the previous
+/// pixel's ([`LatLongCells::cell_near`]) on its direction scaled by its disc
+/// radius, `r d` ([`AngularTerms::Disc`]: no division), which is the same cell
+/// [`LatLongCells::cell`] gives `d`; the rest (the rim, the centre, a hemisphere,
+/// a walk that gives up) takes `PixelGeometry::at` and [`LatLongCells::cell`].
+fn splat_row(
+    geometry: &PixelGeometry,
+    lookup: &LatLongCells,
+    domain: Domain,
+    y: usize,
+    cells: &mut [u32],
+    dws: &mut [f64],
+) {
+    let gw = lookup.width();
+    let mut near: Option<(usize, usize)> = None;
+    for (x, (cell, dw_out)) in cells.iter_mut().zip(dws.iter_mut()).enumerate() {
+        *dw_out = 0.0;
+        let walked = match (domain, geometry.angular_terms(x, y), near) {
+            (_, AngularTerms::Dark, _) => continue,
+            (Domain::Sphere, AngularTerms::Disc { dw, a, b, r, sin, cos }, Some(near)) => {
+                *dw_out = dw;
+                lookup.cell_near(DVec3::new(a * sin, b * sin, -cos * r), r, near)
+            }
+            _ => None,
+        };
+        let found = walked.or_else(|| {
+            let (dw, d) = geometry.at(x, y)?;
+            *dw_out = dw;
+            domain.contains(d).then(|| lookup.cell(d))
+        });
+        if let Some((cx, cy)) = found {
+            *cell = (cy * gw + cx) as u32;
+        }
+        near = found;
     }
 }
 
@@ -847,5 +906,69 @@ mod tests {
             })
         };
         assert_eq!(bits(1), bits(3));
+    }
+
+    /// Every pixel of an angular probe lands in the cell `LatLongCells::cell` gives
+    /// its direction, the cell energies sum its pixels in order, and the power is
+    /// booked, at sizes with and without the trigonometry table (odd sizes have a
+    /// centre pixel and no table), over the sphere and a hemisphere; and the walk
+    /// from the previous pixel decides nearly every pixel itself.
+    #[test]
+    fn angular_splat_puts_every_pixel_in_its_direction_cell() {
+        for n in [1, 2, 3, 5, 64, 255, 256, 1000] {
+            let pixels = (0..n * n).map(|i| [1.0 + (i % 7) as f32, 2.0, 0.5 + (i % 3) as f32]).collect();
+            let probe = Probe { layout: Layout::Angular, width: n, height: n, pixels };
+            for domain in [Domain::Sphere, Domain::Hemisphere(DVec3::new(0.3, 0.9, -0.2).normalize())] {
+                let grid = EnergyGrid::new(&probe, domain);
+                let CellSource::Splat { energy, cells } = &grid.source else { panic!("an angular grid is splatted") };
+                let (lookup, geometry) = (LatLongCells::new(grid.width, grid.height), PixelGeometry::new(&probe));
+                let mut want = vec![0f64; energy.len()];
+                let (mut inside, mut outside) = ([0f64; 3], [0f64; 3]);
+                for y in 0..n {
+                    for x in 0..n {
+                        let got = cells[y * n + x];
+                        let Some((dw, d)) = geometry.at(x, y) else {
+                            assert_eq!(got, u32::MAX, "{n} ({x}, {y}) is dark");
+                            continue;
+                        };
+                        let p = probe.pixel(x, y);
+                        let power = [p[0] as f64 * dw, p[1] as f64 * dw, p[2] as f64 * dw];
+                        if domain.contains(d) {
+                            let (cx, cy) = lookup.cell(d);
+                            assert_eq!(got as usize, cy * grid.width + cx, "{n} {domain:?} ({x}, {y}) {d:?}");
+                            want[got as usize] += pixel_luminance(p) * dw;
+                            inside = color::add(inside, power);
+                        } else {
+                            assert_eq!(got, u32::MAX, "{n} {domain:?} ({x}, {y}) is outside the domain");
+                            outside = color::add(outside, power);
+                        }
+                    }
+                }
+                let bits = |v: &[f64]| v.iter().map(|e| e.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(energy), bits(&want), "{n} {domain:?}");
+                assert_eq!((bits(&grid.domain_power), bits(&grid.outside_power)), (bits(&inside), bits(&outside)));
+            }
+        }
+        // The walk itself: decided (Some) for all but a few pixels of a large map.
+        let n = 1024;
+        let probe = Probe { layout: Layout::Angular, width: n, height: n, pixels: vec![[1.0; 3]; n * n] };
+        let (lookup, geometry) = (LatLongCells::new(n, n / 2), PixelGeometry::new(&probe));
+        let (mut walked, mut lit) = (0, 0);
+        for y in 0..n {
+            let mut near = None;
+            for x in 0..n {
+                let Some((_, d)) = geometry.at(x, y) else { continue };
+                lit += 1;
+                let cell = lookup.cell(d);
+                if let (Some(near), AngularTerms::Disc { a, b, r, sin, cos, .. }) = (near, geometry.angular_terms(x, y))
+                    && let Some(c) = lookup.cell_near(DVec3::new(a * sin, b * sin, -cos * r), r, near)
+                {
+                    assert_eq!(c, cell, "({x}, {y})");
+                    walked += 1;
+                }
+                near = Some(cell);
+            }
+        }
+        assert!(walked as f64 > 0.97 * lit as f64, "the walk decided {walked} of {lit} pixels");
     }
 }

@@ -76,6 +76,9 @@ impl Axis {
     }
 }
 
+/// Steps a walk from a nearby cell takes along each axis before it gives up.
+const WALK_STEPS: usize = 3;
+
 /// Tables for one `w x h` lat-long grid.
 #[derive(Clone, Debug)]
 pub struct LatLongCells {
@@ -83,6 +86,11 @@ pub struct LatLongCells {
     h: usize,
     cols: Axis,
     rows: Axis,
+    /// `(sin, cos)` of the azimuth of column edge `j` in `0..=w` (edge `j` starts
+    /// column `j`; edge `w` is edge 0 again, the seam), for [`LatLongCells::cell_near`].
+    meridians: Vec<(f64, f64)>,
+    /// `cos` of the polar angle of row edge `k` in `0..=h` (edge `k` starts row `k`).
+    parallels: Vec<f64>,
 }
 
 impl LatLongCells {
@@ -111,7 +119,99 @@ impl LatLongCells {
             h,
             cols: Axis::new(4.0, BUCKETS_PER_CELL * w, &col_edges, &col_cells),
             rows: Axis::new(2.0, BUCKETS_PER_CELL * h, &row_edges, &row_cells),
+            meridians: (0..=w).map(|j| (2.0 * PI * (j as f64 / w as f64 - 0.5)).sin_cos()).collect(),
+            parallels: (0..=h).map(|k| (PI * k as f64 / h as f64).cos()).collect(),
         }
+    }
+
+    /// The cell of the unit direction `s / scale` (`scale > 0`), found by walking
+    /// from cell `near` (the previous pixel's, say) with plane tests instead of
+    /// divisions: `d` is in column `c` when it lies past the meridian plane of edge `c`
+    /// and before that of edge `c + 1`, and in row `k` when `cos theta_(k+1) < d.y <=
+    /// cos theta_k`. Each test is decided only when `d` is farther than the margin
+    /// from the edge (`|sin|` of the azimuth to it, or `|d.y - cos theta|`, over
+    /// `MARGIN`), so the cell is exactly [`LatLongCells::cell`]'s; `None` when a test
+    /// is that close, when `d` is not within a few cells of `near`, or near a pole,
+    /// for the caller to take [`LatLongCells::cell`].
+    #[inline]
+    pub fn cell_near(&self, s: DVec3, scale: f64, near: (usize, usize)) -> Option<(usize, usize)> {
+        Some((self.column_near(s, near.0)?, self.row_near(s.y, scale, near.1)?))
+    }
+
+    /// [`LatLongCells::cell_near`]'s column: with `(alpha, beta) = rho (cos phi, sin phi)`
+    /// the azimuth's coordinates (`pixel_of`'s `atan2(d.x, -d.z)`), `rho sin(phi - psi_j)
+    /// = beta cos psi_j - alpha sin psi_j` is positive past edge `j`. A column spans
+    /// `2 pi / w`, under half a turn from `w = 3` on, so its two half-planes meet in it alone.
+    #[inline]
+    fn column_near(&self, s: DVec3, mut c: usize) -> Option<usize> {
+        let (alpha, beta) = (-s.z, s.x);
+        let margin2 = MARGIN * MARGIN * (alpha * alpha + beta * beta);
+        if self.w < 3 || margin2.is_nan() || margin2 <= 0.0 {
+            return None; // a pole (no azimuth), or a grid too coarse for half-planes
+        }
+        let past = |j: usize| {
+            let (sin, cos) = self.meridians[j];
+            beta * cos - alpha * sin
+        };
+        for _ in 0..WALK_STEPS {
+            let start = past(c);
+            if start * start <= margin2 {
+                return None;
+            }
+            if start < 0.0 {
+                c = if c == 0 { self.w - 1 } else { c - 1 };
+                continue;
+            }
+            let end = past(c + 1);
+            if end * end <= margin2 {
+                return None;
+            }
+            if end > 0.0 {
+                c = if c + 1 == self.w { 0 } else { c + 1 };
+                continue;
+            }
+            return Some(c);
+        }
+        None
+    }
+
+    /// [`LatLongCells::cell_near`]'s row, from `sy = scale d.y`: row 0 has no upper
+    /// edge and row `h - 1` no lower one (`pixel_of` clamps the polar angle there).
+    #[inline]
+    fn row_near(&self, sy: f64, scale: f64, mut k: usize) -> Option<usize> {
+        let margin = MARGIN * scale;
+        if margin.is_nan() || margin <= 0.0 {
+            return None;
+        }
+        for _ in 0..WALK_STEPS {
+            if k > 0 {
+                let above = sy - scale * self.parallels[k];
+                if above.abs() <= margin {
+                    return None;
+                }
+                if above > 0.0 {
+                    k -= 1;
+                    continue;
+                }
+            }
+            if k + 1 < self.h {
+                let below = sy - scale * self.parallels[k + 1];
+                if below.abs() <= margin {
+                    return None;
+                }
+                if below < 0.0 {
+                    k += 1;
+                    continue;
+                }
+            }
+            return Some(k);
+        }
+        None
+    }
+
+    /// The grid's width in cells.
+    pub fn width(&self) -> usize {
+        self.w
     }
 
     /// `Layout::LatLong.pixel_of(d, w, h)`, the same cell for every `d`.
@@ -180,6 +280,58 @@ mod tests {
                     check(DVec3::new(theta.sin() * 0.3, theta.cos(), -theta.sin() * 0.9539392014169456));
                 }
             }
+        }
+    }
+
+    /// The walk from a nearby cell gives `cell`'s answer whenever it answers: on a
+    /// spiral of directions scaled by 0.3 to 1, from cells up to four away in each
+    /// axis (across the seam), and a hair either side of edges; and on the spiral it
+    /// answers from the cell itself and its neighbours for nearly every direction.
+    #[test]
+    fn walk_from_a_near_cell_agrees_with_cell() {
+        for (w, h) in [(3, 1), (4, 2), (64, 32), (1024, 512), (7, 3)] {
+            let cells = LatLongCells::new(w, h);
+            let (mut asked, mut answered) = (0, 0);
+            let mut check = |d: DVec3, scale: f64, counted: bool| {
+                let d = d.normalize();
+                let want = cells.cell(d);
+                for dx in -4i64..=4 {
+                    for dy in -4i64..=4 {
+                        let near = (
+                            (want.0 as i64 + dx).rem_euclid(w as i64) as usize,
+                            (want.1 as i64 + dy).clamp(0, h as i64 - 1) as usize,
+                        );
+                        let got = cells.cell_near(d * scale, scale, near);
+                        if let Some(got) = got {
+                            assert_eq!(got, want, "{w}x{h} {d:?} from {near:?}");
+                        }
+                        if counted && dx.abs() <= 1 && dy.abs() <= 1 {
+                            asked += 1;
+                            answered += got.is_some() as usize;
+                        }
+                    }
+                }
+            };
+            let n = 20_000;
+            for i in 0..n {
+                let y = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+                let phi = i as f64 * 2.399963229728653;
+                let s = (1.0 - y * y).sqrt();
+                check(DVec3::new(s * phi.sin(), y, -s * phi.cos()), 0.3 + 0.7 * (i % 10) as f64 / 9.0, true);
+            }
+            for k in 0..=w {
+                for eps in [-1e-12, 0.0, 1e-12, 1e-8] {
+                    let phi = 2.0 * PI * (k as f64 / w as f64 - 0.5) + eps;
+                    check(DVec3::new(0.6 * phi.sin(), 0.8, -0.6 * phi.cos()), 0.5, false);
+                }
+            }
+            for k in 0..=h {
+                for eps in [-1e-12, 0.0, 1e-12, -1e-8] {
+                    let theta = PI * k as f64 / h as f64 + eps;
+                    check(DVec3::new(theta.sin() * 0.3, theta.cos(), -theta.sin() * 0.9539392014169456), 0.7, false);
+                }
+            }
+            assert!(answered as f64 > 0.99 * asked as f64, "{w}x{h}: {answered} of {asked}");
         }
     }
 

@@ -278,36 +278,63 @@ impl PixelGeometry {
                 let (st, ct, dw) = self.rows[y];
                 Some((dw, DVec3::new(st * sp, ct, -st * cp)))
             }
-            Layout::Angular => {
-                let n = self.width;
-                let folded = |v: usize| v.min(n - 1 - v);
-                let dw = self.solid[folded(y) * n.div_ceil(2) + folded(x)];
-                if dw <= 0.0 {
-                    return None;
+            Layout::Angular => match self.angular_terms(x, y) {
+                AngularTerms::Dark => None,
+                AngularTerms::Rim(dw) => Some((dw, DVec3::Z)),
+                AngularTerms::Centre(dw) => Some((dw, DVec3::NEG_Z)),
+                AngularTerms::Disc { dw, a, b, r, sin, cos } => {
+                    let k = sin / r;
+                    Some((dw, DVec3::new(a * k, b * k, -cos)))
                 }
-                // CONVENTIONS section 1 with one square root and one sin_cos.
-                let a = 2.0 * (x as f64 + 0.5) / n as f64 - 1.0;
-                let b = 1.0 - 2.0 * (y as f64 + 0.5) / n as f64;
-                let r = (a * a + b * b).sqrt();
-                if r > 1.0 {
-                    // A pixel whose centre is past the circle but whose corner is on
-                    // it: its sliver of the map lies at the rim, which looks at +Z.
-                    return Some((dw, DVec3::Z));
-                }
-                if r == 0.0 {
-                    // The centre pixel of an odd-sized map looks at -Z.
-                    return Some((dw, DVec3::NEG_Z));
-                }
-                let (sa, ca) = if self.trig.is_empty() {
-                    (std::f64::consts::PI * r).sin_cos()
-                } else {
-                    self.trig[folded(y) * self.fold + folded(x)]
-                };
-                let k = sa / r;
-                Some((dw, DVec3::new(a * k, b * k, -ca)))
-            }
+            },
         }
     }
+
+    /// Angular: what [`PixelGeometry::at`] makes pixel `(x, y)`'s direction of
+    /// (CONVENTIONS section 1 with one square root and one `sin_cos`, or the
+    /// table's): its disc coordinates `(a, b)`, their radius `r` and `sin_cos(pi r)`,
+    /// the direction being `(a sin / r, b sin / r, -cos)`. Always inlined: `at` is
+    /// then the code it was before this was split out of it (with a call here,
+    /// Lloyd on an angular map took 1.7x as long).
+    #[inline(always)]
+    pub fn angular_terms(&self, x: usize, y: usize) -> AngularTerms {
+        let n = self.width;
+        let folded = |v: usize| v.min(n - 1 - v);
+        let dw = self.solid[folded(y) * n.div_ceil(2) + folded(x)];
+        if dw <= 0.0 {
+            return AngularTerms::Dark;
+        }
+        let a = 2.0 * (x as f64 + 0.5) / n as f64 - 1.0;
+        let b = 1.0 - 2.0 * (y as f64 + 0.5) / n as f64;
+        let r = (a * a + b * b).sqrt();
+        if r > 1.0 {
+            return AngularTerms::Rim(dw);
+        }
+        if r == 0.0 {
+            return AngularTerms::Centre(dw);
+        }
+        let (sin, cos) = if self.trig.is_empty() {
+            (std::f64::consts::PI * r).sin_cos()
+        } else {
+            self.trig[folded(y) * self.fold + folded(x)]
+        };
+        AngularTerms::Disc { dw, a, b, r, sin, cos }
+    }
+}
+
+/// An angular pixel's geometry before its direction is formed ([`PixelGeometry::angular_terms`]).
+#[derive(Clone, Copy, Debug)]
+pub enum AngularTerms {
+    /// Outside the circle: no light.
+    Dark,
+    /// A pixel whose centre is past the circle but whose corner is on it: its
+    /// sliver of the map lies at the rim, which looks at +Z.
+    Rim(f64),
+    /// The centre pixel of an odd-sized map: it looks at -Z.
+    Centre(f64),
+    /// Solid angle `dw`, disc coordinates `(a, b)` at radius `r` in `(0, 1]`, and
+    /// `(sin, cos)` of `pi r`.
+    Disc { dw: f64, a: f64, b: f64, r: f64, sin: f64, cos: f64 },
 }
 
 /// The folded `(sin(pi r), cos(pi r))` table of an N x N angular map and its side,
