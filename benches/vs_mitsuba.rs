@@ -37,7 +37,7 @@ fn main() {
         .find(|a| !a.starts_with('-'))
         .map_or(5, |a| a.parse().unwrap_or_else(|_| panic!("RUNS must be a count, not {a}")));
     let python = clients_python();
-    let llvm = libllvm();
+    let llvm = mitsuba::libllvm();
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let shared =
         std::env::var_os("PROBECUT_SHARED_PROBES").map(PathBuf::from).unwrap_or_else(|| root.join("../shared/probes"));
@@ -165,25 +165,6 @@ fn clients_python() -> PathBuf {
     let python = dir.join("render/bin/python");
     assert!(python.exists(), "{} is missing: run .ci/clients", python.display());
     python
-}
-
-/// A libLLVM for Dr.Jit: `DRJIT_LIBLLVM_PATH`, else the Rust toolchain's (the
-/// machine's LLVM 14 and 15 cannot select the `fmaximum` Mitsuba 3.9 emits).
-fn libllvm() -> PathBuf {
-    if let Some(p) = std::env::var_os("DRJIT_LIBLLVM_PATH") {
-        return PathBuf::from(p);
-    }
-    let out = Command::new("rustc").args(["--print", "sysroot"]).output().expect("rustc --print sysroot");
-    let lib = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()).join("lib");
-    // The real library, not the small linker script beside it (`libLLVM-NN-rust-*.so`).
-    std::fs::read_dir(&lib)
-        .unwrap_or_else(|e| panic!("{}: {e}", lib.display()))
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .find(|p| {
-            p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("libLLVM.so"))
-                && p.metadata().is_ok_and(|m| m.len() > 1 << 20)
-        })
-        .unwrap_or_else(|| panic!("no libLLVM.so* in {}: set DRJIT_LIBLLVM_PATH", lib.display()))
 }
 
 fn mitsuba_speed(python: &Path, llvm: &Path, xml: &Path, runs: usize, a: &Path, b: &Path) -> Value {

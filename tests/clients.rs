@@ -73,8 +73,15 @@ fn node() -> PathBuf {
 /// Run a script of tests/clients/ with `program` and return the JSON it prints
 /// after `PROBECUT-JSON `.
 fn client(program: PathBuf, script: &str, args: &[&Path]) -> Value {
+    client_with(program, script, args, &[])
+}
+
+/// [`client`] with variables added to the script's environment.
+fn client_with(program: PathBuf, script: &str, args: &[&Path], env: &[(&str, &Path)]) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/clients").join(script);
-    let out = std::process::Command::new(program).arg(&script).args(args).output().unwrap();
+    let mut command = std::process::Command::new(program);
+    command.arg(&script).args(args).envs(env.iter().copied());
+    let out = command.output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{} failed:\n{stdout}\n{}", script.display(), String::from_utf8_lossy(&out.stderr));
     let line = stdout.lines().find_map(|l| l.strip_prefix("PROBECUT-JSON ")).expect("the script prints its result");
@@ -587,7 +594,9 @@ fn the_checks_error_is_the_error_a_converged_reference_and_mitsuba_give() {
         let scene = at("scene.xml");
         std::fs::write(&scene, mitsuba_sampled_scene(&preset, &include)).unwrap();
         let (a, b) = (at("mitsuba-a.exr"), at("mitsuba-b.exr"));
-        client(python("render"), "mitsuba_reference.py", &[&scene, &a, &b, Path::new("256"), Path::new("32")]);
+        let llvm = libllvm();
+        let args: [&Path; 5] = [&scene, &a, &b, Path::new("256"), Path::new("32")];
+        client_with(python("render"), "mitsuba_reference.py", &args, &[("DRJIT_LIBLLVM_PATH", &llvm)]);
         let (mi_ref, mi_half) = mean_and_half(&exr_image(&a), &exr_image(&b));
         let mitsuba = image_error(&lights_fp, &mi_ref, &mi_half, &hit_fp);
         let (mi_error, mi_noise) = (mitsuba.denoised(), mitsuba.noise_rel_rmse);

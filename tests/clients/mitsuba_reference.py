@@ -1,6 +1,7 @@
-"""Render a Mitsuba 3 scene twice with independent seeds (scalar_rgb, the scene's
-`$shading` parameter set to SHADING), as two EXRs: the caller takes their mean as
-a reference and half their difference as its noise.
+"""Render a Mitsuba 3 scene twice with independent seeds (llvm_ad_rgb, on the
+libLLVM that DRJIT_LIBLLVM_PATH names; the scene's `$shading` parameter set to
+SHADING), as two EXRs: the caller takes their mean as a reference and half their
+difference as its noise.
 
 usage: python mitsuba_reference.py SCENE.xml OUT_A.exr OUT_B.exr SPP SHADING
 """
@@ -10,7 +11,7 @@ import sys
 
 import mitsuba as mi
 
-mi.set_variant("scalar_rgb")
+mi.set_variant("llvm_ad_rgb")
 
 scene_path, out_a, out_b = sys.argv[1:4]
 spp, shading = int(sys.argv[4]), int(sys.argv[5])

@@ -1,10 +1,12 @@
 //! Mitsuba 3 scenes of probecut's render scenes, for the client tests
 //! (tests/clients.rs) and the per-sample benchmark against Mitsuba's LLVM backend
-//! (benches/vs_mitsuba.rs), which include this file by path.
+//! (benches/vs_mitsuba.rs), which include this file by path; and the libLLVM
+//! that Mitsuba's LLVM backend runs on here.
 #![allow(dead_code)]
 
 use glam::DVec3;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
 /// Mitsuba's documented convention (CONVENTIONS section 4), from a probe direction
 /// `d` towards the light: `envmap` axes.
@@ -103,4 +105,23 @@ pub fn mitsuba_sampled_scene(scene: &probecut::render::Scene, include: &Path) ->
         );
     assert!(sampled.contains("shading_samples") && sampled.contains("independent"), "{sampled}");
     sampled
+}
+
+/// A libLLVM for Dr.Jit: `DRJIT_LIBLLVM_PATH`, else the Rust toolchain's (the
+/// machine's LLVM 14 and 15 cannot select the `fmaximum` Mitsuba 3.9 emits).
+pub fn libllvm() -> PathBuf {
+    if let Some(p) = std::env::var_os("DRJIT_LIBLLVM_PATH") {
+        return PathBuf::from(p);
+    }
+    let out = Command::new("rustc").args(["--print", "sysroot"]).output().expect("rustc --print sysroot");
+    let lib = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()).join("lib");
+    // The real library, not the small linker script beside it (`libLLVM-NN-rust-*.so`).
+    std::fs::read_dir(&lib)
+        .unwrap_or_else(|e| panic!("{}: {e}", lib.display()))
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| {
+            p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("libLLVM.so"))
+                && p.metadata().is_ok_and(|m| m.len() > 1 << 20)
+        })
+        .unwrap_or_else(|| panic!("no libLLVM.so* in {}: set DRJIT_LIBLLVM_PATH", lib.display()))
 }
