@@ -83,7 +83,7 @@ pub fn pixel_side(grid: &EnergyGrid, x: usize, y: usize) -> Option<usize> {
 /// [`pixel_side`] with the pixel's `(solid angle, direction)` from the same
 /// lookup, for loops that need both (on an angular map the direction is the
 /// cost).
-#[inline]
+#[inline(always)]
 pub fn pixel_side_at(grid: &EnergyGrid, x: usize, y: usize) -> Option<(usize, (f64, DVec3))> {
     let (_, geometry) = grid.probe();
     let at @ (_, w) = geometry.at(x, y)?;

@@ -10,7 +10,7 @@
 
 use crate::color;
 use crate::probe::latlong_cells::LatLongCells;
-use crate::probe::{AngularTerms, Layout, PixelGeometry, Probe, pixel_luminance};
+use crate::probe::{Layout, PixelGeometry, Probe, pixel_luminance};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -725,11 +725,9 @@ impl SplatSums {
 /// Row `y` of an angular probe: each pixel's solid angle (0 outside the circle)
 /// and, inside the domain, the grid cell its direction falls in.
 ///
-/// Over the whole sphere a pixel's cell is found by a walk from the previous
-/// pixel's ([`LatLongCells::cell_near`]) on its direction scaled by its disc
-/// radius, `r d` ([`AngularTerms::Disc`]: no division), which is the same cell
-/// [`LatLongCells::cell`] gives `d`; the rest (the rim, the centre, a hemisphere,
-/// a walk that gives up) takes `PixelGeometry::at` and [`LatLongCells::cell`].
+/// A pixel's cell is found by a walk from the previous pixel's
+/// ([`LatLongCells::cell_near`]), which is the cell [`LatLongCells::cell`] gives
+/// its direction, or, where the walk gives up, by [`LatLongCells::cell`] itself.
 fn splat_row(
     geometry: &PixelGeometry,
     lookup: &LatLongCells,
@@ -742,23 +740,14 @@ fn splat_row(
     let mut near: Option<(usize, usize)> = None;
     for (x, (cell, dw_out)) in cells.iter_mut().zip(dws.iter_mut()).enumerate() {
         *dw_out = 0.0;
-        let walked = match (domain, geometry.angular_terms(x, y), near) {
-            (_, AngularTerms::Dark, _) => continue,
-            (Domain::Sphere, AngularTerms::Disc { dw, a, b, r, sin, cos }, Some(near)) => {
-                *dw_out = dw;
-                lookup.cell_near(DVec3::new(a * sin, b * sin, -cos * r), r, near)
-            }
-            _ => None,
-        };
-        let found = walked.or_else(|| {
-            let (dw, d) = geometry.at(x, y)?;
-            *dw_out = dw;
-            domain.contains(d).then(|| lookup.cell(d))
-        });
-        if let Some((cx, cy)) = found {
+        let Some((dw, d)) = geometry.at(x, y) else { continue };
+        *dw_out = dw;
+        near = domain
+            .contains(d)
+            .then(|| near.and_then(|near| lookup.cell_near(d, near)).unwrap_or_else(|| lookup.cell(d)));
+        if let Some((cx, cy)) = near {
             *cell = (cy * gw + cx) as u32;
         }
-        near = found;
     }
 }
 
@@ -960,8 +949,8 @@ mod tests {
                 let Some((_, d)) = geometry.at(x, y) else { continue };
                 lit += 1;
                 let cell = lookup.cell(d);
-                if let (Some(near), AngularTerms::Disc { a, b, r, sin, cos, .. }) = (near, geometry.angular_terms(x, y))
-                    && let Some(c) = lookup.cell_near(DVec3::new(a * sin, b * sin, -cos * r), r, near)
+                if let Some(near) = near
+                    && let Some(c) = lookup.cell_near(d, near)
                 {
                     assert_eq!(c, cell, "({x}, {y})");
                     walked += 1;

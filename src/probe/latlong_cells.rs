@@ -124,18 +124,18 @@ impl LatLongCells {
         }
     }
 
-    /// The cell of the unit direction `s / scale` (`scale > 0`), found by walking
-    /// from cell `near` (the previous pixel's, say) with plane tests instead of
-    /// divisions: `d` is in column `c` when it lies past the meridian plane of edge `c`
-    /// and before that of edge `c + 1`, and in row `k` when `cos theta_(k+1) < d.y <=
-    /// cos theta_k`. Each test is decided only when `d` is farther than the margin
-    /// from the edge (`|sin|` of the azimuth to it, or `|d.y - cos theta|`, over
-    /// `MARGIN`), so the cell is exactly [`LatLongCells::cell`]'s; `None` when a test
-    /// is that close, when `d` is not within a few cells of `near`, or near a pole,
-    /// for the caller to take [`LatLongCells::cell`].
+    /// The cell of unit direction `d`, found by walking from cell `near` (the
+    /// previous pixel's, say) with plane tests instead of divisions: `d` is in
+    /// column `c` when it lies past the meridian plane of edge `c` and before that of
+    /// edge `c + 1`, and in row `k` when `cos theta_(k+1) < d.y <= cos theta_k`. Each
+    /// test is decided only when `d` is farther than the margin from the edge (`|sin|`
+    /// of the azimuth to it, or `|d.y - cos theta|`, over `MARGIN`), so the cell is
+    /// exactly [`LatLongCells::cell`]'s; `None` when a test is that close, when `d`
+    /// is not within a few cells of `near`, or at a pole, for the caller to take
+    /// [`LatLongCells::cell`].
     #[inline]
-    pub fn cell_near(&self, s: DVec3, scale: f64, near: (usize, usize)) -> Option<(usize, usize)> {
-        Some((self.column_near(s, near.0)?, self.row_near(s.y, scale, near.1)?))
+    pub fn cell_near(&self, d: DVec3, near: (usize, usize)) -> Option<(usize, usize)> {
+        Some((self.column_near(d, near.0)?, self.row_near(d.y, near.1)?))
     }
 
     /// [`LatLongCells::cell_near`]'s column: with `(alpha, beta) = rho (cos phi, sin phi)`
@@ -143,8 +143,8 @@ impl LatLongCells {
     /// = beta cos psi_j - alpha sin psi_j` is positive past edge `j`. A column spans
     /// `2 pi / w`, under half a turn from `w = 3` on, so its two half-planes meet in it alone.
     #[inline]
-    fn column_near(&self, s: DVec3, mut c: usize) -> Option<usize> {
-        let (alpha, beta) = (-s.z, s.x);
+    fn column_near(&self, d: DVec3, mut c: usize) -> Option<usize> {
+        let (alpha, beta) = (-d.z, d.x);
         let margin2 = MARGIN * MARGIN * (alpha * alpha + beta * beta);
         if self.w < 3 || margin2.is_nan() || margin2 <= 0.0 {
             return None; // a pole (no azimuth), or a grid too coarse for half-planes
@@ -175,18 +175,17 @@ impl LatLongCells {
         None
     }
 
-    /// [`LatLongCells::cell_near`]'s row, from `sy = scale d.y`: row 0 has no upper
-    /// edge and row `h - 1` no lower one (`pixel_of` clamps the polar angle there).
+    /// [`LatLongCells::cell_near`]'s row, from `y = d.y`: row 0 has no upper edge
+    /// and row `h - 1` no lower one (`pixel_of` clamps the polar angle there).
     #[inline]
-    fn row_near(&self, sy: f64, scale: f64, mut k: usize) -> Option<usize> {
-        let margin = MARGIN * scale;
-        if margin.is_nan() || margin <= 0.0 {
+    fn row_near(&self, y: f64, mut k: usize) -> Option<usize> {
+        if y.is_nan() {
             return None;
         }
         for _ in 0..WALK_STEPS {
             if k > 0 {
-                let above = sy - scale * self.parallels[k];
-                if above.abs() <= margin {
+                let above = y - self.parallels[k];
+                if above.abs() <= MARGIN {
                     return None;
                 }
                 if above > 0.0 {
@@ -195,8 +194,8 @@ impl LatLongCells {
                 }
             }
             if k + 1 < self.h {
-                let below = sy - scale * self.parallels[k + 1];
-                if below.abs() <= margin {
+                let below = y - self.parallels[k + 1];
+                if below.abs() <= MARGIN {
                     return None;
                 }
                 if below < 0.0 {
@@ -284,7 +283,7 @@ mod tests {
     }
 
     /// The walk from a nearby cell gives `cell`'s answer whenever it answers: on a
-    /// spiral of directions scaled by 0.3 to 1, from cells up to four away in each
+    /// spiral of directions, from cells up to four away in each
     /// axis (across the seam), and a hair either side of edges; and on the spiral it
     /// answers from the cell itself and its neighbours for nearly every direction.
     #[test]
@@ -292,7 +291,7 @@ mod tests {
         for (w, h) in [(3, 1), (4, 2), (64, 32), (1024, 512), (7, 3)] {
             let cells = LatLongCells::new(w, h);
             let (mut asked, mut answered) = (0, 0);
-            let mut check = |d: DVec3, scale: f64, counted: bool| {
+            let mut check = |d: DVec3, counted: bool| {
                 let d = d.normalize();
                 let want = cells.cell(d);
                 for dx in -4i64..=4 {
@@ -301,7 +300,7 @@ mod tests {
                             (want.0 as i64 + dx).rem_euclid(w as i64) as usize,
                             (want.1 as i64 + dy).clamp(0, h as i64 - 1) as usize,
                         );
-                        let got = cells.cell_near(d * scale, scale, near);
+                        let got = cells.cell_near(d, near);
                         if let Some(got) = got {
                             assert_eq!(got, want, "{w}x{h} {d:?} from {near:?}");
                         }
@@ -317,18 +316,18 @@ mod tests {
                 let y = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
                 let phi = i as f64 * 2.399963229728653;
                 let s = (1.0 - y * y).sqrt();
-                check(DVec3::new(s * phi.sin(), y, -s * phi.cos()), 0.3 + 0.7 * (i % 10) as f64 / 9.0, true);
+                check(DVec3::new(s * phi.sin(), y, -s * phi.cos()), true);
             }
             for k in 0..=w {
                 for eps in [-1e-12, 0.0, 1e-12, 1e-8] {
                     let phi = 2.0 * PI * (k as f64 / w as f64 - 0.5) + eps;
-                    check(DVec3::new(0.6 * phi.sin(), 0.8, -0.6 * phi.cos()), 0.5, false);
+                    check(DVec3::new(0.6 * phi.sin(), 0.8, -0.6 * phi.cos()), false);
                 }
             }
             for k in 0..=h {
                 for eps in [-1e-12, 0.0, 1e-12, -1e-8] {
                     let theta = PI * k as f64 / h as f64 + eps;
-                    check(DVec3::new(theta.sin() * 0.3, theta.cos(), -theta.sin() * 0.9539392014169456), 0.7, false);
+                    check(DVec3::new(theta.sin() * 0.3, theta.cos(), -theta.sin() * 0.9539392014169456), false);
                 }
             }
             assert!(answered as f64 > 0.99 * asked as f64, "{w}x{h}: {answered} of {asked}");

@@ -197,7 +197,8 @@ impl Probe {
 /// Per-pixel solid angle and direction, with the trigonometry tabulated (the hot
 /// loops visit millions of pixels): per row and column for lat-long; for an
 /// angular map, the exact solid angles ([`angular_solid_angle`]) and
-/// `sin(pi r), cos(pi r)` over one quadrant folded on its diagonal.
+/// `sin(pi r) / r, cos(pi r)` over one quadrant folded on its diagonal, and the
+/// disc coordinates per column.
 ///
 /// The angular table rests on exact symmetries: `r = sqrt(a^2 + b^2)` is the same
 /// float for `(x, y)` and `(y, x)` (IEEE squares and sums are symmetric), and where
@@ -214,10 +215,14 @@ pub struct PixelGeometry {
     cols: Vec<(f64, f64)>,
     /// Lat-long: `(sin theta, cos theta, dw)` per row.
     rows: Vec<(f64, f64, f64)>,
-    /// Angular: `(sin(pi r), cos(pi r))` at folded `(i, j)` (`j * fold + i`), or
+    /// Angular: `(sin(pi r) / r, cos(pi r))` at folded `(i, j)` (`j * fold + i`), or
     /// empty where the map is not square with mirror-exact coordinates.
     trig: Vec<(f64, f64)>,
     fold: usize,
+    /// Angular: the disc coordinate `2 (v + 0.5) / N - 1` of every column `v` (row
+    /// `v`'s, `1 - t`, is `0 - ` it to the bit: `1 - t` rounds as `-(t - 1)`, and is
+    /// `+0` where that is 0).
+    coords: Vec<f64>,
     /// Angular: the solid angle of folded pixel `(i, j)` at `j * ceil(N / 2) + i`.
     solid: Vec<f64>,
 }
@@ -238,6 +243,7 @@ impl PixelGeometry {
                     rows: Vec::new(),
                     trig,
                     fold,
+                    coords: (0..w).map(|v| angular_coord(v, w)).collect(),
                     solid,
                 }
             }
@@ -255,7 +261,16 @@ impl PixelGeometry {
                 (s, c, layout::latlong_row_solid_angle(y, w, h))
             })
             .collect();
-        PixelGeometry { layout: Layout::LatLong, width: w, cols, rows, trig: Vec::new(), fold: 0, solid: Vec::new() }
+        PixelGeometry {
+            layout: Layout::LatLong,
+            width: w,
+            cols,
+            rows,
+            trig: Vec::new(),
+            fold: 0,
+            coords: Vec::new(),
+            solid: Vec::new(),
+        }
     }
 
     /// Lat-long: `(sin phi, cos phi)` of every column.
@@ -270,7 +285,7 @@ impl PixelGeometry {
     }
 
     /// `(solid angle, direction)` of pixel `(x, y)`, or `None` if it carries no light.
-    #[inline]
+    #[inline(always)]
     pub fn at(&self, x: usize, y: usize) -> Option<(f64, DVec3)> {
         match self.layout {
             Layout::LatLong => {
@@ -278,71 +293,55 @@ impl PixelGeometry {
                 let (st, ct, dw) = self.rows[y];
                 Some((dw, DVec3::new(st * sp, ct, -st * cp)))
             }
-            Layout::Angular => match self.angular_terms(x, y) {
-                AngularTerms::Dark => None,
-                AngularTerms::Rim(dw) => Some((dw, DVec3::Z)),
-                AngularTerms::Centre(dw) => Some((dw, DVec3::NEG_Z)),
-                AngularTerms::Disc { dw, a, b, r, sin, cos } => {
-                    let k = sin / r;
-                    Some((dw, DVec3::new(a * k, b * k, -cos)))
+            Layout::Angular => {
+                // CONVENTIONS section 1: disc coordinates (a, b) at radius r, the
+                // direction (a k, b k, -cos(pi r)) with k = sin(pi r) / r; the
+                // coordinates and k from tables (no division), one square root.
+                let n = self.width;
+                let folded = |v: usize| v.min(n - 1 - v);
+                let dw = self.solid[folded(y) * n.div_ceil(2) + folded(x)];
+                if dw <= 0.0 {
+                    return None;
                 }
-            },
+                // 0 - c, not -c: where t - 1 is 0, 1 - t is +0, not -0.
+                let (a, b) = (self.coords[x], 0.0 - self.coords[y]);
+                let r = (a * a + b * b).sqrt();
+                if r > 1.0 {
+                    // A pixel whose centre is past the circle but whose corner is on
+                    // it: its sliver of the map lies at the rim, which looks at +Z.
+                    return Some((dw, DVec3::Z));
+                }
+                if r == 0.0 {
+                    // The centre pixel of an odd-sized map looks at -Z.
+                    return Some((dw, DVec3::NEG_Z));
+                }
+                let (k, cos) =
+                    if self.trig.is_empty() { angular_k_cos(r) } else { self.trig[folded(y) * self.fold + folded(x)] };
+                Some((dw, DVec3::new(a * k, b * k, -cos)))
+            }
         }
-    }
-
-    /// Angular: what [`PixelGeometry::at`] makes pixel `(x, y)`'s direction of
-    /// (CONVENTIONS section 1 with one square root and one `sin_cos`, or the
-    /// table's): its disc coordinates `(a, b)`, their radius `r` and `sin_cos(pi r)`,
-    /// the direction being `(a sin / r, b sin / r, -cos)`. Always inlined: `at` is
-    /// then the code it was before this was split out of it (with a call here,
-    /// Lloyd on an angular map took 1.7x as long).
-    #[inline(always)]
-    pub fn angular_terms(&self, x: usize, y: usize) -> AngularTerms {
-        let n = self.width;
-        let folded = |v: usize| v.min(n - 1 - v);
-        let dw = self.solid[folded(y) * n.div_ceil(2) + folded(x)];
-        if dw <= 0.0 {
-            return AngularTerms::Dark;
-        }
-        let a = 2.0 * (x as f64 + 0.5) / n as f64 - 1.0;
-        let b = 1.0 - 2.0 * (y as f64 + 0.5) / n as f64;
-        let r = (a * a + b * b).sqrt();
-        if r > 1.0 {
-            return AngularTerms::Rim(dw);
-        }
-        if r == 0.0 {
-            return AngularTerms::Centre(dw);
-        }
-        let (sin, cos) = if self.trig.is_empty() {
-            (std::f64::consts::PI * r).sin_cos()
-        } else {
-            self.trig[folded(y) * self.fold + folded(x)]
-        };
-        AngularTerms::Disc { dw, a, b, r, sin, cos }
     }
 }
 
-/// An angular pixel's geometry before its direction is formed ([`PixelGeometry::angular_terms`]).
-#[derive(Clone, Copy, Debug)]
-pub enum AngularTerms {
-    /// Outside the circle: no light.
-    Dark,
-    /// A pixel whose centre is past the circle but whose corner is on it: its
-    /// sliver of the map lies at the rim, which looks at +Z.
-    Rim(f64),
-    /// The centre pixel of an odd-sized map: it looks at -Z.
-    Centre(f64),
-    /// Solid angle `dw`, disc coordinates `(a, b)` at radius `r` in `(0, 1]`, and
-    /// `(sin, cos)` of `pi r`.
-    Disc { dw: f64, a: f64, b: f64, r: f64, sin: f64, cos: f64 },
+/// Disc coordinate `2 (v + 0.5) / n - 1` of column `v` of an `n`-pixel angular map
+/// (and, negated, of row `v`: CONVENTIONS section 1's `1 - 2 (y + 0.5) / n`).
+fn angular_coord(v: usize, n: usize) -> f64 {
+    2.0 * (v as f64 + 0.5) / n as f64 - 1.0
 }
 
-/// The folded `(sin(pi r), cos(pi r))` table of an N x N angular map and its side,
-/// or nothing where the symmetries do not hold exactly (see [`PixelGeometry`]).
+/// `(sin(pi r) / r, cos(pi r))` for a disc radius `0 < r <= 1`.
+#[inline]
+fn angular_k_cos(r: f64) -> (f64, f64) {
+    let (sin, cos) = (std::f64::consts::PI * r).sin_cos();
+    (sin / r, cos)
+}
+
+/// The folded `(sin(pi r) / r, cos(pi r))` table of an N x N angular map and its
+/// side, or nothing where the symmetries do not hold exactly (see [`PixelGeometry`]).
 fn angular_trig_table(w: usize, h: usize) -> (Vec<(f64, f64)>, usize) {
     use rayon::prelude::*;
     let n = w;
-    let coord = |x: usize| 2.0 * (x as f64 + 0.5) / n as f64 - 1.0;
+    let coord = |x: usize| angular_coord(x, n);
     if w != h || n < 2 || !(0..n).all(|x| coord(n - 1 - x).abs() == coord(x).abs()) {
         return (Vec::new(), 0);
     }
@@ -354,8 +353,8 @@ fn angular_trig_table(w: usize, h: usize) -> (Vec<(f64, f64)>, usize) {
         for (i, slot) in row.iter_mut().enumerate().take(j + 1) {
             let a = coord(i);
             let r = (a * a + b * b).sqrt();
-            if r <= 1.0 {
-                *slot = (std::f64::consts::PI * r).sin_cos();
+            if r > 0.0 && r <= 1.0 {
+                *slot = angular_k_cos(r);
             }
         }
     });
@@ -410,10 +409,26 @@ mod tests {
         assert_eq!(row_is_clean(&[]), (true, false));
     }
 
-    /// The angular table gives the direct formula's bits, on sizes with and without it.
+    /// The angular tables give the direct formula's bits, on sizes with and without
+    /// the trigonometry table: CONVENTIONS section 1 written out, a division for each
+    /// coordinate and for `sin(pi r) / r`, `sin_cos` at every pixel.
     #[test]
     fn angular_table_is_the_direct_formula_bit_for_bit() {
-        for n in [1, 2, 3, 64, 65, 100, 256] {
+        let formula = |x: usize, y: usize, n: usize, dw: f64| {
+            let a = 2.0 * (x as f64 + 0.5) / n as f64 - 1.0;
+            let b = 1.0 - 2.0 * (y as f64 + 0.5) / n as f64;
+            let r = (a * a + b * b).sqrt();
+            if r > 1.0 {
+                return (dw, DVec3::Z);
+            }
+            if r == 0.0 {
+                return (dw, DVec3::NEG_Z);
+            }
+            let (s, c) = (std::f64::consts::PI * r).sin_cos();
+            let k = s / r;
+            (dw, DVec3::new(a * k, b * k, -c))
+        };
+        for n in [1, 2, 3, 64, 65, 100, 256, 1023] {
             let probe = Probe { width: n, height: n, layout: Layout::Angular, pixels: vec![[1.0; 3]; n * n] };
             let tabled = PixelGeometry::new(&probe);
             let direct = PixelGeometry { trig: Vec::new(), fold: 0, ..tabled.clone() };
@@ -423,7 +438,9 @@ mod tests {
             let bits = |g: Option<(f64, DVec3)>| g.map(|(dw, d)| [dw, d.x, d.y, d.z].map(f64::to_bits));
             for y in 0..n {
                 for x in 0..n {
-                    assert_eq!(bits(tabled.at(x, y)), bits(direct.at(x, y)), "n={n} ({x}, {y})");
+                    let got = tabled.at(x, y);
+                    assert_eq!(bits(got), bits(direct.at(x, y)), "n={n} ({x}, {y})");
+                    assert_eq!(bits(got), bits(got.map(|(dw, _)| formula(x, y, n, dw))), "n={n} ({x}, {y})");
                 }
             }
         }
