@@ -2,7 +2,8 @@
 //! per sample, on the same scene, probe and machine: probecut's probe estimator (one
 //! light and one BSDF sample a pixel sample, MIS) and Mitsuba's `direct` integrator
 //! with one emitter and one BSDF sample (`mitsuba_sampled_scene`, the scene the
-//! client test compares the check's error with), both on all cores.
+//! client test compares the check's error with), both on all cores; Mitsuba with
+//! its independent sampler and with its low-discrepancy `ldsampler`.
 //!
 //! Mitsuba is timed after one render has compiled its kernels (`mitsuba_speed.py`);
 //! probecut's time is the render alone (`render::render`), its sampling tables built
@@ -27,6 +28,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
+/// Mitsuba's samplers compared: its plain random one, and its low-discrepancy one
+/// (the counterpart of probecut's scrambled Sobol' points).
+const MITSUBA_SAMPLERS: [&str; 2] = ["independent", "ldsampler"];
+
 /// Samples per pixel of every timed render, and the image size.
 const SPP: u32 = 256;
 const SIZE: (usize, usize) = (160, 120);
@@ -37,7 +42,7 @@ fn main() {
         .find(|a| !a.starts_with('-'))
         .map_or(5, |a| a.parse().unwrap_or_else(|_| panic!("RUNS must be a count, not {a}")));
     let python = clients_python();
-    let llvm = mitsuba::libllvm();
+    let llvm = mitsuba::libllvm().unwrap_or_else(|why| panic!("Mitsuba's LLVM backend needs a libLLVM: {why}"));
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let shared =
         std::env::var_os("PROBECUT_SHARED_PROBES").map(PathBuf::from).unwrap_or_else(|| root.join("../shared/probes"));
@@ -54,8 +59,8 @@ fn main() {
         llvm.display()
     );
     println!(
-        "{:<24} {:>13} {:>13} {:>8} {:>10} {:>10} {:>14}",
-        "probe", "probecut ns", "Mitsuba ns", "speedup", "noise ours", "noise Mi", "equal-noise x"
+        "{:<24} {:<12} {:>11} {:>11} {:>8} {:>10} {:>10} {:>14}",
+        "probe", "Mi sampler", "probecut ns", "Mitsuba ns", "speedup", "noise ours", "noise Mi", "equal-noise x"
     );
     for path in &probes {
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
@@ -83,38 +88,42 @@ fn main() {
             ),
         )
         .unwrap();
-        let xml = dir.path().join(format!("{name}-scene.xml"));
-        std::fs::write(&xml, mitsuba::mitsuba_sampled_scene(&scene, &include)).unwrap();
-        let (a, b) = (dir.path().join(format!("{name}-a.exr")), dir.path().join(format!("{name}-b.exr")));
-        let said = mitsuba_speed(&python, &llvm, &xml, runs, &a, &b);
-        let theirs: Vec<f64> = said["times"].as_array().unwrap().iter().map(|t| t.as_f64().unwrap()).collect();
-        let (their_a, their_b) = (exr(&a), exr(&b));
-        let their_noise = noise_of(&their_a, &their_b, hit);
-        let (mean_ours, mean_theirs) = (mean_over(&ours_a.image, hit), mean_over(&their_a, hit));
-
-        let (t_ours, t_theirs) = (median(ours), median(theirs));
-        let (n_ours, n_theirs) = (ours_noise, their_noise);
-        println!(
-            "{:<24} {:>13.1} {:>13.1} {:>7.2}x {:>9.2}% {:>9.2}% {:>13.2}x",
-            name,
-            t_ours / samples * 1e9,
-            t_theirs / samples * 1e9,
-            t_theirs / t_ours,
-            100.0 * n_ours,
-            100.0 * n_theirs,
-            (t_theirs * n_theirs * n_theirs) / (t_ours * n_ours * n_ours)
-        );
-        println!(
-            "{:<24} probecut {:.1} ms, Mitsuba {:.1} ms a render ({:.2} s for its first, compiling; {} threads); mean radiance {:.4} and {:.4} ({:+.2}%)",
-            "",
-            t_ours * 1e3,
-            t_theirs * 1e3,
-            said["first"].as_f64().unwrap(),
-            said["threads"],
-            mean_ours,
-            mean_theirs,
-            100.0 * (mean_theirs / mean_ours - 1.0)
-        );
+        let sampled = mitsuba::mitsuba_sampled_scene(&scene, &include);
+        let t_ours = median(ours);
+        for sampler in MITSUBA_SAMPLERS {
+            let xml = dir.path().join(format!("{name}-{sampler}.xml"));
+            std::fs::write(&xml, mitsuba::with_sampler(&sampled, sampler)).unwrap();
+            let (a, b) = (dir.path().join(format!("{name}-a.exr")), dir.path().join(format!("{name}-b.exr")));
+            let said = mitsuba_speed(&python, &llvm, &xml, runs, &a, &b);
+            let theirs: Vec<f64> = said["times"].as_array().unwrap().iter().map(|t| t.as_f64().unwrap()).collect();
+            let (their_a, their_b) = (exr(&a), exr(&b));
+            let their_noise = noise_of(&their_a, &their_b, hit);
+            let (mean_ours, mean_theirs) = (mean_over(&ours_a.image, hit), mean_over(&their_a, hit));
+            let t_theirs = median(theirs);
+            let (n_ours, n_theirs) = (ours_noise, their_noise);
+            println!(
+                "{:<24} {:<12} {:>11.1} {:>11.1} {:>7.2}x {:>9.2}% {:>9.2}% {:>13.2}x",
+                name,
+                sampler,
+                t_ours / samples * 1e9,
+                t_theirs / samples * 1e9,
+                t_theirs / t_ours,
+                100.0 * n_ours,
+                100.0 * n_theirs,
+                (t_theirs * n_theirs * n_theirs) / (t_ours * n_ours * n_ours)
+            );
+            println!(
+                "{:<37} probecut {:.1} ms, Mitsuba {:.1} ms a render ({:.2} s for its first, compiling; {} threads); mean radiance {:.4} and {:.4} ({:+.2}%)",
+                "",
+                t_ours * 1e3,
+                t_theirs * 1e3,
+                said["first"].as_f64().unwrap(),
+                said["threads"],
+                mean_ours,
+                mean_theirs,
+                100.0 * (mean_theirs / mean_ours - 1.0)
+            );
+        }
     }
 }
 

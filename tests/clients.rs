@@ -594,9 +594,13 @@ fn the_checks_error_is_the_error_a_converged_reference_and_mitsuba_give() {
         let scene = at("scene.xml");
         std::fs::write(&scene, mitsuba_sampled_scene(&preset, &include)).unwrap();
         let (a, b) = (at("mitsuba-a.exr"), at("mitsuba-b.exr"));
-        let llvm = libllvm();
-        let args: [&Path; 5] = [&scene, &a, &b, Path::new("256"), Path::new("32")];
-        client_with(python("render"), "mitsuba_reference.py", &args, &[("DRJIT_LIBLLVM_PATH", &llvm)]);
+        // Mitsuba's LLVM backend where a libLLVM it can use is found, else its scalar
+        // one (the same conclusions, twice as slow).
+        let llvm = libllvm().inspect_err(|why| eprintln!("{why}: Mitsuba renders in scalar_rgb"));
+        let variant = Path::new(if llvm.is_ok() { "llvm_ad_rgb" } else { "scalar_rgb" });
+        let args: [&Path; 6] = [&scene, &a, &b, Path::new("256"), Path::new("32"), variant];
+        let env: Vec<(&str, &Path)> = llvm.iter().map(|p| ("DRJIT_LIBLLVM_PATH", p.as_path())).collect();
+        client_with(python("render"), "mitsuba_reference.py", &args, &env);
         let (mi_ref, mi_half) = mean_and_half(&exr_image(&a), &exr_image(&b));
         let mitsuba = image_error(&lights_fp, &mi_ref, &mi_half, &hit_fp);
         let (mi_error, mi_noise) = (mitsuba.denoised(), mitsuba.noise_rel_rmse);

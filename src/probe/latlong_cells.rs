@@ -21,8 +21,12 @@ use std::f64::consts::PI;
 /// cell no bucket holds two.
 const BUCKETS_PER_CELL: usize = 4;
 
-/// The margin kept around each edge on the diamond scale (about radians): far above
-/// the rounding of `pixel_of` (~1e-15) and of the diamond angle.
+/// The margin kept around each edge: on the diamond scale (about radians), on the
+/// sine of the azimuth to a meridian (`cell_near`'s columns: a sine of 1e-9 is an
+/// angle of at least 1e-9) and on `d.y` against a parallel's cosine (its rows: a
+/// step of 1e-9 in `cos theta` is at least 1e-9 in `theta`, as `sin theta <= 1`). Far
+/// above the rounding of `pixel_of` (~1e-15), of the diamond angle and of the plane
+/// tests (a few 1e-16).
 const MARGIN: f64 = 1e-9;
 
 /// One bucket: the cell below and above its edge (the same cell when it has none,

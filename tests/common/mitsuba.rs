@@ -107,21 +107,34 @@ pub fn mitsuba_sampled_scene(scene: &probecut::render::Scene, include: &Path) ->
     sampled
 }
 
-/// A libLLVM for Dr.Jit: `DRJIT_LIBLLVM_PATH`, else the Rust toolchain's (the
-/// machine's LLVM 14 and 15 cannot select the `fmaximum` Mitsuba 3.9 emits).
-pub fn libllvm() -> PathBuf {
+/// A libLLVM for Dr.Jit: `DRJIT_LIBLLVM_PATH` (which must exist), else the Rust
+/// toolchain's own (`$(rustc --print sysroot)/lib/libLLVM*`, the large file, not the
+/// linker script beside it); the machine's LLVM 14 and 15 cannot select the
+/// `fmaximum` Mitsuba 3.9 emits. `Err` says why there is none.
+pub fn libllvm() -> Result<PathBuf, String> {
     if let Some(p) = std::env::var_os("DRJIT_LIBLLVM_PATH") {
-        return PathBuf::from(p);
+        let p = PathBuf::from(p);
+        return if p.is_file() { Ok(p) } else { Err(format!("DRJIT_LIBLLVM_PATH {} is not a file", p.display())) };
     }
-    let out = Command::new("rustc").args(["--print", "sysroot"]).output().expect("rustc --print sysroot");
+    let out = Command::new("rustc").args(["--print", "sysroot"]).output().map_err(|e| format!("rustc: {e}"))?;
+    if !out.status.success() {
+        return Err(format!("rustc --print sysroot failed: {}", String::from_utf8_lossy(&out.stderr).trim()));
+    }
     let lib = PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()).join("lib");
-    // The real library, not the small linker script beside it (`libLLVM-NN-rust-*.so`).
-    std::fs::read_dir(&lib)
-        .unwrap_or_else(|e| panic!("{}: {e}", lib.display()))
+    let entries = std::fs::read_dir(&lib).map_err(|e| format!("{}: {e}", lib.display()))?;
+    entries
         .filter_map(|e| e.ok().map(|e| e.path()))
         .find(|p| {
-            p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("libLLVM.so"))
+            p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("libLLVM"))
                 && p.metadata().is_ok_and(|m| m.len() > 1 << 20)
         })
-        .unwrap_or_else(|| panic!("no libLLVM.so* in {}: set DRJIT_LIBLLVM_PATH", lib.display()))
+        .ok_or_else(|| format!("no libLLVM* in {}: set DRJIT_LIBLLVM_PATH", lib.display()))
+}
+
+/// `mitsuba_sampled_scene`'s XML with Mitsuba's sampler `sampler` (`ldsampler`,
+/// `multijitter`, ...) in place of its independent one.
+pub fn with_sampler(xml: &str, sampler: &str) -> String {
+    let independent = r#"<sampler type="independent"/>"#;
+    assert!(xml.contains(independent), "{xml}");
+    xml.replace(independent, &format!(r#"<sampler type="{sampler}"/>"#))
 }
