@@ -16,6 +16,8 @@
 //! (`rustc --print sysroot`/lib) unless `DRJIT_LIBLLVM_PATH` names one. Run:
 //! `.ci/clients cargo bench --bench vs_mitsuba` (optionally `-- RUNS`).
 
+#[path = "../tests/common/clients.rs"]
+mod clients;
 #[path = "../tests/common/mitsuba.rs"]
 mod mitsuba;
 
@@ -25,7 +27,6 @@ use probecut::render::environment::EnvironmentLight;
 use probecut::render::{ProbeEstimator, Progress, Scene, render};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Instant;
 
 /// Mitsuba's samplers compared: its plain random one, and its low-discrepancy one
@@ -41,7 +42,7 @@ fn main() {
         .skip(1)
         .find(|a| !a.starts_with('-'))
         .map_or(5, |a| a.parse().unwrap_or_else(|_| panic!("RUNS must be a count, not {a}")));
-    let python = clients_python();
+    let python = clients::python("render");
     let llvm = mitsuba::libllvm().unwrap_or_else(|why| panic!("Mitsuba's LLVM backend needs a libLLVM: {why}"));
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let shared =
@@ -166,30 +167,8 @@ fn exr(path: &Path) -> HdrImage {
     HdrImage { width: image.width, height: image.height, data: image.pixels }
 }
 
-/// The client environment's Python (`.ci/clients` sets `PROBECUT_CLIENTS_DIR`).
-fn clients_python() -> PathBuf {
-    let dir = std::env::var_os("PROBECUT_CLIENTS_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| panic!("PROBECUT_CLIENTS_DIR is not set: run `.ci/clients cargo bench --bench vs_mitsuba`"));
-    let python = dir.join("render/bin/python");
-    assert!(python.exists(), "{} is missing: run .ci/clients", python.display());
-    python
-}
-
 fn mitsuba_speed(python: &Path, llvm: &Path, xml: &Path, runs: usize, a: &Path, b: &Path) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/mitsuba_speed.py");
-    let out = Command::new(python)
-        .arg(&script)
-        .arg(xml)
-        .arg(SPP.to_string())
-        .arg(runs.to_string())
-        .arg(a)
-        .arg(b)
-        .env("DRJIT_LIBLLVM_PATH", llvm)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "mitsuba_speed.py failed: {}{}", stdout, String::from_utf8_lossy(&out.stderr));
-    let line = stdout.lines().find_map(|l| l.strip_prefix("PROBECUT-JSON ")).expect(&stdout);
-    serde_json::from_str(line).unwrap()
+    let (spp, runs) = (PathBuf::from(SPP.to_string()), PathBuf::from(runs.to_string()));
+    clients::run_script(python, &script, &[xml, &spp, &runs, a, b], &[("DRJIT_LIBLLVM_PATH", llvm)])
 }

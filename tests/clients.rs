@@ -15,11 +15,14 @@
 //! Needs `PROBECUT_CLIENTS_DIR` (the environments `.ci/clients` installs):
 //! `.ci/clients cargo test --release --test clients`.
 
+#[path = "common/clients.rs"]
+mod clients;
 mod common;
 #[path = "common/mitsuba.rs"]
 mod mitsuba;
 
 use assert_cmd::Command;
+use clients::*;
 use common::*;
 use glam::DVec3;
 use mitsuba::*;
@@ -49,20 +52,6 @@ fn blender_axes(d: DVec3) -> DVec3 {
     DVec3::new(-d.z, -d.x, d.y)
 }
 
-/// The clients' directory, or a panic that says how to get it.
-fn clients_dir() -> PathBuf {
-    std::env::var_os("PROBECUT_CLIENTS_DIR").map(PathBuf::from).unwrap_or_else(|| {
-        panic!("PROBECUT_CLIENTS_DIR is not set: run `.ci/clients cargo test --release --test clients`")
-    })
-}
-
-/// The Python of client environment `name`.
-fn python(name: &str) -> PathBuf {
-    let python = clients_dir().join(name).join("bin/python");
-    assert!(python.exists(), "{} is missing: run .ci/clients to install the clients", python.display());
-    python
-}
-
 /// Node.js, once Khronos' validator is installed beside the Python clients.
 fn node() -> PathBuf {
     let validator = clients_dir().join("gltf-validator/node_modules/gltf-validator");
@@ -78,14 +67,7 @@ fn client(program: PathBuf, script: &str, args: &[&Path]) -> Value {
 
 /// [`client`] with variables added to the script's environment.
 fn client_with(program: PathBuf, script: &str, args: &[&Path], env: &[(&str, &Path)]) -> Value {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/clients").join(script);
-    let mut command = std::process::Command::new(program);
-    command.arg(&script).args(args).envs(env.iter().copied());
-    let out = command.output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{} failed:\n{stdout}\n{}", script.display(), String::from_utf8_lossy(&out.stderr));
-    let line = stdout.lines().find_map(|l| l.strip_prefix("PROBECUT-JSON ")).expect("the script prints its result");
-    serde_json::from_str(line).unwrap()
+    run_script(&program, &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/clients").join(script), args, env)
 }
 
 fn vec3(v: &Value) -> DVec3 {

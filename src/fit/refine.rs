@@ -608,6 +608,8 @@ fn exact_cells(
     sides: &Sides,
 ) -> (Vec<RegionSums>, Vec<AtomCells>) {
     let (probe, geometry) = grid.probe();
+    // A plain lat-long row lies on one side of the horizon: tested once a row.
+    let plain = grid.is_plain_latlong();
     let rows: Vec<(Vec<RegionSums>, AtomCells)> = atoms
         .rows
         .par_iter()
@@ -630,15 +632,14 @@ fn exact_cells(
                     near_lists[a] = near.iter().map(|&i| i as u32).collect();
                     let (xs, ys) = atoms.shape.pixels(row.block_of[a] as usize, probe.width, probe.height);
                     for y in ys {
-                        // A plain lat-long row lies on one side of the horizon.
-                        let plain = grid.is_plain_latlong();
                         if plain && pixel_side(grid, xs.start, y) != Some(side) {
                             continue;
                         }
                         for x in xs.clone() {
-                            let at = match plain {
-                                true => geometry.at(x, y),
-                                false => pixel_side_at(grid, x, y).filter(|&(s, _)| s == side).map(|(_, at)| at),
+                            let at = if plain {
+                                geometry.at(x, y)
+                            } else {
+                                pixel_side_at(grid, x, y).filter(|&(s, _)| s == side).map(|(_, at)| at)
                             };
                             let Some((dw, w)) = at else { continue };
                             if let Some(light) = nearest_centre(near.iter().copied(), centres, w) {
