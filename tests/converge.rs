@@ -116,21 +116,23 @@ fn rounds_stop_on_the_noise_the_samples_or_the_time_and_resume_from_the_cache() 
     assert!(
         !fixed.cached
             && fixed.render.image == cold.render.image
-            && fixed.render.noise_at_half == cold.render.noise_at_half
+            && fixed.render.noise == cold.render.noise
+            && fixed.render.marks == cold.render.marks
     );
 }
 
-/// Two renders of the same samples within f32 rounding: image and (signed) noise.
+/// Two renders of the same samples within f32 rounding: image and noise (a
+/// difference of means, so within their absolute rounding).
 fn assert_close(a: &probecut::render::Render, b: &probecut::render::Render) {
-    let close = |x: &probecut::picture::HdrImage, y: &probecut::picture::HdrImage| {
+    let close = |x: &probecut::picture::HdrImage, y: &probecut::picture::HdrImage, tolerance: f32| {
         x.data
             .iter()
             .zip(&y.data)
             .zip(&b.image.data)
-            .all(|((p, q), m)| (0..3).all(|c| (p[c] - q[c]).abs() <= 1e-5 * m[c].abs().max(1e-3)))
+            .all(|((p, q), m)| (0..3).all(|c| (p[c] - q[c]).abs() <= tolerance * m[c].abs().max(1e-3)))
     };
-    assert!(close(&a.image, &b.image), "images differ");
-    assert!(close(&a.noise, &b.noise), "noise differs");
+    assert!(close(&a.image, &b.image, 1e-5), "images differ");
+    assert!(close(&a.noise, &b.noise, 1e-4), "noise differs");
 }
 
 #[test]

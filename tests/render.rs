@@ -227,19 +227,46 @@ fn both_estimators_converge_to_the_same_image_on_a_real_probe() {
     assert!(irradiance_error(&probe, &convert(&probe, 4), 300).rel_rms > 0.01);
 }
 
+/// Over `seeds` renders of `spp`: the spread of each lit pixel's value across the
+/// seeds (its variance, summed over pixels and channels), and the mean of the
+/// renders' own estimates of it (their noise squared, summed the same way).
+fn noise_against_seeds(scene: &Scene, probe: &Probe, spp: u32, seeds: u64) -> (f64, f64, Vec<f64>) {
+    let renders: Vec<Render> = (0..seeds).map(|s| probe_render(scene, probe, spp, 100 + s)).collect();
+    let hit = &renders[0].hit;
+    let (mut spread, mut estimated) = (0.0, 0.0);
+    for i in (0..hit.len()).filter(|&i| hit[i]) {
+        for c in 0..3 {
+            let v: Vec<f64> = renders.iter().map(|r| r.image.data[i][c] as f64).collect();
+            let mean = v.iter().sum::<f64>() / seeds as f64;
+            spread += v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (seeds - 1) as f64;
+            estimated += renders.iter().map(|r| (r.noise.data[i][c] as f64).powi(2)).sum::<f64>() / seeds as f64;
+        }
+    }
+    (spread, estimated, renders.iter().map(|r| r.beta.unwrap()).collect())
+}
+
 #[test]
-fn the_noise_at_half_the_samples_is_the_half_count_renders_noise() {
-    // Each half's first n / 2 points are the points of a render of half the samples
-    // with the same seed (the Sobol' sets are prefixes), so its measured noise at half
-    // the samples is that render's noise, bit for bit; and it is higher than the full
-    // count's by 2^beta with beta between independent samples' 0.5 and about 1.
-    let probe = shared_probe("quarry_01_latlong.hdr");
-    let scene = small(Scene::preset("sphere-on-plane").unwrap(), 24, 18);
-    let (full, half) = (probe_render(&scene, &probe, 128, 5), probe_render(&scene, &probe, 64, 5));
-    assert_eq!(full.noise_at_half, half.noise);
-    let sum2 = |img: &HdrImage| img.data.iter().flatten().map(|&c| (c as f64).powi(2)).sum::<f64>();
-    let beta = 0.5 * (sum2(&full.noise_at_half) / sum2(&full.noise)).log2();
-    assert!((0.5..1.1).contains(&beta), "{beta}");
+fn a_renders_own_noise_estimate_is_the_spread_over_seeds() {
+    // One scrambled sequence a pixel: the halves of a faster-than-random sequence
+    // differ by more than its noise, and the estimate takes out what its measured
+    // rate puts in (render::noise). Its variance, summed over the lit pixels, is the
+    // variance of 32 independently seeded renders within their sampling error; the
+    // plain half difference (beta 0.5) would claim about twice it.
+    // At 192 (three times a power of two, the ladder's other kind of total) the
+    // halves are not nets and the estimate runs a little high. Measured: quarry 1.12
+    // at 256 and 1.15 at 192, grace 1.15 at 256.
+    for (name, spp) in [("quarry_01_latlong.hdr", 256), ("quarry_01_latlong.hdr", 192), ("grace_latlong.exr", 256)] {
+        let probe = shared_probe(name);
+        let scene = small(Scene::preset("sphere-on-plane").unwrap(), 32, 24);
+        let (spread, estimated, betas) = noise_against_seeds(&scene, &probe, spp, 32);
+        let ratio = estimated / spread;
+        eprintln!("{name} {spp} spp: estimated / spread {ratio:.3}, beta {betas:.2?}");
+        assert!((0.75..1.35).contains(&ratio), "{name} {spp}: {ratio}");
+        // Without the rate taken out the estimate would be far from the spread.
+        let plain = estimated * betas.iter().map(|b| 2f64.powf(2.0 * b) - 1.0).sum::<f64>() / betas.len() as f64;
+        assert!(plain / spread > 1.6, "{name}: the test could not tell the plain half difference: {}", plain / spread);
+        assert!(betas.iter().all(|b| (0.5..=0.85).contains(b)), "{betas:?}");
+    }
 }
 
 #[test]

@@ -4,7 +4,7 @@
 
 use super::Progress;
 use super::environment::EnvironmentLight;
-use super::estimate::{LightsEstimator, ProbeContinuation, ProbeEstimator, Render, render};
+use super::estimate::{LightsEstimator, Mark, ProbeContinuation, ProbeEstimator, Render, render};
 use super::image::heat_map;
 use super::scene::Scene;
 use crate::lights::Light;
@@ -17,8 +17,8 @@ use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 
 /// Bump when the probe estimator or the cache layout changes: old references become misses.
-const CACHE_VERSION: u32 = 7;
-const CACHE_MAGIC: &[u8; 8] = b"PCUTREF1";
+const CACHE_VERSION: u32 = 8;
+const CACHE_MAGIC: &[u8; 8] = b"PCUTREF2";
 
 /// How big an error is, over the pixels whose camera ray hit geometry.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
@@ -509,8 +509,7 @@ impl ReferenceKeys {
 
     /// The key of the reference of `spp` samples grown by rounds to it
     /// ([`super::converge`]): the same points as [`ReferenceKeys::of`]'s, equal to it
-    /// within f32 rounding but not bit for bit, and without the noise at half the
-    /// samples, so kept apart from it.
+    /// within f32 rounding but not bit for bit, so kept apart from it.
     pub(super) fn grown(&self, spp: u32) -> u64 {
         let mut h = self.base.clone();
         (spp, self.seed, "grown").hash(&mut h);
@@ -555,31 +554,44 @@ pub fn prune_cache(dir: &Path, max_bytes: u64) {
     }
 }
 
-/// Read a cached reference; anything unexpected is a miss.
+/// Read a cached reference; anything unexpected is a miss. The layout is
+/// [`store_reference`]'s.
 pub(super) fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> Option<Render> {
     let bytes = std::fs::read(path).ok()?;
     let (w, h) = (scene.camera.width, scene.camera.height);
-    let header = 8 + 8 + 4 + 4 + 4 + 8 + 8;
-    // Three f32 RGB images (the render, its noise, its noise at half the samples) and the hits.
-    let images = w * h * 36;
-    if bytes.len() != header + images + w * h || &bytes[..8] != CACHE_MAGIC {
+    let image_bytes = w * h * 12;
+    let header = 8 + 8 + 4 + 4 + 4 + 8 + 8 + 8 + 4;
+    let u64_at = |o: usize| bytes.get(o..o + 8).map(|b| u64::from_le_bytes(b.try_into().unwrap()));
+    let u32_at = |o: usize| bytes.get(o..o + 4).map(|b| u32::from_le_bytes(b.try_into().unwrap()));
+    let marks = u32_at(header - 4)? as usize;
+    // The image, its noise, the hits, then each mark's count and prefix mean.
+    let expected = (2 * image_bytes + w * h).checked_add(marks.checked_mul(4 + image_bytes)?)?.checked_add(header)?;
+    if bytes.len() != expected || &bytes[..8] != CACHE_MAGIC {
         return None;
     }
-    let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().unwrap());
-    let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
-    if u64_at(8) != key || u32_at(16) as usize != w || u32_at(20) as usize != h || u32_at(24) != spp {
+    if u64_at(8)? != key || u32_at(16)? as usize != w || u32_at(20)? as usize != h || u32_at(24)? != spp {
         return None;
     }
-    let (seconds, shadow_rays) = (f64::from_bits(u64_at(28)), u64_at(36));
-    let floats: Vec<f32> =
-        bytes[header..header + images].chunks_exact(4).map(|b| f32::from_le_bytes(b.try_into().unwrap())).collect();
-    let to_image =
-        |f: &[f32]| HdrImage { width: w, height: h, data: f.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect() };
-    let image = to_image(&floats[..w * h * 3]);
-    let noise = to_image(&floats[w * h * 3..w * h * 6]);
-    let noise_at_half = to_image(&floats[w * h * 6..]);
-    let hit = bytes[header + images..].iter().map(|&b| b != 0).collect();
-    Some(Render { image, noise, noise_at_half, hit, shadow_rays, seconds })
+    let (seconds, shadow_rays) = (f64::from_bits(u64_at(28)?), u64_at(36)?);
+    let beta = Some(f64::from_bits(u64_at(44)?)).filter(|b| b.is_finite());
+    let image_at = |o: usize| HdrImage {
+        width: w,
+        height: h,
+        data: bytes[o..o + image_bytes]
+            .chunks_exact(12)
+            .map(|p| [0, 1, 2].map(|c| f32::from_le_bytes(p[4 * c..4 * c + 4].try_into().unwrap())))
+            .collect(),
+    };
+    let (image, noise) = (image_at(header), image_at(header + image_bytes));
+    let hits = header + 2 * image_bytes;
+    let hit = bytes[hits..hits + w * h].iter().map(|&b| b != 0).collect();
+    let marks = (0..marks)
+        .map(|j| {
+            let o = hits + w * h + j * (4 + image_bytes);
+            Mark { samples: u32_at(o).unwrap(), mean: image_at(o + 4) }
+        })
+        .collect();
+    Some(Render { image, noise, marks, beta, hit, shadow_rays, seconds })
 }
 
 pub(super) fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> std::io::Result<()> {
@@ -594,10 +606,19 @@ pub(super) fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> st
         out.write_all(&spp.to_le_bytes())?;
         out.write_all(&r.seconds.to_bits().to_le_bytes())?;
         out.write_all(&r.shadow_rays.to_le_bytes())?;
-        for p in r.image.data.iter().chain(&r.noise.data).chain(&r.noise_at_half.data) {
+        out.write_all(&r.beta.unwrap_or(f64::NAN).to_bits().to_le_bytes())?;
+        out.write_all(&(r.marks.len() as u32).to_le_bytes())?;
+        for p in r.image.data.iter().chain(&r.noise.data) {
             out.write_all(bytemuck::cast_slice(p))?;
         }
-        out.write_all(&r.hit.iter().map(|&h| h as u8).collect::<Vec<_>>())
+        out.write_all(&r.hit.iter().map(|&h| h as u8).collect::<Vec<_>>())?;
+        for mark in &r.marks {
+            out.write_all(&mark.samples.to_le_bytes())?;
+            for p in &mark.mean.data {
+                out.write_all(bytemuck::cast_slice(p))?;
+            }
+        }
+        Ok(())
     })
 }
 

@@ -13,8 +13,9 @@
 //! ladder of small ones.
 //!
 //! A round continues the same points: the reference at `T` samples per pixel is the
-//! render of samples `0..T` of one seed's scrambled Sobol' sequences, whichever
-//! rounds brought it there, a round from `S` to `T` rendering samples `S..T` only
+//! render of samples `0..T` of one seed's scrambled Sobol' sequence a pixel (one
+//! sequence, not two independent half-count ones: [`super::noise`] estimates its
+//! noise from the render itself), whichever rounds brought it there, a round from `S` to `T` rendering samples `S..T` only
 //! ([`super::estimate::ProbeContinuation`]). So no sample is spent twice or set
 //! aside, and the reference keeps the stratification of one long low-discrepancy
 //! set (independent rounds folded by sample count were noisier: on quarry, 1944 spp
@@ -32,7 +33,8 @@ use super::check::{
     ImageError, Reference, ReferenceKeys, cache_path, cache_reference, image_error, load_reference, reference_keyed,
     render_probe,
 };
-use super::estimate::{ProbeEstimator, Render};
+use super::estimate::{Mark, ProbeEstimator, Render};
+use super::noise;
 use super::scene::Scene;
 use crate::picture::HdrImage;
 use crate::probe::Probe;
@@ -51,11 +53,12 @@ pub struct Budget {
 }
 
 impl Budget {
-    /// The first round's samples: at least 2 (two halves for the noise), a multiple of
-    /// 4 (so that each half's first half is exactly half of it, for the exponent
-    /// [`measured_beta`] takes), and within `max_spp` where that allows.
+    /// The first round's samples: on the ladder and a multiple of 4 (so that its half
+    /// and quarter, where [`noise::estimate`] splits it, are whole, and the rounds after
+    /// it find theirs: [`rungs`]), at least 4, and within `max_spp` where that allows.
     fn first(&self) -> u32 {
-        self.first_spp.max(2).next_multiple_of(4).min(self.max_spp.max(2))
+        let first = noise::ladder(self.first_spp.max(4), u32::MAX).find(|n| n % 4 == 0).unwrap_or(3 << 30);
+        first.min(self.max_spp.max(4))
     }
 }
 
@@ -91,49 +94,22 @@ pub fn noise_under_a_third(error: &ImageError) -> bool {
     error.noise_rel_rmse <= error.denoised() / 3.0
 }
 
-/// The totals a round may bring the samples to: `first` times `2^(j/8)`, rounded up
-/// to even (so that the two halves behind the noise estimate stay equal), each above
-/// the last. A fixed ladder lets checks with other lights or budgets find each
-/// other's cached rounds; its step of 9% is what a prediction may overshoot by.
+/// The totals a round may bring the samples to: the ladder's counts past the first
+/// round's ([`noise::on_ladder`]: powers of two and three times them) that are
+/// multiples of 4, so that each total's half and quarter are on the ladder and kept
+/// by the render before it ([`noise::marks`]). Only there is the noise estimate of
+/// one sequence close, and the sequence converges best there (on quarry's quick
+/// scene 144 samples were noisier than 128). A fixed ladder also lets checks with
+/// other lights or budgets find each other's cached rounds.
 fn rungs(budget: &Budget) -> impl Iterator<Item = u32> {
-    let first = budget.first();
-    let rung = move |j: u32| ((first as f64 * 2f64.powf(j as f64 / 8.0)).ceil() as u32).next_multiple_of(2);
-    let above = |r: u32, last: u32| r.max(last + 1).next_multiple_of(2);
-    std::iter::successors(Some((1, above(rung(1), first))), move |&(j, r)| Some((j + 1, above(rung(j + 1), r))))
-        .map(|(_, r)| r)
+    noise::ladder(budget.first() + 1, u32::MAX).filter(|r| r % 4 == 0)
 }
 
-/// How a low-discrepancy reference's noise falls with its samples, `n^-beta`: 0.5 for
-/// independent samples, 0.58-0.85 measured for the probe estimator's scrambled Sobol'
-/// points on the check scenes (quarry, grace, royal_esplanade; 64 to 4096 spp). The
-/// first round measures it ([`measured_beta`]); this is for a first round without
-/// that measurement.
+/// How a low-discrepancy reference's noise falls with its samples, `n^-beta`, for a
+/// prediction where the render did not measure it ([`Render::beta`]): 0.58-0.85 were
+/// measured for the probe estimator's scrambled Sobol' points on the check scenes
+/// (quarry, grace, royal_esplanade; 64 to 4096 spp).
 const BETA: f64 = 0.75;
-
-/// The range a measured exponent is kept in: independent samples' 0.5 at the least,
-/// and no faster than the check scenes' fastest, so that a lucky first round does
-/// not promise too much.
-const BETA_RANGE: (f64, f64) = (0.5, 0.85);
-
-/// The exponent `beta` of `noise ~ n^-beta` from one render of `spp` samples, its
-/// noise at all of them and at the first half of each half's (`Render::noise_at_half`):
-/// `ln(noise_half / noise) / ln(spp / early)` over the hit pixels, `early` being the
-/// samples behind the latter (half of `spp` when it is a multiple of 4), kept in
-/// [`BETA_RANGE`]; `None` where the half's noise was not measured.
-fn measured_beta(r: &Render, spp: u32) -> Option<f64> {
-    let sum2 = |img: &HdrImage| -> f64 {
-        img.data
-            .iter()
-            .zip(&r.hit)
-            .filter(|(_, h)| **h)
-            .map(|(p, _)| p.iter().map(|&c| (c as f64).powi(2)).sum::<f64>())
-            .sum()
-    };
-    let (full, half) = (sum2(&r.noise), sum2(&r.noise_at_half));
-    let early = spp.div_ceil(2) / 2 + spp / 2 / 2;
-    (full > 0.0 && half > 0.0 && early > 0 && early < spp)
-        .then(|| (0.5 * (half / full).ln() / (spp as f64 / early as f64).ln()).clamp(BETA_RANGE.0, BETA_RANGE.1))
-}
 
 /// A round aims this far below the noise the rule asks for: the noise it predicts
 /// from is itself an estimate.
@@ -141,8 +117,9 @@ const AIM: f64 = 0.95;
 
 /// A round aims to cut the noise by at most this factor. Where the first round's
 /// noise swamps the error, `sqrt(e^2 - s^2)` is not yet a measure of it (it can be
-/// 0), and a prediction from it would spend the whole budget at once.
-const MAX_NOISE_CUT: f64 = 8.0;
+/// 0), and a prediction from it would spend the whole budget at once. (8 took
+/// quarry's quick check from 64 to 1024 spp where 512 were enough.)
+const MAX_NOISE_CUT: f64 = 4.0;
 
 /// Rounds smaller than this fraction of the samples so far are not worth a render.
 const SMALLEST_ROUND: f64 = 0.25;
@@ -156,34 +133,42 @@ fn predicted_total(s: u32, noise: f64, beta: f64, target: f64) -> Option<u32> {
 }
 
 /// The render of samples `0..t` from the render `prev` of `0..s` and `part` of `s..t`
-/// (one seed): each half's mean over its points of both, from each render's mean and
-/// signed half difference ([`Render::noise`]), half A holding `ceil(n / 2)` of `n`
-/// samples and half B `floor(n / 2)`. Not measured for it: the noise at half the samples.
+/// (one seed): the mean by sample count, the prefix means at [`noise::marks`]`(0, t)`
+/// from `prev`'s (below `s`), its own mean (at `s`) and `part`'s (past `s`), and the
+/// noise [`noise::estimate`] takes from them. `t` is a rung ([`rungs`]), so that its
+/// half and quarter are there.
 fn extend(prev: &Render, s: u32, part: &Render, t: u32) -> Render {
-    let halves = |n: u32| (n.div_ceil(2) as f64, (n / 2) as f64);
-    let ((pa, pb), (ta, tb)) = (halves(s), halves(t));
-    let (qa, qb) = (ta - pa, tb - pb);
-    // A render of n = na + nb samples, mean m and half difference d = 2 h: the
-    // halves' means are m + (nb / n) d and m - (na / n) d.
-    let means = |m: f32, h: f32, na: f64, nb: f64| {
-        let (m, d) = (m as f64, 2.0 * h as f64);
-        if na + nb == 0.0 { (0.0, 0.0) } else { (m + nb / (na + nb) * d, m - na / (na + nb) * d) }
-    };
-    let (w, h) = (prev.image.width, prev.image.height);
-    let (mut image, mut noise) = (HdrImage::new(w, h), HdrImage::new(w, h));
-    for i in 0..image.data.len() {
-        for c in 0..3 {
-            let (a0, b0) = means(prev.image.data[i][c], prev.noise.data[i][c], pa, pb);
-            let (a1, b1) = means(part.image.data[i][c], part.noise.data[i][c], qa, qb);
-            let (sum_a, sum_b) = (pa * a0 + qa * a1, pb * b0 + qb * b1);
-            image.data[i][c] = ((sum_a + sum_b) / (ta + tb)) as f32;
-            noise.data[i][c] = if ta > 0.0 && tb > 0.0 { (0.5 * (sum_a / ta - sum_b / tb)) as f32 } else { 0.0 };
-        }
+    fn mean_at(r: &Render, m: u32) -> Option<&HdrImage> {
+        r.marks.iter().find(|k| k.samples == m).map(|k| &k.mean)
     }
+    let weighted = |a: &HdrImage, na: u32, b: &HdrImage, nb: u32| {
+        let (na, nb) = (na as f64, nb as f64);
+        let data = a
+            .data
+            .iter()
+            .zip(&b.data)
+            .map(|(a, b)| [0, 1, 2].map(|c| ((na * a[c] as f64 + nb * b[c] as f64) / (na + nb)) as f32));
+        HdrImage { width: a.width, height: a.height, data: data.collect() }
+    };
+    let marks: Vec<Mark> = noise::marks(0, t)
+        .into_iter()
+        .filter_map(|m| {
+            let mean = match m.cmp(&s) {
+                std::cmp::Ordering::Less => mean_at(prev, m)?.clone(),
+                std::cmp::Ordering::Equal => prev.image.clone(),
+                std::cmp::Ordering::Greater => weighted(&prev.image, s, mean_at(part, m)?, m - s),
+            };
+            Some(Mark { samples: m, mean })
+        })
+        .collect();
+    debug_assert!(marks.iter().any(|m| m.samples == t / 2), "{t} is not a rung after {s}");
+    let image = weighted(&prev.image, s, &part.image, t - s);
+    let (noise, beta) = noise::estimate(&image, &marks, t, &prev.hit);
     Render {
         image,
         noise,
-        noise_at_half: HdrImage::new(w, h),
+        marks,
+        beta,
         hit: prev.hit.clone(),
         shadow_rays: prev.shadow_rays + part.shadow_rays,
         seconds: prev.seconds + part.seconds,
@@ -287,10 +272,7 @@ fn converge(
     notes: &mut Vec<String>,
 ) -> Stopped {
     // How fast the noise falls: the slowest of the tracks'.
-    let beta = tracks
-        .iter()
-        .map(|t| measured_beta(&t.current.render, t.current.spp).unwrap_or(BETA))
-        .fold(f64::INFINITY, f64::min);
+    let beta = tracks.iter().map(|t| t.current.render.beta.unwrap_or(BETA)).fold(f64::INFINITY, f64::min);
     let clock = Instant::now();
     let mut rendered_seconds: f64 = tracks.iter().filter(|t| !t.current.cached).map(|t| t.current.render.seconds).sum();
     loop {
@@ -395,13 +377,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn rungs_grow_by_an_eighth_octave_and_stay_even() {
+    fn rungs_are_the_ladder_past_the_first_round_in_multiples_of_four() {
         let b = Budget { first_spp: 64, max_spp: 1000, seconds: 1.0 };
-        let totals: Vec<u32> = rungs(&b).take(9).collect();
-        assert_eq!(totals, [70, 78, 84, 92, 100, 108, 118, 128, 140]);
+        assert_eq!(rungs(&b).take(5).collect::<Vec<_>>(), [96, 128, 192, 256, 384]);
         let b = Budget { first_spp: 3, ..b };
-        let small: Vec<u32> = rungs(&b).take(10).collect();
-        assert!(small.windows(2).all(|w| w[1] > w[0]) && small.iter().all(|s| s % 2 == 0), "{small:?}");
+        assert_eq!(b.first(), 4);
+        assert_eq!(rungs(&b).take(4).collect::<Vec<_>>(), [8, 12, 16, 24]);
+        assert_eq!(Budget { first_spp: 100, ..b }.first(), 128);
+        assert_eq!(Budget { first_spp: 5000, max_spp: 1 << 20, ..b }.first(), 6144);
+        // Every rung's half and quarter are on the ladder, so a render keeps them.
+        assert!(rungs(&b).all(|r| noise::on_ladder(r / 2) && noise::on_ladder(r / 4)));
     }
 
     #[test]
@@ -445,33 +430,10 @@ mod tests {
     }
 
     #[test]
-    fn beta_is_measured_from_the_noise_at_half_the_samples() {
-        let img = |v: f32| HdrImage { width: 2, height: 1, data: vec![[v; 3], [v * 3.0; 3]] };
-        let render = |noise: f32, at_half: f32| Render {
-            image: img(1.0),
-            noise: img(noise),
-            noise_at_half: img(at_half),
-            hit: vec![true, true],
-            shadow_rays: 0,
-            seconds: 0.0,
-        };
-        // Noise 2^0.7 times higher at half the samples: beta 0.7.
-        let beta = measured_beta(&render(0.01, 0.01 * 2f32.powf(0.7)), 64).unwrap();
-        assert!((beta - 0.7).abs() < 1e-6, "{beta}");
-        // Kept within the range; not measured (a continued render) is None.
-        assert_eq!(measured_beta(&render(0.01, 0.01), 64), Some(BETA_RANGE.0));
-        assert_eq!(measured_beta(&render(0.01, 0.04), 64), Some(BETA_RANGE.1));
-        assert_eq!(measured_beta(&render(0.01, 0.0), 64), None);
-        // At 6 spp the early sums hold 1 + 1 of the 3 + 3 samples: the ratio is 3, not 2.
-        let beta = measured_beta(&render(0.01, 0.01 * 3f32.powf(0.7)), 6).unwrap();
-        assert!((beta - 0.7).abs() < 1e-6, "{beta}");
-    }
-
-    #[test]
     fn a_continued_render_is_the_render_of_all_its_samples() {
-        // Samples 0..44 and 44..130 of one seed, put together, are the render of
-        // 0..130 within f32 rounding, its half difference included (odd halves: 22 + 22
-        // then 65 + 65, and 43 against 22 + 21 below).
+        // A first round of 32 samples grown to 48, 64 and then 192 is, at each
+        // total, the render of all its samples at once within f32 rounding: image,
+        // prefix means, noise and the exponent it measured.
         let mut probe = crate::probe::Probe {
             width: 32,
             height: 16,
@@ -483,22 +445,31 @@ mod tests {
         (scene.camera.width, scene.camera.height) = (16, 12);
         let p = Progress::hidden();
         let mut estimator = None;
-        for (s, t) in [(44, 130), (43, 130), (44, 131)] {
-            let prev = render_probe(&mut estimator, &probe, &scene, 0..s, 3, &p);
+        let close = |a: &HdrImage, b: &HdrImage, scale: &HdrImage, tolerance: f32| {
+            a.data
+                .iter()
+                .zip(&b.data)
+                .zip(&scale.data)
+                .all(|((x, y), m)| (0..3).all(|c| (x[c] - y[c]).abs() <= tolerance * m[c].abs().max(1e-3)))
+        };
+        let mut grown = render_probe(&mut estimator, &probe, &scene, 0..32, 3, &p);
+        let mut s = 32;
+        for t in [48, 64, 192] {
             let part = render_probe(&mut estimator, &probe, &scene, s..t, 3, &p);
+            grown = extend(&grown, s, &part, t);
             let whole = render_probe(&mut estimator, &probe, &scene, 0..t, 3, &p);
-            let joined = extend(&prev, s, &part, t);
-            let close = |a: &HdrImage, b: &HdrImage, scale: &HdrImage| {
-                a.data
-                    .iter()
-                    .zip(&b.data)
-                    .zip(&scale.data)
-                    .all(|((x, y), m)| (0..3).all(|c| (x[c] - y[c]).abs() <= 1e-5 * m[c].abs().max(1e-3)))
-            };
-            assert!(close(&joined.image, &whole.image, &whole.image), "{s}..{t}: image");
-            assert!(close(&joined.noise, &whole.noise, &whole.image), "{s}..{t}: half difference");
+            assert!(close(&grown.image, &whole.image, &whole.image, 1e-5), "{s}..{t}: image");
+            let at: Vec<u32> = whole.marks.iter().map(|m| m.samples).collect();
+            assert_eq!(grown.marks.iter().map(|m| m.samples).collect::<Vec<_>>(), at);
+            for (g, w) in grown.marks.iter().zip(&whole.marks) {
+                assert!(close(&g.mean, &w.mean, &whole.image, 1e-5), "{s}..{t}: mean at {}", w.samples);
+            }
+            // The noise is a difference of means, so it keeps their absolute rounding.
+            assert!(close(&grown.noise, &whole.noise, &whole.image, 1e-4), "{s}..{t}: noise");
+            assert!((grown.beta.unwrap() - whole.beta.unwrap()).abs() < 1e-3, "{:?} {:?}", grown.beta, whole.beta);
             assert!(whole.noise.data.iter().flatten().any(|&c| c != 0.0), "the test can fail");
-            assert_eq!(joined.shadow_rays, whole.shadow_rays);
+            assert_eq!(grown.shadow_rays, whole.shadow_rays);
+            s = t;
         }
     }
 }

@@ -14,6 +14,7 @@
 use super::Progress;
 use super::environment::EnvironmentLight;
 use super::geometry::ShadingFrame;
+use super::noise;
 use super::sampling::{OwenSobol2D, Pcg32, power_heuristic};
 use super::scene::{Hit, Scene};
 use crate::color::Rgb;
@@ -22,37 +23,51 @@ use crate::picture::HdrImage;
 use crate::probe::Probe;
 use glam::DVec3;
 use rayon::prelude::*;
+use std::ops::Range;
 
-/// What shading one camera hit returns: radiance, and for the probe estimator the
-/// two half-sample means (for the noise estimate).
-#[derive(Clone, Copy, Debug, Default)]
+/// What shading one camera hit returns: radiance, and for a sampled estimator the
+/// sums of its samples up to each of its marks (for the noise estimate).
+#[derive(Clone, Debug, Default)]
 pub struct PixelValue {
     pub radiance: Rgb,
-    /// Mean of the first half of the samples minus mean of the second half.
-    pub half_difference: Rgb,
-    /// The same of the first half of each half's samples: beside `half_difference`,
-    /// how fast the noise falls with the samples (`render::converge` predicts by it).
-    pub early_difference: Rgb,
+    /// For an estimator of samples `from..to` ([`Estimator::samples`]): the sum of
+    /// samples `from..m` for each `m` of [`noise::marks`]`(from, to)`, in order.
+    pub marks: Vec<Rgb>,
     pub shadow_rays: u64,
 }
 
 /// A direct-lighting estimator at a camera hit.
 pub trait Estimator: Sync {
     fn shade(&self, scene: &Scene, hit: &Hit, wo: DVec3, pixel: u64) -> PixelValue;
+
+    /// For a sampled estimator, the samples of each pixel's sequence it shades
+    /// (`0..spp`, or a later range that continues a render); `None` for an exact one.
+    fn samples(&self) -> Option<Range<u32>> {
+        None
+    }
+}
+
+/// The mean of a render's samples `from..samples` at each pixel, `from` being the
+/// first sample it rendered: for a render from sample 0, the prefix means from which
+/// [`noise::estimate`] takes its noise and a later round continues it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mark {
+    pub samples: u32,
+    pub mean: HdrImage,
 }
 
 /// A rendered image with what it cost.
 #[derive(Clone, Debug)]
 pub struct Render {
     pub image: HdrImage,
-    /// `(first half - second half) / 2` per pixel for sampled estimators, zero
-    /// otherwise: its magnitude is the standard error of the mean, from one pair of
-    /// halves (only squares and magnitudes of it are read as noise); its sign lets a
-    /// render be continued (`render::converge`), which needs each half's mean.
+    /// The standard error of each pixel's mean, estimated from the render itself
+    /// ([`noise::estimate`]); zero for exact estimators and for a render that only
+    /// continues another (`render::converge` estimates the whole's).
     pub noise: HdrImage,
-    /// The same for a render of half the samples (from the first half of each half),
-    /// zero where not measured (other estimators, continued renders).
-    pub noise_at_half: HdrImage,
+    /// Prefix means of a sampled render ([`Mark`]), at [`noise::marks`].
+    pub marks: Vec<Mark>,
+    /// The exponent of `noise ~ n^-beta` that the render measured, where it could.
+    pub beta: Option<f64>,
     /// Pixels whose camera ray hit geometry.
     pub hit: Vec<bool>,
     pub shadow_rays: u64,
@@ -84,19 +99,28 @@ pub fn render(scene: &Scene, probe: &Probe, estimator: &dyn Estimator, progress:
             row
         })
         .collect();
+    let samples = estimator.samples();
+    let at = samples.as_ref().map_or_else(Vec::new, |s| noise::marks(s.start, s.end));
+    let from = samples.as_ref().map_or(0, |s| s.start);
     let mut image = HdrImage::new(w, h);
-    let mut noise = HdrImage::new(w, h);
-    let mut noise_at_half = HdrImage::new(w, h);
+    let mut marks: Vec<Mark> = at.iter().map(|&samples| Mark { samples, mean: HdrImage::new(w, h) }).collect();
     let mut hit = Vec::with_capacity(w * h);
     let mut shadow_rays = 0;
     for (i, (v, is_hit)) in rows.into_iter().flatten().enumerate() {
         image.data[i] = v.radiance.map(|c| c as f32);
-        noise.data[i] = v.half_difference.map(|c| (c * 0.5) as f32);
-        noise_at_half.data[i] = v.early_difference.map(|c| (c * 0.5) as f32);
+        // Pixels that miss see the probe: every prefix of their samples is the image.
+        for (j, mark) in marks.iter_mut().enumerate() {
+            let n = (mark.samples - from) as f64;
+            mark.mean.data[i] = v.marks.get(j).map_or(image.data[i], |sum| sum.map(|c| (c / n) as f32));
+        }
         hit.push(is_hit);
         shadow_rays += v.shadow_rays;
     }
-    Render { image, noise, noise_at_half, hit, shadow_rays, seconds: t0.elapsed().as_secs_f64() }
+    let (noise, beta) = match samples {
+        Some(s) if s.start == 0 => noise::estimate(&image, &marks, s.end, &hit),
+        _ => (HdrImage::new(w, h), None),
+    };
+    Render { image, noise, marks, beta, hit, shadow_rays, seconds: t0.elapsed().as_secs_f64() }
 }
 
 /// `f(wo, wi)` for world-space directions at hit `h`, with the frame built only
@@ -210,59 +234,49 @@ impl ProbeEstimator<'_> {
         (ld, rays)
     }
 
-    /// Samples `from..spp` of the pixel's sequence: their mean, and the difference of
-    /// the two halves' means over them (half A holds samples `0..ceil(spp / 2)` of its
-    /// points, half B `0..floor(spp / 2)` of its own; sample `k` of the whole is point
-    /// `k / 2` of half `k % 2`, so samples `from..spp` are points
-    /// `ceil(from / 2)..ceil(spp / 2)` of A and `floor(from / 2)..floor(spp / 2)` of B).
-    /// The points of `0..spp` are the prefix of every longer render's: a render of
-    /// `0..from` and one of `from..spp` together are the render of `0..spp`.
+    /// Samples `from..spp` of the pixel's sequence: their mean, and their sums up to
+    /// each of [`noise::marks`]`(from, spp)`. Sample `k` is point `k` of one pair of
+    /// scrambled Sobol' sets (light, BSDF), so the samples of `0..spp` are the prefix
+    /// of every longer render's: a render of `0..from` and one of `from..spp` together
+    /// are the render of `0..spp`.
     fn shade_samples(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64, from: u32) -> PixelValue {
         let frame = ShadingFrame::from_z(h.n);
         let wo = frame.to_local(wo);
-        // Each half of the samples takes two scrambled Sobol' sets (light, BSDF) seeded
-        // from the pixel's PCG32 stream: unbiased, far less noisy than independent
-        // points, and two independent halves.
+        // The two sets are seeded from the pixel's PCG32 stream: unbiased, far less
+        // noisy than independent points, and the same whatever the thread count. The
+        // light's and the BSDF's terms of a sample add, each a function of its own
+        // set alone, so the shared index pairs them without a correlation.
         let mut rng = Pcg32::new(pixel, self.seed);
+        let (light, bsdf) = (OwenSobol2D::new(&mut rng), OwenSobol2D::new(&mut rng));
         let spp = self.spp.max(1);
         let from = from.min(spp);
-        let halves = [(from.div_ceil(2), spp.div_ceil(2)), (from / 2, spp / 2)];
-        let (mut sums, mut early) = ([[0.0; 3]; 2], [[0.0; 3]; 2]);
+        let at = noise::marks(from, spp);
+        let mut marks = Vec::with_capacity(at.len());
+        let mut next = at.iter().copied().peekable();
+        let mut sum = [0.0; 3];
         let mut rays = 0;
-        for (half, &(start, end)) in halves.iter().enumerate() {
-            let (light, bsdf) = (OwenSobol2D::new(&mut rng), OwenSobol2D::new(&mut rng));
-            for i in start..end {
-                // Each half's sums after its first n / 2 points (a prefix of its
-                // Sobol' sets): measured only on a render from the first sample.
-                if i == end / 2 {
-                    early[half] = sums[half];
-                }
-                let (ld, r) = self.estimate_direct(scene, h, &frame, wo, (light.point(i), bsdf.point(i)));
-                rays += r;
-                for c in 0..3 {
-                    sums[half][c] += ld[c];
-                }
+        for i in from..spp {
+            if next.next_if_eq(&i).is_some() {
+                marks.push(sum);
+            }
+            let (ld, r) = self.estimate_direct(scene, h, &frame, wo, (light.point(i), bsdf.point(i)));
+            rays += r;
+            for c in 0..3 {
+                sum[c] += ld[c];
             }
         }
-        let [(a_start, a_end), (b_start, b_end)] = halves;
-        let ([a, b], [early_a, early_b]) = (sums, early);
-        let radiance = [0, 1, 2].map(|c| (a[c] + b[c]) / (spp - from).max(1) as f64);
-        let difference = |a: Rgb, na: u32, b: Rgb, nb: u32| {
-            if na == 0 || nb == 0 { [0.0; 3] } else { [0, 1, 2].map(|c| a[c] / na as f64 - b[c] / nb as f64) }
-        };
-        let early_difference = if from == 0 { difference(early_a, a_end / 2, early_b, b_end / 2) } else { [0.0; 3] };
-        PixelValue {
-            radiance,
-            half_difference: difference(a, a_end - a_start, b, b_end - b_start),
-            early_difference,
-            shadow_rays: rays,
-        }
+        let radiance = sum.map(|c| c / (spp - from).max(1) as f64);
+        PixelValue { radiance, marks, shadow_rays: rays }
     }
 }
 
 impl Estimator for ProbeEstimator<'_> {
     fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64) -> PixelValue {
         self.shade_samples(scene, h, wo, pixel, 0)
+    }
+
+    fn samples(&self) -> Option<Range<u32>> {
+        Some(0..self.spp.max(1))
     }
 }
 
@@ -279,6 +293,11 @@ impl Estimator for ProbeContinuation<'_, '_> {
     fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64) -> PixelValue {
         self.estimator.shade_samples(scene, h, wo, pixel, self.from_spp)
     }
+
+    fn samples(&self) -> Option<Range<u32>> {
+        let spp = self.estimator.spp.max(1);
+        Some(self.from_spp.min(spp)..spp)
+    }
 }
 
 /// Compact sources summed exactly plus the residual sky (the probe less its sources)
@@ -294,11 +313,17 @@ impl Estimator for SourcesAndMapEstimator<'_> {
     fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64) -> PixelValue {
         let sources = self.sources.shade(scene, h, wo, pixel);
         let sky = self.residual.shade(scene, h, wo, pixel);
+        // The sources add the same to every sample: to a sum of n samples, n times.
+        let at = noise::marks(0, self.residual.spp.max(1));
+        let marks = sky.marks.iter().zip(at).map(|(s, n)| [0, 1, 2].map(|c| s[c] + n as f64 * sources.radiance[c]));
         PixelValue {
             radiance: crate::color::add(sources.radiance, sky.radiance),
-            half_difference: sky.half_difference,
-            early_difference: sky.early_difference,
+            marks: marks.collect(),
             shadow_rays: sources.shadow_rays + sky.shadow_rays,
         }
+    }
+
+    fn samples(&self) -> Option<Range<u32>> {
+        self.residual.samples()
     }
 }

@@ -8,6 +8,7 @@
 //! - [`estimate`]: the lights and probe estimators and the pixel loop;
 //! - [`image`]: EXR/PNG output, tone mapping, false-colour error maps;
 //! - [`mod@check`]: errors, the noise-free irradiance check, the reference cache;
+//! - [`noise`]: the noise of a render of one low-discrepancy sequence, from the render itself;
 //! - [`converge`]: a reference with samples added until its noise is under a third of the error.
 
 pub mod bsdf;
@@ -18,6 +19,7 @@ pub mod environment;
 pub mod estimate;
 pub mod geometry;
 pub mod image;
+pub mod noise;
 pub mod sampling;
 pub mod scene;
 
