@@ -56,10 +56,11 @@ pub fn on_ladder(n: u32) -> bool {
     n > 0 && matches!(n >> n.trailing_zeros(), 1 | 3)
 }
 
-/// The ladder's counts from `lo` (inclusive) to `hi` (exclusive), ascending.
+/// The ladder's counts from `lo` (inclusive) to `hi` (exclusive), ascending: `2^k`
+/// then `3 2^(k-1)` for each `k` from `lo`'s octave.
 pub fn ladder(lo: u32, hi: u32) -> impl Iterator<Item = u32> {
-    let counts = std::iter::once(1u64).chain((1..32).flat_map(|k| [1u64 << k, 3u64 << (k - 1)]));
-    counts.take_while(move |&n| n < hi as u64).map(|n| n as u32).filter(move |&n| n >= lo)
+    let counts = (lo.max(1).ilog2()..32).flat_map(|k| [Some(1u64 << k), (k > 0).then(|| 3u64 << (k - 1))]);
+    counts.flatten().take_while(move |&n| n < hi as u64).map(|n| n as u32).filter(move |&n| n >= lo)
 }
 
 /// The sample counts at which a render of samples `from..to` keeps prefix means: the

@@ -90,16 +90,19 @@ impl OwenSobol2D {
 /// Sobol's second dimension of point `i`, bits reversed: for each set bit `k` of `i`
 /// the direction number `v_k` of the polynomial `x + 1`, which is column `k` of
 /// Pascal's triangle mod 2 (`v_0 = 1/2`, `v_k = v_(k-1) ^ (v_(k-1) >> 1)`), reversed
-/// (`1`, then `w ^ (w << 1)`). The first dimension is the radical inverse of `i`.
+/// (`1`, then `w ^ (w << 1)`, the polynomial `(1 + x)^k`). So bit `j` of the result is
+/// the XOR of the bits `k` of `i` with `C(k, j)` odd, which by Lucas' theorem are the
+/// `k` whose binary digits include `j`'s: a sum over supersets, made one index bit at
+/// a time (bit `j` takes bit `j + 2^b` for the `j` without bit `b`), five steps for
+/// any `i` instead of a step per bit of `i`.
 #[inline]
 fn sobol_2d_reversed(i: u32) -> u32 {
-    let (mut y, mut w, mut bits) = (0u32, 1u32, i);
-    while bits != 0 {
-        // Without a branch on the bit: a mispredicted one per bit was 15% of a render.
-        y ^= w & (bits & 1).wrapping_neg();
-        bits >>= 1;
-        w ^= w << 1;
-    }
+    let mut y = i;
+    y ^= (y >> 1) & 0x5555_5555;
+    y ^= (y >> 2) & 0x3333_3333;
+    y ^= (y >> 4) & 0x0f0f_0f0f;
+    y ^= (y >> 8) & 0x00ff_00ff;
+    y ^= (y >> 16) & 0x0000_ffff;
     y
 }
 
@@ -516,6 +519,26 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[test]
+    fn sobol_2d_by_supersets_is_the_direction_number_sum() {
+        // The definition: the XOR of (1 + x)^k over the set bits k of i.
+        let by_bits = |i: u32| {
+            let (mut y, mut w) = (0u32, 1u32);
+            for k in 0..32 {
+                if i >> k & 1 == 1 {
+                    y ^= w;
+                }
+                w ^= w << 1;
+            }
+            y
+        };
+        let mut rng = Pcg32::new(1, 2);
+        let random = (0..100_000).map(|_| rng.next_u32());
+        for i in (0..1 << 16).chain(random).chain([u32::MAX, 1 << 31, 0x8000_0001]) {
+            assert_eq!(sobol_2d_reversed(i), by_bits(i), "{i:#x}");
         }
     }
 

@@ -188,10 +188,17 @@ impl Scene {
 
     /// Whether anything blocks the ray from `origin` (already offset off its surface)
     /// towards direction `d` (a shadow ray towards a light at infinity).
-    #[inline]
+    #[inline(always)]
     pub fn occluded(&self, origin: DVec3, d: DVec3) -> bool {
         let ray = Ray { o: origin, d };
-        self.objects.iter().any(|o| o.shape.intersect(&ray, 0.0, f64::INFINITY).is_some())
+        // Forced inline, as a loop: with one sequence a pixel the probe estimator's
+        // sample loop stopped inlining it (7% of a reference render in a call of its own).
+        for o in &self.objects {
+            if o.shape.intersect(&ray, 0.0, f64::INFINITY).is_some() {
+                return true;
+            }
+        }
+        false
     }
 
     /// Where a shadow or BSDF ray from hit `h` starts: off the surface along the
