@@ -265,7 +265,8 @@ fn a_renders_own_noise_estimate_is_the_spread_over_seeds() {
         // Without the rate taken out the estimate would be far from the spread.
         let plain = estimated * betas.iter().map(|b| 2f64.powf(2.0 * b) - 1.0).sum::<f64>() / betas.len() as f64;
         assert!(plain / spread > 1.6, "{name}: the test could not tell the plain half difference: {}", plain / spread);
-        assert!(betas.iter().all(|b| (0.5..=0.85).contains(b)), "{betas:?}");
+        let range = probecut::render::noise::BETA_RANGE;
+        assert!(betas.iter().all(|b| (range.0..=range.1).contains(b)), "{betas:?}");
     }
 }
 
@@ -295,13 +296,62 @@ fn reference_cache_returns_the_same_render() {
         |probe: &Probe, spp| check::check(probe, &lights, &scene, spp, 0, Some(dir.path()), &Progress::hidden());
     let (first, second) = (check(&probe, 8), check(&probe, 8));
     assert!(!first.reference.cached && second.reference.cached);
-    assert_eq!(first.reference.render.image, second.reference.render.image);
-    assert_eq!(first.reference.render.hit, second.reference.render.hit);
+    let (a, b) = (&first.reference.render, &second.reference.render);
+    assert_eq!((&a.image, &a.noise, &a.marks, a.beta, &a.hit), (&b.image, &b.noise, &b.marks, b.beta, &b.hit));
+    assert!(!a.marks.is_empty() && a.noise.data.iter().flatten().any(|&c| c > 0.0));
     assert_eq!(first.image.rel_rmse, second.image.rel_rmse);
+    // A cache file cut short anywhere, or one whose marks are not those of its total,
+    // is a miss: rendered again, never a panic or a reference without its noise.
+    let file = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().path()).next().unwrap();
+    let bytes = std::fs::read(&file).unwrap();
+    let header = 8 + 8 + 4 + 4 + 4 + 8 + 8 + 8 + 4;
+    let marks_at = bytes.len() - a.marks.len() * (4 + 16 * 12 * 12);
+    let mut wrong_mark = bytes.clone();
+    wrong_mark[marks_at] ^= 1;
+    let mut wrong_count = bytes.clone();
+    wrong_count[header - 4] += 1;
+    let mut wrong_beta = bytes.clone();
+    wrong_beta[44..52].copy_from_slice(&(-7.0f64).to_bits().to_le_bytes());
+    for (what, damaged) in [
+        ("empty", vec![]),
+        ("header only", bytes[..header].to_vec()),
+        ("one byte short", bytes[..bytes.len() - 1].to_vec()),
+        ("a mark's count", wrong_mark),
+        ("the number of marks", wrong_count),
+        ("beta", wrong_beta),
+    ] {
+        std::fs::write(&file, &damaged).unwrap();
+        let again = check(&probe, 8);
+        assert!(!again.reference.cached, "{what}: loaded");
+        assert_eq!(again.reference.render.noise, a.noise, "{what}");
+    }
     // Another spp or another probe is another entry.
     assert!(!check(&probe, 10).reference.cached);
     probe.pixels[0] = [1.0; 3];
     assert!(!check(&probe, 8).reference.cached);
+}
+
+#[test]
+fn sources_and_sky_have_the_skys_noise() {
+    // The sources add the same to every sample, so the estimator of sources plus sky
+    // has the sky's noise (its marks carry the sources n times over n samples).
+    use probecut::render::estimate::SourcesAndMapEstimator;
+    let probe = shared_probe("quarry_01_latlong.hdr");
+    let scene = small(Scene::preset("sphere-on-plane").unwrap(), 24, 18);
+    let lights = convert(&probe, 8);
+    let sky = probe_render(&scene, &probe, 64, 9);
+    let both = SourcesAndMapEstimator {
+        sources: LightsEstimator { lights: &lights },
+        residual: ProbeEstimator { environment: EnvironmentLight::new(&probe), spp: 64, seed: 9 },
+    };
+    let both = render(&scene, &probe, &both, &Progress::hidden());
+    let (mut largest, mut differs) = (0.0f32, 0.0f32);
+    for (n, m) in both.noise.data.iter().flatten().zip(sky.noise.data.iter().flatten()) {
+        largest = largest.max(*m);
+        differs = differs.max((n - m).abs());
+    }
+    assert!(largest > 0.0 && differs <= 1e-4 * largest.max(1.0), "{differs} of {largest}");
+    assert!((both.beta.unwrap() - sky.beta.unwrap()).abs() < 1e-5, "{:?} {:?}", both.beta, sky.beta);
 }
 
 mod cli {

@@ -6,6 +6,7 @@ use super::Progress;
 use super::environment::EnvironmentLight;
 use super::estimate::{LightsEstimator, Mark, ProbeContinuation, ProbeEstimator, Render, render};
 use super::image::heat_map;
+use super::noise;
 use super::scene::Scene;
 use crate::lights::Light;
 use crate::partition::Domain;
@@ -555,25 +556,40 @@ pub fn prune_cache(dir: &Path, max_bytes: u64) {
 }
 
 /// Read a cached reference; anything unexpected is a miss. The layout is
-/// [`store_reference`]'s.
+/// [`store_reference`]'s: a header, the image, its noise, the hits, then each mark's
+/// count and mean. The file's length is checked against what the header claims before
+/// anything is read beyond it, and the marks must be the ones a render of `spp` keeps
+/// ([`noise::marks`]), so that a continued reference always finds its half.
 pub(super) fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> Option<Render> {
-    let bytes = std::fs::read(path).ok()?;
+    const HEADER: usize = 8 + 8 + 4 + 4 + 4 + 8 + 8 + 8 + 4;
+    let mut file = std::fs::File::open(path).ok()?;
+    let mut header = [0u8; HEADER];
+    std::io::Read::read_exact(&mut file, &mut header).ok()?;
+    let u64_at = |b: &[u8], o: usize| u64::from_le_bytes(b[o..o + 8].try_into().unwrap());
+    let u32_at = |b: &[u8], o: usize| u32::from_le_bytes(b[o..o + 4].try_into().unwrap());
     let (w, h) = (scene.camera.width, scene.camera.height);
-    let image_bytes = w * h * 12;
-    let header = 8 + 8 + 4 + 4 + 4 + 8 + 8 + 8 + 4;
-    let u64_at = |o: usize| bytes.get(o..o + 8).map(|b| u64::from_le_bytes(b.try_into().unwrap()));
-    let u32_at = |o: usize| bytes.get(o..o + 4).map(|b| u32::from_le_bytes(b.try_into().unwrap()));
-    let marks = u32_at(header - 4)? as usize;
-    // The image, its noise, the hits, then each mark's count and prefix mean.
-    let expected = (2 * image_bytes + w * h).checked_add(marks.checked_mul(4 + image_bytes)?)?.checked_add(header)?;
-    if bytes.len() != expected || &bytes[..8] != CACHE_MAGIC {
+    let at = noise::marks(0, spp);
+    let fits = &header[..8] == CACHE_MAGIC
+        && u64_at(&header, 8) == key
+        && (u32_at(&header, 16) as usize, u32_at(&header, 20) as usize, u32_at(&header, 24)) == (w, h, spp)
+        && u32_at(&header, HEADER - 4) as usize == at.len();
+    let image_bytes = w.checked_mul(h)?.checked_mul(12)?;
+    let expected =
+        (2 * image_bytes + w * h).checked_add(at.len().checked_mul(4 + image_bytes)?)?.checked_add(HEADER)?;
+    if !fits || file.metadata().ok()?.len() != expected as u64 {
         return None;
     }
-    if u64_at(8)? != key || u32_at(16)? as usize != w || u32_at(20)? as usize != h || u32_at(24)? != spp {
+    let (seconds, shadow_rays) = (f64::from_bits(u64_at(&header, 28)), u64_at(&header, 36));
+    let beta = Some(f64::from_bits(u64_at(&header, 44)));
+    if beta.is_some_and(|b| !b.is_nan() && !(noise::BETA_RANGE.0..=noise::BETA_RANGE.1).contains(&b)) {
         return None;
     }
-    let (seconds, shadow_rays) = (f64::from_bits(u64_at(28)?), u64_at(36)?);
-    let beta = Some(f64::from_bits(u64_at(44)?)).filter(|b| b.is_finite());
+    let beta = beta.filter(|b| !b.is_nan());
+    let mut bytes = Vec::with_capacity(expected - HEADER);
+    std::io::Read::read_to_end(&mut file, &mut bytes).ok()?;
+    if bytes.len() != expected - HEADER {
+        return None;
+    }
     let image_at = |o: usize| HdrImage {
         width: w,
         height: h,
@@ -582,15 +598,17 @@ pub(super) fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> 
             .map(|p| [0, 1, 2].map(|c| f32::from_le_bytes(p[4 * c..4 * c + 4].try_into().unwrap())))
             .collect(),
     };
-    let (image, noise) = (image_at(header), image_at(header + image_bytes));
-    let hits = header + 2 * image_bytes;
+    let (image, noise) = (image_at(0), image_at(image_bytes));
+    let hits = 2 * image_bytes;
     let hit = bytes[hits..hits + w * h].iter().map(|&b| b != 0).collect();
-    let marks = (0..marks)
-        .map(|j| {
-            let o = hits + w * h + j * (4 + image_bytes);
-            Mark { samples: u32_at(o).unwrap(), mean: image_at(o + 4) }
-        })
-        .collect();
+    let mut marks = Vec::with_capacity(at.len());
+    for (j, &samples) in at.iter().enumerate() {
+        let o = hits + w * h + j * (4 + image_bytes);
+        if u32_at(&bytes, o) != samples {
+            return None;
+        }
+        marks.push(Mark { samples, mean: image_at(o + 4) });
+    }
     Some(Render { image, noise, marks, beta, hit, shadow_rays, seconds })
 }
 

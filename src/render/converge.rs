@@ -13,10 +13,10 @@
 //! ladder of small ones.
 //!
 //! A round continues the same points: the reference at `T` samples per pixel is the
-//! render of samples `0..T` of one seed's scrambled Sobol' sequence a pixel (one
-//! sequence, not two independent half-count ones: [`super::noise`] estimates its
-//! noise from the render itself), whichever rounds brought it there, a round from `S` to `T` rendering samples `S..T` only
-//! ([`super::estimate::ProbeContinuation`]). So no sample is spent twice or set
+//! render of samples `0..T` of one seed's scrambled Sobol' sequence a pixel,
+//! whichever rounds brought it there, a round from `S` to `T` rendering samples
+//! `S..T` only ([`super::estimate::ProbeContinuation`]); [`super::noise`] estimates
+//! its noise from the render itself. So no sample is spent twice or set
 //! aside, and the reference keeps the stratification of one long low-discrepancy
 //! set (independent rounds folded by sample count were noisier: on quarry, 1944 spp
 //! in six such rounds gave 0.42% noise where 1024 spp of one set gave 0.31%). Every
@@ -106,7 +106,8 @@ fn rungs(budget: &Budget) -> impl Iterator<Item = u32> {
 }
 
 /// How a low-discrepancy reference's noise falls with its samples, `n^-beta`, for a
-/// prediction where the render did not measure it ([`Render::beta`]): 0.58-0.85 were
+/// prediction where the render did not measure it ([`Render::beta`]; the noise
+/// estimate itself then assumes [`noise::BETA_UNMEASURED`], the cautious end): 0.58-0.85 were
 /// measured for the probe estimator's scrambled Sobol' points on the check scenes
 /// (quarry, grace, royal_esplanade; 64 to 4096 spp).
 const BETA: f64 = 0.75;
@@ -138,9 +139,6 @@ fn predicted_total(s: u32, noise: f64, beta: f64, target: f64) -> Option<u32> {
 /// noise [`noise::estimate`] takes from them. `t` is a rung ([`rungs`]), so that its
 /// half and quarter are there.
 fn extend(prev: &Render, s: u32, part: &Render, t: u32) -> Render {
-    fn mean_at(r: &Render, m: u32) -> Option<&HdrImage> {
-        r.marks.iter().find(|k| k.samples == m).map(|k| &k.mean)
-    }
     let weighted = |a: &HdrImage, na: u32, b: &HdrImage, nb: u32| {
         let (na, nb) = (na as f64, nb as f64);
         let data = a
@@ -154,16 +152,17 @@ fn extend(prev: &Render, s: u32, part: &Render, t: u32) -> Render {
         .into_iter()
         .filter_map(|m| {
             let mean = match m.cmp(&s) {
-                std::cmp::Ordering::Less => mean_at(prev, m)?.clone(),
+                std::cmp::Ordering::Less => noise::mean_at(&prev.marks, m)?.clone(),
                 std::cmp::Ordering::Equal => prev.image.clone(),
-                std::cmp::Ordering::Greater => weighted(&prev.image, s, mean_at(part, m)?, m - s),
+                std::cmp::Ordering::Greater => weighted(&prev.image, s, noise::mean_at(&part.marks, m)?, m - s),
             };
             Some(Mark { samples: m, mean })
         })
         .collect();
-    debug_assert!(marks.iter().any(|m| m.samples == t / 2), "{t} is not a rung after {s}");
     let image = weighted(&prev.image, s, &part.image, t - s);
-    let (noise, beta) = noise::estimate(&image, &marks, t, &prev.hit);
+    // Every render keeps its marks from a quarter of its total up (the cache loads
+    // only those that do), so a rung's half is here: an invariant of this module.
+    let (noise, beta) = noise::estimate(&image, &marks, t, &prev.hit).expect("a rung's half is among the marks");
     Render {
         image,
         noise,
@@ -271,8 +270,6 @@ fn converge(
     progress: &Progress,
     notes: &mut Vec<String>,
 ) -> Stopped {
-    // How fast the noise falls: the slowest of the tracks'.
-    let beta = tracks.iter().map(|t| t.current.render.beta.unwrap_or(BETA)).fold(f64::INFINITY, f64::min);
     let clock = Instant::now();
     let mut rendered_seconds: f64 = tracks.iter().filter(|t| !t.current.cached).map(|t| t.current.render.seconds).sum();
     loop {
@@ -282,6 +279,8 @@ fn converge(
             return Stopped::NoiseUnderAThird;
         }
         let spp = tracks[0].current.spp;
+        // How fast the noise falls, as the latest renders measured it: the slowest track's.
+        let beta = tracks.iter().map(|t| t.current.render.beta.unwrap_or(BETA)).fold(f64::INFINITY, f64::min);
         let open: Vec<u32> = rungs(&budget).skip_while(|&r| r <= spp).take_while(|&r| r <= budget.max_spp).collect();
         let step =
             next_round(&open, spp, &error, beta, rendered_seconds, tracks.iter().map(|t| t.per_spp).sum(), &budget);

@@ -64,7 +64,9 @@ pub struct Render {
     /// ([`noise::estimate`]); zero for exact estimators and for a render that only
     /// continues another (`render::converge` estimates the whole's).
     pub noise: HdrImage,
-    /// Prefix means of a sampled render ([`Mark`]), at [`noise::marks`].
+    /// The means at [`noise::marks`] of a sampled render ([`Mark`]): prefix means
+    /// for a render from sample 0, means of samples `from..m` for one that continues
+    /// another from sample `from` (`render::converge::extend` makes them prefix means).
     pub marks: Vec<Mark>,
     /// The exponent of `noise ~ n^-beta` that the render measured, where it could.
     pub beta: Option<f64>,
@@ -109,17 +111,26 @@ pub fn render(scene: &Scene, probe: &Probe, estimator: &dyn Estimator, progress:
     for (i, (v, is_hit)) in rows.into_iter().flatten().enumerate() {
         image.data[i] = v.radiance.map(|c| c as f32);
         // Pixels that miss see the probe: every prefix of their samples is the image.
+        // A hit's estimator summed at every mark (`noise::marks` of its samples).
+        debug_assert!(!is_hit || v.marks.len() == marks.len() || samples.is_none());
         for (j, mark) in marks.iter_mut().enumerate() {
             let n = (mark.samples - from) as f64;
-            mark.mean.data[i] = v.marks.get(j).map_or(image.data[i], |sum| sum.map(|c| (c / n) as f32));
+            mark.mean.data[i] = match v.marks.get(j) {
+                Some(sum) if is_hit => sum.map(|c| (c / n) as f32),
+                _ => image.data[i],
+            };
         }
         hit.push(is_hit);
         shadow_rays += v.shadow_rays;
     }
+    // A render of one sample has no estimate (its noise image stays zero: no check
+    // takes one, references have at least 2); a continuation's is its whole's
+    // (`render::converge::extend`).
     let (noise, beta) = match samples {
         Some(s) if s.start == 0 => noise::estimate(&image, &marks, s.end, &hit),
-        _ => (HdrImage::new(w, h), None),
-    };
+        _ => None,
+    }
+    .unwrap_or_else(|| (HdrImage::new(w, h), None));
     Render { image, noise, marks, beta, hit, shadow_rays, seconds: t0.elapsed().as_secs_f64() }
 }
 

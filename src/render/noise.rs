@@ -5,8 +5,9 @@
 //! replicates: two scrambled sets of half the samples each, whose difference is
 //! honest. But a set of `n` scrambled Sobol' points converges faster than two sets of
 //! `n / 2` (its variance falls as `n^-2 beta` with `beta` 0.58-0.85 on the check
-//! scenes, not 0.5), so the replicates cost 1.4-1.7x the samples for the same noise
-//! (docs/performance.md). Here each pixel has one sequence, and its noise comes from
+//! scenes, not 0.5): at 256 samples the two half sets had 1.4-1.7x the variance of one
+//! set (docs/performance.md), 1.2-1.4x the samples for the same noise at those
+//! `beta`. Here each pixel has one sequence, and its noise comes from
 //! the two halves of that sequence and the rate at which it converges:
 //!
 //! - With `A` the mean of samples `0..n/2`, `B` that of `n/2..n` and `V(k)` the
@@ -26,22 +27,26 @@
 //!   32x24, quarry and grace), the estimate's variance is 0.86-1.29x the spread's at
 //!   powers of two from 64 to 512 samples, 0.87-1.38x at three times a power of two
 //!   (96, 192, 384), where the halves are not nets of the sequence; the plain half
-//!   difference would claim about twice it. At other counts the sequence converges
-//!   worse (on quarry 144 samples were noisier than 128), so a reference that grows
-//!   stops only on the ladder of those two kinds of count ([`on_ladder`]).
+//!   difference would claim about twice it. At other counts it runs 1.1-1.5x high and
+//!   the sequence converges worse (on quarry 144 samples were noisier than 128), so a
+//!   reference that grows stops only on the ladder of those two kinds of count
+//!   ([`on_ladder`]), and the command line rounds `--check-spp` up to it. Below about
+//!   16 samples the estimate is rough either way (0.65-0.82x at 4-8 on quarry and
+//!   grace).
 //!
-//! A render that is continued (`render::converge`) to a later total needs the prefix
-//! means at that total's half and quarter, on the ladder too: so a render keeps the
-//! ladder's counts from a quarter of its total up ([`marks`]), and the next round,
-//! whatever its total, finds its half and quarter there, at its own start, or renders
-//! them itself.
+//! A render that is continued (`render::converge`) to a later rung (a ladder count
+//! that is a multiple of 4) needs the prefix means at that total's half and quarter,
+//! on the ladder too: so a render keeps the ladder's counts from a quarter of its
+//! total up ([`marks`]), and the next round, whatever rung it goes to, finds its half
+//! and quarter there, at its own start, or renders them itself.
 
 use super::estimate::Mark;
 use crate::picture::HdrImage;
 
 /// How a low-discrepancy render's noise falls with its samples, `n^-beta`, where the
 /// render cannot measure it (fewer than 4 samples, or no noise in its first half):
-/// independent samples' 0.5, which never understates the noise.
+/// independent samples' 0.5, the rate no scrambled sequence falls short of for long,
+/// which makes the estimate the plain half difference.
 pub const BETA_UNMEASURED: f64 = 0.5;
 
 /// The range a measured exponent is kept in: independent samples' 0.5 at the least,
@@ -65,7 +70,7 @@ pub fn ladder(lo: u32, hi: u32) -> impl Iterator<Item = u32> {
 
 /// The sample counts at which a render of samples `from..to` keeps prefix means: the
 /// half and quarter of `to` (its own noise and exponent) and the ladder's counts from a
-/// quarter of `to` up (the halves and quarters of every later total), all past `from`
+/// quarter of `to` up (the halves and quarters of every later rung), all past `from`
 /// (earlier ones come from the render it continues).
 pub fn marks(from: u32, to: u32) -> Vec<u32> {
     let mut m: Vec<u32> = ladder(to / 4, to).chain([to / 2, to / 4]).filter(|&m| m > from && m < to).collect();
@@ -74,10 +79,15 @@ pub fn marks(from: u32, to: u32) -> Vec<u32> {
     m
 }
 
+/// The mean image of `marks` at `samples`, if they hold one there.
+pub fn mean_at(marks: &[Mark], samples: u32) -> Option<&HdrImage> {
+    marks.iter().find(|m| m.samples == samples).map(|m| &m.mean)
+}
+
 /// The mean of samples `0..at` of a render of `total` whose mean is `image`, from its
 /// `marks` (prefix means); `None` if it kept none there.
 fn prefix<'a>(marks: &'a [Mark], at: u32, total: u32, image: &'a HdrImage) -> Option<&'a HdrImage> {
-    if at == total { Some(image) } else { marks.iter().find(|m| m.samples == at).map(|m| &m.mean) }
+    if at == total { Some(image) } else { mean_at(marks, at) }
 }
 
 /// Per pixel and channel, half the difference of the means of samples `0..m` and
@@ -101,26 +111,29 @@ fn half_differences(of_n: &HdrImage, n: u32, of_m: &HdrImage, m: u32) -> Vec<[f6
 /// The noise of a render of samples `0..total` (mean `image`, prefix means `marks`)
 /// and the exponent it measured (`None` where it could not): see the module's text.
 /// Pixels not in `lit` (camera rays that missed) do not count towards the exponent.
-pub fn estimate(image: &HdrImage, marks: &[Mark], total: u32, lit: &[bool]) -> (HdrImage, Option<f64>) {
+/// `None` if `marks` lack the half of `total` (at least 2), which a render and a
+/// continued render always keep: no noise is then claimed rather than none.
+pub fn estimate(image: &HdrImage, marks: &[Mark], total: u32, lit: &[bool]) -> Option<(HdrImage, Option<f64>)> {
     let (half, quarter) = (total / 2, total / 4);
+    let first_half = prefix(marks, half, total, image).filter(|_| half > 0)?;
     let mut noise = HdrImage::new(image.width, image.height);
-    let Some(first_half) = prefix(marks, half, total, image).filter(|_| half > 0) else {
-        return (noise, None);
-    };
     let d = half_differences(image, total, first_half, half);
     let beta = prefix(marks, quarter, total, image).filter(|_| quarter > 0).and_then(|first_quarter| {
         let early = half_differences(first_half, half, first_quarter, quarter);
+        // Over the lit pixels, skipping any whose sums overflowed f32.
         let sum2 = |v: &[[f64; 3]]| -> f64 {
-            v.iter().zip(lit).filter(|(_, l)| **l).map(|(p, _)| p.iter().map(|c| c * c).sum::<f64>()).sum()
+            let lit_values = v.iter().zip(lit).filter(|(_, l)| **l).flat_map(|(p, _)| p.iter());
+            lit_values.filter(|c| c.is_finite()).map(|c| c * c).sum()
         };
         let (now, before) = (sum2(&d), sum2(&early));
-        (now > 0.0 && before > 0.0).then(|| (0.5 * (before / now).log2()).clamp(BETA_RANGE.0, BETA_RANGE.1))
+        let beta = 0.5 * (before / now).log2();
+        (now > 0.0 && before > 0.0 && beta.is_finite()).then(|| beta.clamp(BETA_RANGE.0, BETA_RANGE.1))
     });
     let scale = 1.0 / (2f64.powf(2.0 * beta.unwrap_or(BETA_UNMEASURED)) - 1.0).sqrt();
     for (n, d) in noise.data.iter_mut().zip(&d) {
         *n = d.map(|c| (c.abs() * scale) as f32);
     }
-    (noise, beta)
+    Some((noise, beta))
 }
 
 #[cfg(test)]
@@ -157,23 +170,23 @@ mod tests {
         // fall: beta is clamped to 0.5 and the noise is the half difference itself.
         let m = |samples, v| Mark { samples, mean: flat(v) };
         let lit = [true, true];
-        let (noise, beta) = estimate(&flat(2.0), &[m(2, 0.0), m(4, 1.0)], 8, &lit);
+        let (noise, beta) = estimate(&flat(2.0), &[m(2, 0.0), m(4, 1.0)], 8, &lit).unwrap();
         assert_eq!((noise.data[0], beta), ([1.0; 3], Some(0.5)));
         // The first half's quarters 8 apart (half difference 4) against the halves' 1:
         // 16x in squares, 2^(2 beta) = 16, beta 2, clamped to 0.85.
-        let (noise, beta) = estimate(&flat(2.0), &[m(2, 1.0 - 4.0), m(4, 1.0)], 8, &lit);
+        let (noise, beta) = estimate(&flat(2.0), &[m(2, 1.0 - 4.0), m(4, 1.0)], 8, &lit).unwrap();
         assert_eq!(beta, Some(BETA_RANGE.1));
         let expected = 1.0 / (2f64.powf(2.0 * BETA_RANGE.1) - 1.0).sqrt();
         assert!((noise.data[1][0] as f64 - expected).abs() < 1e-6, "{noise:?}");
         // Independent samples: the first half's half difference is sqrt(2) times the
         // whole's (2 in squares: half the samples), beta 0.5, noise = half difference.
         let q = std::f32::consts::SQRT_2;
-        let (noise, beta) = estimate(&flat(2.0), &[m(2, 1.0 - q), m(4, 1.0)], 8, &lit);
+        let (noise, beta) = estimate(&flat(2.0), &[m(2, 1.0 - q), m(4, 1.0)], 8, &lit).unwrap();
         assert!((beta.unwrap() - 0.5).abs() < 1e-6 && (noise.data[0][2] - 1.0).abs() < 1e-6, "{beta:?} {noise:?}");
         // No quarter kept: not measured, independent samples' rate assumed.
-        let (noise, beta) = estimate(&flat(2.0), &[m(4, 1.0)], 8, &lit);
+        let (noise, beta) = estimate(&flat(2.0), &[m(4, 1.0)], 8, &lit).unwrap();
         assert_eq!((noise.data[0], beta), ([1.0; 3], None));
-        // No half: no estimate at all.
-        assert_eq!(estimate(&flat(2.0), &[], 8, &lit).0, flat(0.0));
+        // No half: no estimate at all, not a noise of zero.
+        assert!(estimate(&flat(2.0), &[], 8, &lit).is_none() && estimate(&flat(2.0), &[], 1, &lit).is_none());
     }
 }

@@ -537,7 +537,10 @@ mod tests {
         };
         let mut rng = Pcg32::new(1, 2);
         let random = (0..100_000).map(|_| rng.next_u32());
-        for i in (0..1 << 16).chain(random).chain([u32::MAX, 1 << 31, 0x8000_0001]) {
+        // Both sides are linear over GF(2), so the 32 single bits alone prove them equal;
+        // the rest checks the implementation of that linearity too.
+        let single_bits = (0..32).map(|k| 1u32 << k);
+        for i in single_bits.chain(0..1 << 16).chain(random).chain([u32::MAX, 0x8000_0001]) {
             assert_eq!(sobol_2d_reversed(i), by_bits(i), "{i:#x}");
         }
     }
