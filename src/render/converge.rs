@@ -237,8 +237,12 @@ impl<'a> Track<'a> {
 }
 
 /// The total the next round brings `spp` samples per pixel to, whose error is `error`:
-/// the first rung of `open` at or past the prediction (the largest if none is), cut to
-/// what the time left allows at `per_spp` seconds a sample. `None` if no round is allowed.
+/// the power of two among `open` nearest the prediction on a log scale (the largest
+/// rung if none is at or past it), cut to the largest rung the time left allows at
+/// `per_spp` seconds a sample. `None` if no round is allowed. Nearest, not the first
+/// past it: a round that falls short is continued by the next without a sample lost,
+/// so rounding down costs a round at worst, where rounding up cost pisa's quick check
+/// 1.5x the samples it needed.
 fn next_round(
     open: &[u32],
     spp: u32,
@@ -251,8 +255,21 @@ fn next_round(
     let &largest = open.last()?;
     let target = (AIM * error.denoised() / 3.0).max(error.noise_rel_rmse / MAX_NOISE_CUT);
     let needed = predicted_total(spp, error.noise_rel_rmse, beta, target);
-    let wanted = needed.map_or(largest, |n| open.iter().copied().find(|&r| r >= n).unwrap_or(largest));
     let smallest = spp + (SMALLEST_ROUND * spp as f64).ceil() as u32;
+    // The prediction's own rung is a power of two (where the noise estimate is closest:
+    // at three times one it runs high, and a round planned from it overshoots); the
+    // rungs between serve where the time cuts a round short.
+    let powers: Vec<u32> = open.iter().copied().filter(|r| r.is_power_of_two()).collect();
+    let nearest = |n: u32| {
+        let above = powers.iter().position(|&r| r >= n)?;
+        let below = above.checked_sub(1).map(|i| powers[i]).filter(|&r| r >= smallest);
+        let at_or_above = powers[above];
+        Some(match below {
+            Some(r) if (n as u64).pow(2) < r as u64 * at_or_above as u64 => r,
+            _ => at_or_above,
+        })
+    };
+    let wanted = needed.and_then(nearest).unwrap_or(largest);
     open.iter()
         .copied()
         .filter(|&r| r <= wanted && r >= smallest.min(wanted))
@@ -407,15 +424,35 @@ mod tests {
     }
 
     #[test]
-    fn the_next_round_is_the_first_rung_past_the_prediction_that_the_time_allows() {
+    fn the_next_round_is_the_rung_nearest_the_prediction_that_the_time_allows() {
         let budget = Budget { first_spp: 64, max_spp: 1 << 16, seconds: 1.0 };
         let open: Vec<u32> = rungs(&budget).take_while(|&r| r <= 1 << 16).collect();
+        // The power of two nearest the prediction on a log scale: below it where the
+        // prediction is under the geometric mean of its two powers, else above.
+        let powers: Vec<u32> = open.iter().copied().filter(|r| r.is_power_of_two()).collect();
+        let nearest = |n: u32| {
+            let above = powers.iter().copied().find(|&r| r >= n).unwrap();
+            let below = powers.iter().copied().rfind(|&r| r < n).unwrap();
+            if ((below as f64) * (above as f64)).sqrt() > n as f64 { below } else { above }
+        };
         // 3% noise against a 5.3% error (5% without the noise): aim at 0.95 x 5/3 %.
         let e = error((5.0f64.powi(2) + 9.0).sqrt(), 3.0);
         let target = AIM * e.denoised() / 3.0;
         let needed = predicted_total(64, 3.0, 0.8, target).unwrap();
-        let rung = open.iter().copied().find(|&r| r >= needed).unwrap();
+        let rung = nearest(needed);
         assert_eq!(next_round(&open, 64, &e, 0.8, 0.0, 1e-6, &budget), Some(rung));
+        // Another error, so that both ways of rounding are seen.
+        let roundings: std::collections::BTreeSet<bool> = (21..60)
+            .filter_map(|tenths| {
+                let e = error(tenths as f64 / 10.0, 2.0);
+                let target = (AIM * e.denoised() / 3.0).max(2.0 / MAX_NOISE_CUT);
+                let needed = predicted_total(64, 2.0, 0.8, target).filter(|&n| n > 150)?;
+                let got = next_round(&open, 64, &e, 0.8, 0.0, 1e-6, &budget).unwrap();
+                assert_eq!(got, nearest(needed), "{tenths}");
+                Some(got < needed)
+            })
+            .collect();
+        assert_eq!(roundings.len(), 2, "rounded down and up");
         // The time left cuts it to the rung it allows; none allowed, no round.
         let per_spp = 0.5 / (rung - 64) as f64;
         let cut = next_round(&open, 64, &e, 0.8, 0.6, per_spp, &budget).unwrap();
@@ -425,7 +462,7 @@ mod tests {
         let swamped = error(3.0, 3.0);
         let capped = next_round(&open, 64, &swamped, 0.8, 0.0, 1e-6, &budget).unwrap();
         let at_most = predicted_total(64, 3.0, 0.8, 3.0 / MAX_NOISE_CUT).unwrap();
-        assert_eq!(capped, open.iter().copied().find(|&r| r >= at_most).unwrap());
+        assert_eq!(capped, nearest(at_most));
     }
 
     #[test]
