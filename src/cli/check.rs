@@ -38,7 +38,7 @@ pub struct CheckArgs {
     /// named, else the output directory.
     #[arg(long, value_name = "DIR", conflicts_with = "no_check")]
     pub check_dir: Option<std::path::PathBuf>,
-    /// Samples per pixel of the reference render, fixed (by default samples are added until the reference's noise is under a third of the error). Implies --check.
+    /// Samples per pixel of the reference render, fixed (by default samples are added until the reference's noise is under a third of the error), rounded up to a power of two or three times one. Implies --check.
     #[arg(long, conflicts_with = "no_check", value_parser = clap::value_parser!(u32).range(2..=1_000_000))]
     pub check_spp: Option<u32>,
 }

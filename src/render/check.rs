@@ -562,6 +562,10 @@ pub fn prune_cache(dir: &Path, max_bytes: u64) {
 /// ([`noise::marks`]), so that a continued reference always finds its half.
 pub(super) fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> Option<Render> {
     const HEADER: usize = 8 + 8 + 4 + 4 + 4 + 8 + 8 + 8 + 4;
+    // Only a plain file: opening a FIFO put there would wait for a writer forever.
+    if !std::fs::metadata(path).ok()?.is_file() {
+        return None;
+    }
     let mut file = std::fs::File::open(path).ok()?;
     let mut header = [0u8; HEADER];
     std::io::Read::read_exact(&mut file, &mut header).ok()?;
@@ -580,6 +584,10 @@ pub(super) fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> 
         return None;
     }
     let (seconds, shadow_rays) = (f64::from_bits(u64_at(&header, 28)), u64_at(&header, 36));
+    // The time plans the next rounds: a NaN or negative one would stop them or lift the budget.
+    if !(seconds.is_finite() && seconds >= 0.0) {
+        return None;
+    }
     let beta = Some(f64::from_bits(u64_at(&header, 44)));
     if beta.is_some_and(|b| !b.is_nan() && !(noise::BETA_RANGE.0..=noise::BETA_RANGE.1).contains(&b)) {
         return None;
@@ -661,7 +669,9 @@ pub(super) fn cache_reference(
     }
 }
 
-/// The reference for `scene` under `probe`: from `cache_dir` if there, else rendered
+/// The reference for `scene` under `probe` at `spp` samples per pixel, rounded up to a
+/// power of two or three times one (where its noise estimate holds: `render::noise`;
+/// [`Reference::spp`] says what it took): from `cache_dir` if there, else rendered
 /// (and stored there). A cache that cannot be written is reported in `notes`.
 pub fn reference(
     probe: &Probe,
@@ -690,6 +700,8 @@ pub(super) fn reference_keyed<'a>(
     progress: &Progress,
     notes: &mut Vec<String>,
 ) -> Reference {
+    // At a count where the noise estimate holds (`noise`: off the ladder it runs high).
+    let spp = noise::ladder(spp, u32::MAX).next().unwrap_or(spp);
     let key = keys.of(spp);
     if let Some(dir) = cache_dir
         && let Some(render) = load_reference(&cache_path(dir, key), key, scene, spp)

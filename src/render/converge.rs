@@ -169,7 +169,7 @@ fn extend(prev: &Render, s: u32, part: &Render, t: u32) -> Render {
         marks,
         beta,
         hit: prev.hit.clone(),
-        shadow_rays: prev.shadow_rays + part.shadow_rays,
+        shadow_rays: prev.shadow_rays.saturating_add(part.shadow_rays),
         seconds: prev.seconds + part.seconds,
     }
 }
@@ -241,8 +241,8 @@ impl<'a> Track<'a> {
 /// rung if none is at or past it), cut to the largest rung the time left allows at
 /// `per_spp` seconds a sample. `None` if no round is allowed. Nearest, not the first
 /// past it: a round that falls short is continued by the next without a sample lost,
-/// so rounding down costs a round at worst, where rounding up cost pisa's quick check
-/// 1.5x the samples it needed.
+/// so rounding down costs more rounds, not samples, where rounding up cost pisa's quick
+/// check 1.5x the samples it needed.
 fn next_round(
     open: &[u32],
     spp: u32,
@@ -259,14 +259,17 @@ fn next_round(
     // The prediction's own rung is a power of two (where the noise estimate is closest:
     // at three times one it runs high, and a round planned from it overshoots); the
     // rungs between serve where the time cuts a round short.
+    // A prediction that rounds down to the current total itself takes the smallest
+    // rung past it instead (from 512, a prediction of 520 renders 768, not 1024).
     let powers: Vec<u32> = open.iter().copied().filter(|r| r.is_power_of_two()).collect();
     let nearest = |n: u32| {
         let above = powers.iter().position(|&r| r >= n)?;
-        let below = above.checked_sub(1).map(|i| powers[i]).filter(|&r| r >= smallest);
+        let below = above.checked_sub(1).map_or(spp, |i| powers[i]);
         let at_or_above = powers[above];
-        Some(match below {
-            Some(r) if (n as u64).pow(2) < r as u64 * at_or_above as u64 => r,
-            _ => at_or_above,
+        Some(if (n as u64).pow(2) < below as u64 * at_or_above as u64 {
+            if below > spp { below } else { open[0] }
+        } else {
+            at_or_above
         })
     };
     let wanted = needed.and_then(nearest).unwrap_or(largest);
@@ -453,6 +456,19 @@ mod tests {
             })
             .collect();
         assert_eq!(roundings.len(), 2, "rounded down and up");
+        // Just past the current total: the smallest rung, not the next power of two.
+        let just_past = error(2.955, 1.0);
+        let needed = predicted_total(512, 1.0, 0.8, AIM * just_past.denoised() / 3.0).unwrap();
+        let from_512: Vec<u32> = open.iter().copied().filter(|&r| r > 512).collect();
+        assert!(needed > 512 && needed < 724, "{needed}");
+        assert_eq!(next_round(&from_512, 512, &just_past, 0.8, 0.0, 1e-6, &budget), Some(768));
+        // The time left cuts a round to the largest rung it allows, a power of two or not:
+        // wanting 4096 from 512 (a noise cut of 4 at beta 0.6: 5161, nearest 4096) with
+        // time for 2800 samples more gives 3072.
+        let wants_4096 = error(1.0, 4.0);
+        assert_eq!(next_round(&from_512, 512, &wants_4096, 0.6, 0.0, 1e-6, &budget), Some(4096));
+        let per_spp = 1.0 / 2800.0;
+        assert_eq!(next_round(&from_512, 512, &wants_4096, 0.6, 0.0, per_spp, &budget), Some(3072));
         // The time left cuts it to the rung it allows; none allowed, no round.
         let per_spp = 0.5 / (rung - 64) as f64;
         let cut = next_round(&open, 64, &e, 0.8, 0.6, per_spp, &budget).unwrap();
