@@ -416,7 +416,7 @@ fn check_table(dir: &std::path::Path, names: &[String]) {
         let noise_alone = image_error(&second.render.image, &r.image, &r.noise, &r.hit).max_rel;
         let split = SourcesOptions::default().split(&probe).unwrap();
         let sources = split.source_lights(Intensity::Sum);
-        let check = split.check_sources(&probe, &scene, REFERENCE_SPP, first.clone(), 1, cache.as_deref(), &progress);
+        let check = split.check_sources(&probe, &scene, first.clone(), 1, cache.as_deref(), &progress);
         let e = check.image;
         println!(
             "| {name} ({}) | {:.1}% at ({}, {}) | {:.1}% | {:.2} |",

@@ -100,7 +100,7 @@ impl Split {
     }
 
     /// The check of the sources (as [`as_rendered`] gives them with `disc`) plus the
-    /// residual sky rendered as a map at `spp`, against `reference` of the whole
+    /// residual sky rendered as a map at the reference's samples, against `reference` of the whole
     /// `probe` over the sphere, in one call: what `convert --sun --check-spp N` checks.
     /// (Without `--check-spp`, `convert` grows both renders until their noise can judge
     /// the sources: `render::converge::converged_with_residual`.)
@@ -109,7 +109,6 @@ impl Split {
         &self,
         probe: &Probe,
         scene: &crate::render::Scene,
-        spp: u32,
         reference: crate::render::check::Reference,
         disc: usize,
         cache_dir: Option<&Path>,
@@ -121,7 +120,6 @@ impl Split {
             probe,
             &lights,
             residual,
-            spp,
             scene,
             reference,
             Domain::Sphere,

@@ -87,7 +87,7 @@ fn glossy_largest_pixel_error_is_within_three_times_noise_alone() {
     let noise_alone = image_error(&second.render.image, &r.image, &r.noise, &r.hit).max_rel;
     let split = SourcesOptions::default().split(&probe).unwrap();
     let x = &split.extraction;
-    let check = split.check_sources(&probe, &scene, spp, first.clone(), 1, cache.as_deref(), &progress);
+    let check = split.check_sources(&probe, &scene, first.clone(), 1, cache.as_deref(), &progress);
     let sources = split.source_lights(probecut::lights::Intensity::Sum);
     let disc = as_rendered(&sources, 1);
     let largest = check.image.max_rel;

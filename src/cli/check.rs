@@ -8,7 +8,6 @@ use probecut::probe::Probe;
 use probecut::render::check::{self, CheckReport};
 use probecut::render::converge::{self, Budget};
 use probecut::render::image::percent_label;
-use probecut::render::noise;
 use probecut::render::{Progress, Scene};
 use std::path::Path;
 
@@ -81,19 +80,6 @@ pub fn plan(args: &CheckArgs) -> anyhow::Result<Option<Plan>> {
     }))
 }
 
-/// `--check-spp` rounded up to the first count at which the reference's noise
-/// estimate holds (a power of two or three times one: `render::noise`), with a note
-/// when that changes it.
-fn on_the_ladder(spp: u32, notes: &mut Vec<String>) -> u32 {
-    let on = noise::ladder(spp, u32::MAX).next().unwrap_or(spp);
-    if on != spp {
-        notes.push(format!(
-            "--check-spp {spp} rounded up to {on}: the reference's noise is estimated at powers of two and three times them"
-        ));
-    }
-    on
-}
-
 /// A check that was run, ready to be staged and printed.
 pub struct Checked {
     label: String,
@@ -120,10 +106,6 @@ pub fn run(
     let Plan { label, scene, samples } = plan?;
     let progress = Progress::new("check", scene.camera.height as u64, show_progress);
     let mut notes = Vec::new();
-    let samples = match samples {
-        Samples::Fixed(spp) => Samples::Fixed(on_the_ladder(spp, &mut notes)),
-        converge => converge,
-    };
     let cache = check::default_cache_dir();
     let cache = cache.as_deref();
     let report = match (residual, samples) {
@@ -139,7 +121,7 @@ pub fn run(
         }
         (Some(sky), Samples::Fixed(spp)) => {
             let reference = check::reference(probe, &scene, spp, SEED, cache, &progress, &mut notes);
-            check::compare_with_residual(probe, lights, sky, spp, &scene, reference, domain, cache, &progress, notes)
+            check::compare_with_residual(probe, lights, sky, &scene, reference, domain, cache, &progress, notes)
         }
         (None, Samples::Converge(budget)) => {
             // The lights first: the reference's samples are spent until it can judge them.

@@ -588,11 +588,12 @@ pub(super) fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> 
     if !(seconds.is_finite() && seconds >= 0.0) {
         return None;
     }
-    let beta = Some(f64::from_bits(u64_at(&header, 44)));
-    if beta.is_some_and(|b| !b.is_nan() && !(noise::BETA_RANGE.0..=noise::BETA_RANGE.1).contains(&b)) {
-        return None;
-    }
-    let beta = beta.filter(|b| !b.is_nan());
+    // NaN for "not measured"; anything else outside the range is not ours.
+    let beta = match f64::from_bits(u64_at(&header, 44)) {
+        b if b.is_nan() => None,
+        b if (noise::BETA_RANGE.0..=noise::BETA_RANGE.1).contains(&b) => Some(b),
+        _ => return None,
+    };
     let mut bytes = Vec::with_capacity(expected - HEADER);
     std::io::Read::read_to_end(&mut file, &mut bytes).ok()?;
     if bytes.len() != expected - HEADER {
@@ -701,7 +702,13 @@ pub(super) fn reference_keyed<'a>(
     notes: &mut Vec<String>,
 ) -> Reference {
     // At a count where the noise estimate holds (`noise`: off the ladder it runs high).
-    let spp = noise::ladder(spp, u32::MAX).next().unwrap_or(spp);
+    let asked = spp;
+    let spp = noise::ladder_at_or_above(asked);
+    if spp != asked {
+        notes.push(format!(
+            "the reference's {asked} spp rounded up to {spp}: its noise is estimated at powers of two and three times them"
+        ));
+    }
     let key = keys.of(spp);
     if let Some(dir) = cache_dir
         && let Some(render) = load_reference(&cache_path(dir, key), key, scene, spp)
@@ -800,7 +807,8 @@ pub fn compare_rendered(
 }
 
 /// [`compare`] for compact sources with the residual sky as a map: the test image is
-/// the sources summed exactly plus the residual sky rendered by MIS at `spp` (what
+/// the sources summed exactly plus the residual sky rendered by MIS at the reference's
+/// samples (what
 /// [`super::estimate::SourcesAndMapEstimator`] computes, by linearity in two renders, so that the
 /// residual's render is cached like a reference: from `cache_dir` when there).
 /// Its noise adds to the reference's in quadrature (independent renders), so the
@@ -810,7 +818,6 @@ pub fn compare_with_residual(
     probe: &Probe,
     sources: &[Light],
     residual: &Probe,
-    spp: u32,
     scene: &Scene,
     reference: Reference,
     domain: Domain,
@@ -818,7 +825,7 @@ pub fn compare_with_residual(
     progress: &Progress,
     mut notes: Vec<String>,
 ) -> CheckReport {
-    let sky = self::reference(residual, scene, spp, RESIDUAL_SEED, cache_dir, progress, &mut notes);
+    let sky = self::reference(residual, scene, reference.spp, RESIDUAL_SEED, cache_dir, progress, &mut notes);
     let sources_render = render_lights(probe, sources, scene, progress);
     compare_sources_and_sky(probe, sources, sources_render, residual, reference, sky, domain, notes)
 }

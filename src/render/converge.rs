@@ -57,8 +57,7 @@ impl Budget {
     /// and quarter, where [`noise::estimate`] splits it, are whole, and the rounds after
     /// it find theirs: [`rungs`]), at least 4, and within `max_spp` where that allows.
     fn first(&self) -> u32 {
-        let first = noise::ladder(self.first_spp.max(4), u32::MAX).find(|n| n % 4 == 0).unwrap_or(3 << 30);
-        first.min(self.max_spp.max(4))
+        rungs_from(self.first_spp.max(4)).next().unwrap_or(3 << 30).min(self.max_spp.max(4))
     }
 }
 
@@ -102,7 +101,12 @@ pub fn noise_under_a_third(error: &ImageError) -> bool {
 /// scene 144 samples were noisier than 128). A fixed ladder also lets checks with
 /// other lights or budgets find each other's cached rounds.
 fn rungs(budget: &Budget) -> impl Iterator<Item = u32> {
-    noise::ladder(budget.first() + 1, u32::MAX).filter(|r| r % 4 == 0)
+    rungs_from(budget.first() + 1)
+}
+
+/// The ladder's multiples of 4 from `lo` up: the counts a round may stop at.
+fn rungs_from(lo: u32) -> impl Iterator<Item = u32> {
+    noise::ladder(lo, u32::MAX).filter(|r| r % 4 == 0)
 }
 
 /// How a low-discrepancy reference's noise falls with its samples, `n^-beta`, for a
@@ -258,9 +262,8 @@ fn next_round(
     let smallest = spp + (SMALLEST_ROUND * spp as f64).ceil() as u32;
     // The prediction's own rung is a power of two (where the noise estimate is closest:
     // at three times one it runs high, and a round planned from it overshoots); the
-    // rungs between serve where the time cuts a round short.
-    // A prediction that rounds down to the current total itself takes the smallest
-    // rung past it instead (from 512, a prediction of 520 renders 768, not 1024).
+    // rungs between serve where the time cuts a round short, and where a prediction
+    // rounds down to the current total itself (from 512, 520 renders 768, not 1024).
     let powers: Vec<u32> = open.iter().copied().filter(|r| r.is_power_of_two()).collect();
     let nearest = |n: u32| {
         let above = powers.iter().position(|&r| r >= n)?;

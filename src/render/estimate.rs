@@ -31,14 +31,16 @@ use std::ops::Range;
 pub struct PixelValue {
     pub radiance: Rgb,
     /// For an estimator of samples `from..to` ([`Estimator::samples`]): the sum of
-    /// samples `from..m` for each `m` of [`noise::marks`]`(from, to)`, in order.
+    /// samples `from..m` for each `m` of the marks it was given, in order.
     pub marks: Vec<Rgb>,
     pub shadow_rays: u64,
 }
 
 /// A direct-lighting estimator at a camera hit.
 pub trait Estimator: Sync {
-    fn shade(&self, scene: &Scene, hit: &Hit, wo: DVec3, pixel: u64) -> PixelValue;
+    /// `marks`: where a sampled estimator sums its samples, [`noise::marks`] of its
+    /// [`Estimator::samples`] (made once a render by [`render`]); exact ones ignore it.
+    fn shade(&self, scene: &Scene, hit: &Hit, wo: DVec3, pixel: u64, marks: &[u32]) -> PixelValue;
 
     /// For a sampled estimator, the samples of each pixel's sequence it shades
     /// (`0..spp`, or a later range that continues a render); `None` for an exact one.
@@ -81,6 +83,9 @@ pub fn render(scene: &Scene, probe: &Probe, estimator: &dyn Estimator, progress:
     let t0 = std::time::Instant::now();
     let (w, h) = (scene.camera.width, scene.camera.height);
     let rays = scene.camera.rays();
+    let samples = estimator.samples();
+    let at = samples.as_ref().map_or_else(Vec::new, |s| noise::marks(s.start, s.end));
+    let from = samples.as_ref().map_or(0, |s| s.start);
     let rows: Vec<Vec<(PixelValue, bool)>> = (0..h)
         .into_par_iter()
         .map(|y| {
@@ -88,7 +93,7 @@ pub fn render(scene: &Scene, probe: &Probe, estimator: &dyn Estimator, progress:
                 .map(|x| {
                     let ray = rays.ray(x, y);
                     match scene.intersect(&ray) {
-                        Some(hit) => (estimator.shade(scene, &hit, -ray.d, (y * w + x) as u64), true),
+                        Some(hit) => (estimator.shade(scene, &hit, -ray.d, (y * w + x) as u64, &at), true),
                         None => {
                             let p = probe.radiance_towards(ray.d);
                             let radiance = [p[0] as f64, p[1] as f64, p[2] as f64];
@@ -101,9 +106,6 @@ pub fn render(scene: &Scene, probe: &Probe, estimator: &dyn Estimator, progress:
             row
         })
         .collect();
-    let samples = estimator.samples();
-    let at = samples.as_ref().map_or_else(Vec::new, |s| noise::marks(s.start, s.end));
-    let from = samples.as_ref().map_or(0, |s| s.start);
     let mut image = HdrImage::new(w, h);
     let mut marks: Vec<Mark> = at.iter().map(|&samples| Mark { samples, mean: HdrImage::new(w, h) }).collect();
     let mut hit = Vec::with_capacity(w * h);
@@ -156,7 +158,7 @@ pub struct LightsEstimator<'a> {
 
 impl Estimator for LightsEstimator<'_> {
     #[inline]
-    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, _pixel: u64) -> PixelValue {
+    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, _pixel: u64, _marks: &[u32]) -> PixelValue {
         let frame = frame_for(scene, h);
         let origin = Scene::spawn_origin(h);
         let mut sum = [0.0; 3];
@@ -246,11 +248,11 @@ impl ProbeEstimator<'_> {
     }
 
     /// Samples `from..spp` of the pixel's sequence: their mean, and their sums up to
-    /// each of [`noise::marks`]`(from, spp)`. Sample `k` is point `k` of one pair of
+    /// each of `marks` (ascending, within `from..spp`). Sample `k` is point `k` of one pair of
     /// scrambled Sobol' sets (light, BSDF), so the samples of `0..spp` are the prefix
     /// of every longer render's: a render of `0..from` and one of `from..spp` together
     /// are the render of `0..spp`.
-    fn shade_samples(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64, from: u32) -> PixelValue {
+    fn shade_samples(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64, from: u32, marks: &[u32]) -> PixelValue {
         let frame = ShadingFrame::from_z(h.n);
         let wo = frame.to_local(wo);
         // The two sets are seeded from the pixel's PCG32 stream: unbiased, far less
@@ -261,14 +263,13 @@ impl ProbeEstimator<'_> {
         let (light, bsdf) = (OwenSobol2D::new(&mut rng), OwenSobol2D::new(&mut rng));
         let spp = self.spp.max(1);
         let from = from.min(spp);
-        let at = noise::marks(from, spp);
-        let mut marks = Vec::with_capacity(at.len());
-        let mut next = at.iter().copied().peekable();
+        let mut sums = Vec::with_capacity(marks.len());
+        let mut next = marks.iter().copied().peekable();
         let mut sum = [0.0; 3];
         let mut rays = 0;
         for i in from..spp {
             if next.next_if_eq(&i).is_some() {
-                marks.push(sum);
+                sums.push(sum);
             }
             let (ld, r) = self.estimate_direct(scene, h, &frame, wo, (light.point(i), bsdf.point(i)));
             rays += r;
@@ -277,13 +278,13 @@ impl ProbeEstimator<'_> {
             }
         }
         let radiance = sum.map(|c| c / (spp - from).max(1) as f64);
-        PixelValue { radiance, marks, shadow_rays: rays }
+        PixelValue { radiance, marks: sums, shadow_rays: rays }
     }
 }
 
 impl Estimator for ProbeEstimator<'_> {
-    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64) -> PixelValue {
-        self.shade_samples(scene, h, wo, pixel, 0)
+    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64, marks: &[u32]) -> PixelValue {
+        self.shade_samples(scene, h, wo, pixel, 0, marks)
     }
 
     fn samples(&self) -> Option<Range<u32>> {
@@ -301,8 +302,8 @@ pub struct ProbeContinuation<'e, 'a> {
 }
 
 impl Estimator for ProbeContinuation<'_, '_> {
-    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64) -> PixelValue {
-        self.estimator.shade_samples(scene, h, wo, pixel, self.from_spp)
+    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64, marks: &[u32]) -> PixelValue {
+        self.estimator.shade_samples(scene, h, wo, pixel, self.from_spp, marks)
     }
 
     fn samples(&self) -> Option<Range<u32>> {
@@ -321,15 +322,14 @@ pub struct SourcesAndMapEstimator<'a> {
 }
 
 impl Estimator for SourcesAndMapEstimator<'_> {
-    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64) -> PixelValue {
-        let sources = self.sources.shade(scene, h, wo, pixel);
-        let sky = self.residual.shade(scene, h, wo, pixel);
+    fn shade(&self, scene: &Scene, h: &Hit, wo: DVec3, pixel: u64, marks: &[u32]) -> PixelValue {
+        let sources = self.sources.shade(scene, h, wo, pixel, marks);
+        let sky = self.residual.shade(scene, h, wo, pixel, marks);
         // The sources add the same to every sample: to a sum of n samples, n times.
-        let at = noise::marks(0, self.residual.spp.max(1));
-        let marks = sky.marks.iter().zip(at).map(|(s, n)| [0, 1, 2].map(|c| s[c] + n as f64 * sources.radiance[c]));
+        let sums = sky.marks.iter().zip(marks).map(|(s, &n)| [0, 1, 2].map(|c| s[c] + n as f64 * sources.radiance[c]));
         PixelValue {
             radiance: crate::color::add(sources.radiance, sky.radiance),
-            marks: marks.collect(),
+            marks: sums.collect(),
             shadow_rays: sources.shadow_rays + sky.shadow_rays,
         }
     }

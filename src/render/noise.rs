@@ -68,6 +68,11 @@ pub fn ladder(lo: u32, hi: u32) -> impl Iterator<Item = u32> {
     counts.flatten().take_while(move |&n| n < hi as u64).map(|n| n as u32).filter(move |&n| n >= lo)
 }
 
+/// The first of the ladder's counts at or above `n` (`n` itself past the ladder's end).
+pub fn ladder_at_or_above(n: u32) -> u32 {
+    ladder(n, u32::MAX).next().unwrap_or(n)
+}
+
 /// The sample counts at which a render of samples `from..to` keeps prefix means: the
 /// half and quarter of `to` (its own noise and exponent) and the ladder's counts from a
 /// quarter of `to` up (the halves and quarters of every later rung), all past `from`
@@ -82,12 +87,6 @@ pub fn marks(from: u32, to: u32) -> Vec<u32> {
 /// The mean image of `marks` at `samples`, if they hold one there.
 pub fn mean_at(marks: &[Mark], samples: u32) -> Option<&HdrImage> {
     marks.iter().find(|m| m.samples == samples).map(|m| &m.mean)
-}
-
-/// The mean of samples `0..at` of a render of `total` whose mean is `image`, from its
-/// `marks` (prefix means); `None` if it kept none there.
-fn prefix<'a>(marks: &'a [Mark], at: u32, total: u32, image: &'a HdrImage) -> Option<&'a HdrImage> {
-    if at == total { Some(image) } else { mean_at(marks, at) }
 }
 
 /// Per pixel and channel, half the difference of the means of samples `0..m` and
@@ -115,10 +114,10 @@ fn half_differences(of_n: &HdrImage, n: u32, of_m: &HdrImage, m: u32) -> Vec<[f6
 /// continued render always keep: no noise is then claimed rather than none.
 pub fn estimate(image: &HdrImage, marks: &[Mark], total: u32, lit: &[bool]) -> Option<(HdrImage, Option<f64>)> {
     let (half, quarter) = (total / 2, total / 4);
-    let first_half = prefix(marks, half, total, image).filter(|_| half > 0)?;
+    let first_half = mean_at(marks, half)?;
     let mut noise = HdrImage::new(image.width, image.height);
     let d = half_differences(image, total, first_half, half);
-    let beta = prefix(marks, quarter, total, image).filter(|_| quarter > 0).and_then(|first_quarter| {
+    let beta = mean_at(marks, quarter).and_then(|first_quarter| {
         let early = half_differences(first_half, half, first_quarter, quarter);
         // Over the lit pixels, skipping any whose sums overflowed f32.
         let sum2 = |v: &[[f64; 3]]| -> f64 {
