@@ -325,6 +325,30 @@ fn reference_cache_returns_the_same_render() {
         assert!(!again.reference.cached, "{what}: loaded");
         assert_eq!(again.reference.render.noise, a.noise, "{what}");
     }
+    // A named pipe where the cache file goes is neither read nor written (both would
+    // wait for the other end forever): the check renders, and notes that it could
+    // not cache.
+    std::fs::remove_file(&file).unwrap();
+    assert!(std::process::Command::new("mkfifo").arg(&file).status().unwrap().success());
+    let (done, finished) = std::sync::mpsc::channel();
+    let (probe_for_pipe, lights_for_pipe, scene_for_pipe, dir_for_pipe) =
+        (probe.clone(), lights.clone(), scene.clone(), dir.path().to_path_buf());
+    std::thread::spawn(move || {
+        let c = check::check(
+            &probe_for_pipe,
+            &lights_for_pipe,
+            &scene_for_pipe,
+            8,
+            0,
+            Some(&dir_for_pipe),
+            &Progress::hidden(),
+        );
+        done.send(c).unwrap();
+    });
+    let piped = finished.recv_timeout(std::time::Duration::from_secs(120)).expect("the check waited on the pipe");
+    assert!(!piped.reference.cached && piped.reference.render.noise == a.noise);
+    assert!(piped.notes.iter().any(|n| n.contains("could not cache")), "{:?}", piped.notes);
+    std::fs::remove_file(&file).unwrap();
     // Another spp or another probe is another entry.
     assert!(!check(&probe, 10).reference.cached);
     probe.pixels[0] = [1.0; 3];

@@ -625,6 +625,12 @@ pub(super) fn store_reference(path: &Path, key: u64, r: &Render, spp: u32) -> st
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
+    // Only over a plain file or nothing: `write_atomic` writes into a named pipe or a
+    // link's target (right for a user's outputs), which for the cache would wait
+    // for a reader forever or write outside it.
+    if std::fs::symlink_metadata(path).is_ok_and(|m| !m.is_file()) {
+        return Err(std::io::Error::other("the cache entry there is not a plain file"));
+    }
     crate::output::write_atomic(path, |out| {
         out.write_all(CACHE_MAGIC)?;
         out.write_all(&key.to_le_bytes())?;
