@@ -258,9 +258,10 @@ pub fn load_with(
     Ok(Loaded { probe, decoded, notes })
 }
 
-/// The energy grid of `probe` over `domain`, refused if it holds no light.
-pub fn lit_grid(probe: &Probe, domain: Domain) -> Result<EnergyGrid<'_>, ConvertError> {
-    let grid = EnergyGrid::new(probe, domain);
+/// The energy grid of `probe` over `domain` with the tables `method` cuts with
+/// ([`EnergyGrid::for_method`]), refused if it holds no light.
+pub fn lit_grid(probe: &Probe, domain: Domain, method: Method) -> Result<EnergyGrid<'_>, ConvertError> {
+    let grid = EnergyGrid::for_method(probe, domain, method);
     if grid.total() <= 0.0 {
         return Err(match domain {
             Domain::Sphere => ConvertError::NoLight,
@@ -284,7 +285,7 @@ impl Options {
     /// Partition `probe`, make its lights, leave out what the options say, and keep the books.
     /// With [`Options::sources`], call [`SourcesOptions::split`] and [`Options::run_split`] instead.
     pub fn run<'a>(&self, probe: &'a Probe) -> Result<Outcome<'a>, ConvertError> {
-        let grid = lit_grid(probe, self.domain())?;
+        let grid = lit_grid(probe, self.domain(), self.method)?;
         let mut notes = Vec::new();
         let conversion = self.cut(&grid, self.lights, &mut notes);
         self.finish(grid, conversion, notes)
@@ -323,7 +324,7 @@ impl Options {
         let residual = self.sources.as_ref().map_or(Residual::Map, |s| s.residual);
         let (grid, mut conversion) = match residual {
             Residual::Lights => {
-                let grid = lit_grid(&x.residual, self.domain())?;
+                let grid = lit_grid(&x.residual, self.domain(), self.method)?;
                 // The residual keeps at least one light: its energy must go somewhere.
                 let n = self.lights.saturating_sub(x.sources.len()).max(1);
                 if x.sources.len() + n > self.lights {
@@ -340,7 +341,7 @@ impl Options {
             Residual::Map => {
                 // No light for the residual: its power, from the extraction's books, is
                 // booked as left out. The grid is the overlay's (and the Outcome's).
-                let grid = EnergyGrid::new(&x.residual, Domain::Sphere);
+                let grid = EnergyGrid::for_method(&x.residual, Domain::Sphere, self.method);
                 let c = lights::Conversion {
                     partition: crate::partition::Partition {
                         method: self.method,

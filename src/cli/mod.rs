@@ -87,9 +87,10 @@ impl ReadArgs {
 pub fn lit_grid<'a>(
     probe: &'a probecut::probe::Probe,
     domain: probecut::partition::Domain,
+    method: probecut::partition::Method,
     path: &std::path::Path,
 ) -> anyhow::Result<probecut::partition::EnergyGrid<'a>> {
-    probecut::convert::lit_grid(probe, domain).map_err(|e| convert::at(path, e))
+    probecut::convert::lit_grid(probe, domain, method).map_err(|e| convert::at(path, e))
 }
 
 /// An axis or normal: `+y`, `-x`, `z`, three numbers `x,y,z` (normalised), or

@@ -94,7 +94,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let mut lights_for_compare = None;
     let result = match args.estimator {
         EstimatorArg::Lights => {
-            let grid = lit_grid(&probe, Domain::Sphere, &args.probe)?;
+            let grid = lit_grid(&probe, Domain::Sphere, fit::Options::DEFAULT.method, &args.probe)?;
             let conversion = fit::convert(&grid, args.n as usize, args.intensity, &fit::Options::DEFAULT);
             let r = render(&scene, &probe, &LightsEstimator { lights: &conversion.lights }, &progress);
             progress.finish();

@@ -77,7 +77,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
         eprintln!("note: {note}");
     }
     // The sweep makes its own grid; refuse a black probe here, in one line.
-    lit_grid(&probe, probecut::partition::Domain::Sphere, &args.probe)?;
+    lit_grid(&probe, probecut::partition::Domain::Sphere, probecut::partition::Method::Variance, &args.probe)?;
     let (mut scene, scene_name) = Scene::from_name_or_file_named(&args.scene)?;
     super::render::resize(&mut scene, args.width, args.height);
     let probe_name = stem_of(&args.probe);

@@ -70,7 +70,7 @@ pub fn convert(grid: &EnergyGrid, n: usize, intensity: Intensity, options: &Opti
     {
         let (probe, _) = grid.probe();
         let rolled = seam::rolled(probe, k);
-        let rolled_grid = EnergyGrid::new(&rolled, seam::rolled_domain(grid.domain, k, grid.width));
+        let rolled_grid = grid.like(&rolled, seam::rolled_domain(grid.domain, k, grid.width));
         let mut conversion = convert_unrolled(&rolled_grid, n, intensity, options);
         seam::unroll(&mut conversion, k, grid.width);
         // The books in the probe's own frame (the same sums, summed in the probe's order).

@@ -95,12 +95,11 @@ pub struct EnergyGrid<'a> {
     geometry: PixelGeometry,
     cells: PixelGeometry,
     source: CellSource,
-    /// Band-local summed-area table: for `y` in band `k = (y - 1) / BAND_ROWS`,
-    /// `sat[y * (w+1) + x]` = energy of cells `[0, x) x [k * BAND_ROWS, y)`, in f64.
-    /// Row 0 is zero. The energy of `[0, x) x [0, y)` is that plus `carry`.
-    sat: Vec<f64>,
-    /// `carry[k * (w+1) + x]` = energy of cells `[0, x) x [0, k * BAND_ROWS)`: one row per band.
-    carry: Vec<f64>,
+    /// The summed-area table of the energies, where the grid was built with one.
+    table: Option<SumTable>,
+    /// `full_width[y]` = energy of cells `[0, w) x [0, y)`: the table's last column,
+    /// the same bits, kept with or without the table (`h + 1` entries).
+    full_width: Vec<f64>,
     /// Which cells have no energy, for exact non-empty tests.
     occupancy: Occupancy,
     total: f64,
@@ -110,8 +109,26 @@ pub struct EnergyGrid<'a> {
 }
 
 impl<'a> EnergyGrid<'a> {
-    /// Build the grid for `probe`, keeping only directions inside `domain`.
+    /// Build the grid for `probe`, keeping only directions inside `domain`, with
+    /// its summed-area table (O(1) box sums).
     pub fn new(probe: &'a Probe, domain: Domain) -> Self {
+        Self::with_box_table(probe, domain, true)
+    }
+
+    /// The grid for cutting with `method`: the summed-area table only where the
+    /// method needs it. Median cut finds its balanced cuts in it; variance cuts sum
+    /// their regions' marginals instead (`partition::variance`), so for them the
+    /// table's 8 bytes a cell (36 MB beside a 3000x1500 map) are not made.
+    pub fn for_method(probe: &'a Probe, domain: Domain, method: super::Method) -> Self {
+        Self::with_box_table(probe, domain, method == super::Method::MedianCut)
+    }
+
+    /// A grid like this one's (with the summed-area table if it has one) for `probe`.
+    pub fn like(&self, probe: &'a Probe, domain: Domain) -> Self {
+        Self::with_box_table(probe, domain, self.table.is_some())
+    }
+
+    fn with_box_table(probe: &'a Probe, domain: Domain, table: bool) -> Self {
         let geometry = PixelGeometry::new(probe);
         let mut grid = match probe.layout {
             Layout::LatLong => {
@@ -124,8 +141,8 @@ impl<'a> EnergyGrid<'a> {
                     cells: geometry.clone(),
                     geometry,
                     source: CellSource::Identity,
-                    sat: Vec::new(),
-                    carry: Vec::new(),
+                    table: None,
+                    full_width: Vec::new(),
                     occupancy: Occupancy::Full,
                     total: 0.0,
                     domain_power: [0.0; 3],
@@ -134,7 +151,7 @@ impl<'a> EnergyGrid<'a> {
             }
             Layout::Angular => splat_angular(probe, geometry, domain),
         };
-        grid.fill_tables();
+        grid.fill_tables(table);
         grid
     }
 
@@ -212,34 +229,45 @@ impl<'a> EnergyGrid<'a> {
     }
 
     /// Energy of box `b`: from the summed-area table, or cell by cell where the
-    /// table's rounding could matter (a dark box beside a bright sun).
+    /// table's rounding could matter (a dark box beside a bright sun) or the grid
+    /// has no table and `b` is not the full width.
     pub fn box_energy(&self, b: &CellBox) -> f64 {
-        let fast = self.sat_energy(b);
-        if fast < self.total * SAT_RELATIVE_FLOOR { self.direct_energy(b) } else { fast }
+        match self.sat_energy(b) {
+            Some(fast) if fast >= self.total * SAT_RELATIVE_FLOOR => fast,
+            _ => self.direct_energy(b),
+        }
     }
 
     /// Energy of box `b` from the summed-area table alone (O(1); its absolute error
-    /// is about 1e-16 x total, see [`EnergyGrid::needs_direct_sums`]).
-    pub(crate) fn sat_energy(&self, b: &CellBox) -> f64 {
+    /// is about 1e-16 x total, see [`EnergyGrid::needs_direct_sums`]), where the
+    /// grid has the entries: always for boxes of the full width.
+    pub(crate) fn sat_energy(&self, b: &CellBox) -> Option<f64> {
         let s = |x: usize, y: usize| self.sat_at(x, y);
-        ((s(b.x1, b.y1) - s(b.x0, b.y1)) - (s(b.x1, b.y0) - s(b.x0, b.y0))).max(0.0)
+        Some(((s(b.x1, b.y1)? - s(b.x0, b.y1)?) - (s(b.x1, b.y0)? - s(b.x0, b.y0)?)).max(0.0))
     }
 
     /// Energy of cells `[0, x) x [0, y)`: the band-local entry plus its band's carry.
     /// (The same sum a final "add the carry to every row" pass would store, without
-    /// that pass over the whole table.)
+    /// that pass over the whole table.) Without the table, only columns 0 and `w`.
     #[inline]
-    fn sat_at(&self, x: usize, y: usize) -> f64 {
-        banded_at(&self.sat, &self.carry, self.width + 1, x, y)
+    fn sat_at(&self, x: usize, y: usize) -> Option<f64> {
+        if x == 0 {
+            Some(0.0)
+        } else if x == self.width {
+            Some(self.full_width[y])
+        } else {
+            self.table.as_ref().map(|t| banded_at(&t.sat, &t.carry, self.width + 1, x, y))
+        }
     }
 
-    fn direct_energy(&self, b: &CellBox) -> f64 {
+    /// Energy of box `b`, cell by cell in row order.
+    pub(crate) fn direct_energy(&self, b: &CellBox) -> f64 {
         (b.y0..b.y1).map(|y| (b.x0..b.x1).map(|x| self.cell_energy(x, y)).sum::<f64>()).sum()
     }
 
     /// Whether box sums inside `b` must be computed cell by cell.
     pub fn needs_direct_sums(&self, b: &CellBox) -> bool {
-        self.sat_energy(b) < self.total * SAT_RELATIVE_FLOOR
+        self.sat_energy(b).is_none_or(|e| e < self.total * SAT_RELATIVE_FLOOR)
     }
 
     /// The cell (`y * width + x` of the grid) that probe pixel `(x, y)`'s light lands in.
@@ -265,36 +293,59 @@ impl<'a> EnergyGrid<'a> {
         Layout::LatLong.direction_at(x, y, self.width, self.height).expect("lat-long covers the sphere")
     }
 
-    /// Fill the summed-area table, the total and (for lat-long) the probe power.
+    /// Fill the summed-area table (if `table`), the total and (for lat-long) the
+    /// probe power.
     ///
     /// One pass over the cells, in parallel over fixed bands of `BAND_ROWS` rows:
     /// each row's prefix sums are added to the row above (within the band) while
     /// both are in cache, and the band's empty cells are listed. A sequential pass
-    /// over the bands' last rows then makes the carries (one row per band).
-    fn fill_tables(&mut self) {
+    /// over the bands' last rows then makes the carries (one row per band). Without
+    /// the table each band writes its rows into one scratch row, and only the rows'
+    /// totals are kept, summed as the table's last column would be.
+    fn fill_tables(&mut self, table: bool) {
         let (w, h) = (self.width, self.height);
         let stride = w + 1;
-        let mut sat = crate::alloc::zeroed(0f64, (h + 1) * stride);
+        let mut sat = if table { crate::alloc::zeroed(0f64, (h + 1) * stride) } else { Vec::new() };
         let this = &*self;
-        let bands: Vec<(Vec<RowSums>, Vec<u32>)> = sat[stride..]
-            .par_chunks_mut(BAND_ROWS * stride)
-            .enumerate()
-            .map(|(k, band)| {
-                let mut rows = Vec::with_capacity(BAND_ROWS);
-                let mut empty = Vec::new();
-                let zero_row = vec![0f64; stride];
-                for i in 0..band.len() / stride {
-                    let (above, rest) = band.split_at_mut(i * stride);
-                    let above = if i == 0 { &zero_row[..] } else { &above[(i - 1) * stride..] };
-                    rows.push(this.fill_row(k * BAND_ROWS + i, &mut rest[..stride], above, &mut empty));
+        let fill_band = |k: usize, rows_in_band: usize, band: Option<&mut [f64]>| {
+            let mut rows = Vec::with_capacity(BAND_ROWS);
+            let mut empty = Vec::new();
+            let zero_row = vec![0f64; stride];
+            match band {
+                Some(band) => {
+                    for i in 0..rows_in_band {
+                        let (above, rest) = band.split_at_mut(i * stride);
+                        let above = if i == 0 { &zero_row[..] } else { &above[(i - 1) * stride..] };
+                        rows.push(this.fill_row(k * BAND_ROWS + i, &mut rest[..stride], above, &mut empty));
+                    }
                 }
-                (rows, empty)
-            })
-            .collect();
-        let carry = band_carries(&sat, stride, bands.len());
-        self.sat = sat;
-        self.carry = carry;
-        self.total = self.sat_at(w, h);
+                None => {
+                    let mut scratch = vec![0f64; stride];
+                    for i in 0..rows_in_band {
+                        rows.push(this.fill_row(k * BAND_ROWS + i, &mut scratch, &zero_row, &mut empty));
+                    }
+                }
+            }
+            (rows, empty)
+        };
+        let bands: Vec<(Vec<RowSums>, Vec<u32>)> = if table {
+            sat[stride..]
+                .par_chunks_mut(BAND_ROWS * stride)
+                .enumerate()
+                .map(|(k, band)| fill_band(k, band.len() / stride, Some(band)))
+                .collect()
+        } else {
+            (0..h.div_ceil(BAND_ROWS))
+                .into_par_iter()
+                .map(|k| fill_band(k, BAND_ROWS.min(h - k * BAND_ROWS), None))
+                .collect()
+        };
+        self.full_width = full_width_sums(bands.iter().flat_map(|(rows, _)| rows.iter().map(|r| r.energy)), h);
+        if table {
+            let carry = band_carries(&sat, stride, bands.len());
+            self.table = Some(SumTable { sat, carry });
+        }
+        self.total = self.full_width[h];
         let rows = bands.iter().flat_map(|(rows, _)| rows);
         if matches!(self.source, CellSource::Identity) {
             self.domain_power = rows.clone().fold([0.0; 3], |acc, r| color::add(acc, r.inside));
@@ -380,7 +431,7 @@ impl<'a> EnergyGrid<'a> {
                 }
             }
         }
-        RowSums { inside, outside, empty_cells: zeros }
+        RowSums { inside, outside, empty_cells: zeros, energy: s }
     }
 
     /// `Y dw` of lat-long pixel `(x, y)` (0 outside the domain), adding its `L dw`
@@ -467,105 +518,6 @@ fn carries_of<'a, T: Copy + Default + std::ops::Add<Output = T> + 'a>(
     carry
 }
 
-/// The relative error allowed for an f64 table entry: a few ulps, the precision of
-/// the all-f64 tables that the f32 ones replace, whose choices tests pin against
-/// the scans' (`variance::tests`).
-pub(crate) const F64_SUM_ERROR: f64 = 1e-15;
-
-/// Columns per block of a [`BlockedTable`]: its f32 entries hold sums over at most
-/// this many columns (and [`BAND_ROWS`] rows), so their rounding is small beside
-/// any box much larger than a block.
-const BLOCK_COLUMNS: usize = 32;
-
-/// A summed-area table of `lanes` sums per cell whose entries are mostly f32 (half
-/// the memory, and the fresh pages, of an f64 table), with a bound on each entry's
-/// error that callers check their decisions against. Entry `(x, y)`, the sum over
-/// `[0, x) x [0, y)`, is split three ways: the rows above `y`'s band (`carry`, f64,
-/// as [`banded_at`]'s), the band's rows over the columns before `x`'s block
-/// (`blocks`, f64, one per row and block) and the rest, the band's rows over
-/// `[block start, x)` (`sat`, f32). Every part is summed in f64 in a fixed order, so
-/// the table is the same on any thread count.
-pub(crate) struct BlockedTable {
-    lanes: usize,
-    /// Entries a row of `sat` and `carry`: `lanes (w + 1)`.
-    stride: usize,
-    /// Entries a row of `blocks`: `lanes` per block of `w + 1` entries.
-    block_stride: usize,
-    sat: Vec<f32>,
-    blocks: Vec<f64>,
-    carry: Vec<f64>,
-}
-
-impl BlockedTable {
-    /// Build the table over a `w x h` grid: `row(y, out)` writes row `y`'s own
-    /// prefix sums into `out[lanes..]`. Bands of [`BAND_ROWS`] rows run in
-    /// parallel, each row's sums then gaining the row above it in its band (in f64).
-    pub(crate) fn new(w: usize, h: usize, lanes: usize, row: impl Fn(usize, &mut [f64]) + Sync) -> Self {
-        let stride = (w + 1) * lanes;
-        let block_stride = (w + 1).div_ceil(BLOCK_COLUMNS) * lanes;
-        let mut sat = crate::alloc::zeroed(0f32, (h + 1) * stride);
-        let mut blocks = vec![0f64; (h + 1) * block_stride];
-        let last_rows: Vec<Vec<f64>> = sat[stride..]
-            .par_chunks_mut(BAND_ROWS * stride)
-            .zip(blocks[block_stride..].par_chunks_mut(BAND_ROWS * block_stride))
-            .enumerate()
-            .map(|(k, (band, band_blocks))| {
-                let (mut own, mut acc) = (vec![0f64; stride], vec![0f64; stride]);
-                let rows = band.chunks_exact_mut(stride).zip(band_blocks.chunks_exact_mut(block_stride));
-                for (i, (out, out_blocks)) in rows.enumerate() {
-                    row(k * BAND_ROWS + i, &mut own);
-                    acc[lanes..].iter_mut().zip(&own[lanes..]).for_each(|(a, &o)| *a += o);
-                    let span = BLOCK_COLUMNS * lanes;
-                    for ((o, a), b) in
-                        out.chunks_mut(span).zip(acc.chunks(span)).zip(out_blocks.chunks_exact_mut(lanes))
-                    {
-                        let base = &a[..lanes];
-                        b.copy_from_slice(base);
-                        for (o, v) in o.chunks_exact_mut(lanes).zip(a.chunks_exact(lanes)) {
-                            o.iter_mut().zip(v.iter().zip(base)).for_each(|(o, (&v, &b))| *o = (v - b) as f32);
-                        }
-                    }
-                }
-                acc
-            })
-            .collect();
-        let carry = carries_of(stride, last_rows.len(), |k| &last_rows[k]);
-        BlockedTable { lanes, stride, block_stride, sat, blocks, carry }
-    }
-
-    /// Lane `c` of entry `(x, y)`, with a bound on its error against the f64 sum:
-    /// half an f32 ulp of the f32 part, and [`F64_SUM_ERROR`] of the whole for the
-    /// f64 sums' own rounding.
-    #[inline]
-    pub(crate) fn at(&self, x: usize, y: usize, c: usize) -> (f64, f64) {
-        let (before, above, _) = self.f64_parts(x, y, c);
-        let local = self.sat[y * self.stride + x * self.lanes + c] as f64;
-        let error = local.abs() * (1.0 / 16_777_216.0) + (local.abs() + before.abs() + above.abs()) * F64_SUM_ERROR;
-        ((local + before) + above, error)
-    }
-
-    /// Lane `c` of entry `(x, y)` without its f32 part, and the box of cells that
-    /// part sums (`[block start, x) x [band start, y)`, at most [`BLOCK_COLUMNS`] x
-    /// [`BAND_ROWS`] cells): a caller that sums that box itself has the entry to
-    /// f64 precision.
-    #[inline]
-    pub(crate) fn coarse(&self, x: usize, y: usize, c: usize) -> (f64, CellBox) {
-        let (before, above, band) = self.f64_parts(x, y, c);
-        let local = CellBox { x0: x / BLOCK_COLUMNS * BLOCK_COLUMNS, x1: x, y0: (band * BAND_ROWS).min(y), y1: y };
-        (before + above, local)
-    }
-
-    /// Entry `(x, y)` lane `c`'s f64 parts, the band's rows before the block and the
-    /// rows above the band, and the band.
-    #[inline]
-    fn f64_parts(&self, x: usize, y: usize, c: usize) -> (f64, f64, usize) {
-        let band = y.saturating_sub(1) / BAND_ROWS;
-        let before = self.blocks[y * self.block_stride + x / BLOCK_COLUMNS * self.lanes + c];
-        let above = self.carry[band * self.stride + x * self.lanes + c];
-        (before, above, band)
-    }
-}
-
 /// Which cells of the grid have no energy.
 #[derive(Debug)]
 enum Occupancy {
@@ -599,6 +551,40 @@ struct RowSums {
     inside: [f64; 3],
     outside: [f64; 3],
     empty_cells: usize,
+    /// The row's energy, summed left to right.
+    energy: f64,
+}
+
+/// The band-local summed-area table of the energies and its carries (see [`banded_at`]):
+/// for `y` in band `k = (y - 1) / BAND_ROWS`, `sat[y * (w+1) + x]` = energy of cells
+/// `[0, x) x [k * BAND_ROWS, y)`, row 0 zero, and `carry[k * (w+1) + x]` = energy of
+/// cells `[0, x) x [0, k * BAND_ROWS)`.
+#[derive(Debug)]
+struct SumTable {
+    sat: Vec<f64>,
+    carry: Vec<f64>,
+}
+
+/// Entry `y` (0..=h) = energy of rows `[0, y)` from the rows' energies, added as the
+/// table's last column adds them: within a band each row's energy plus the entry
+/// above (the band's first row plus 0), then its band's carry, the bands' last
+/// entries summed in order.
+fn full_width_sums(rows: impl Iterator<Item = f64>, h: usize) -> Vec<f64> {
+    let mut local = Vec::with_capacity(h + 1);
+    local.push(0.0);
+    for (y, e) in rows.enumerate() {
+        let above = if y % BAND_ROWS == 0 { 0.0 } else { local[y] };
+        local.push(e + above);
+    }
+    let mut carry = 0.0;
+    let mut full = Vec::with_capacity(h + 1);
+    for (y, &l) in local.iter().enumerate() {
+        if y > 1 && (y - 1) % BAND_ROWS == 0 {
+            carry += local[y - 1];
+        }
+        full.push(l + carry);
+    }
+    full
 }
 
 /// Turn per-row prefix sums (rows 1..=h of a `(h+1) x stride` table) into a
@@ -687,8 +673,8 @@ fn splat_angular(probe: &Probe, geometry: PixelGeometry, domain: Domain) -> Ener
         geometry,
         cells: PixelGeometry::latlong(gw, gh),
         source: CellSource::Splat { energy, cells },
-        sat: Vec::new(),
-        carry: Vec::new(),
+        table: None,
+        full_width: Vec::new(),
         occupancy: Occupancy::Full,
         total: 0.0,
         domain_power,
@@ -801,65 +787,46 @@ mod tests {
                     .count();
                 assert_eq!(grid.nonzero_cells(&b) as usize, brute, "{kind} {b:?}");
                 let direct = grid.direct_energy(&b);
-                assert!((grid.sat_energy(&b) - direct).abs() <= 1e-12 * grid.total(), "{kind} {b:?}");
+                assert!((grid.sat_energy(&b).unwrap() - direct).abs() <= 1e-12 * grid.total(), "{kind} {b:?}");
             }
             assert!((grid.total() - grid.direct_energy(&CellBox { x0: 0, y0: 0, x1: w, y1: h })).abs() < 1e-12);
         }
     }
 
-    /// Every entry of the f32 blocked table is within its stated bound of the f64
-    /// prefix sum, the bound is near half an f32 ulp of a block's sums (not of the
-    /// whole table's), `coarse` plus its box's own sum is the entry to f64
-    /// precision, and the table is the same bits on any number of threads.
+    /// A grid built without the summed-area table has the same total, power,
+    /// occupancy and full-width sums, bit for bit, as one with it (over the sphere, a
+    /// hemisphere and an angular splat, over three bands, the last partial), and its
+    /// other box energies are the direct sums.
     #[test]
-    fn blocked_table_entries_are_within_their_bounds() {
-        // Three bands (the last partial) and 10 blocks (the last partial) of cells
-        // valued (1 + a hash mod 1000) / 3 (not f32 values), two lanes (the second the
-        // first's negative).
-        let (w, h) = (300, 150);
-        let numerator = |x: usize, y: usize| 1 + ((x * 7919 + y * 104_729) % 1000) as i64;
-        let cell = |x: usize, y: usize| numerator(x, y) as f64 / 3.0;
-        let row = |y: usize, out: &mut [f64]| {
-            let mut s = 0.0;
-            for (x, o) in out[2..].chunks_exact_mut(2).enumerate() {
-                s += cell(x, y);
-                o.copy_from_slice(&[s, -s]);
-            }
+    fn grid_without_the_table_keeps_the_same_books() {
+        let angular = {
+            let pixels = (0..200 * 200).map(|i| [1.0 + (i % 7) as f32, 2.0, 0.5 + (i % 3) as f32]).collect();
+            Probe { layout: Layout::Angular, width: 200, height: 200, pixels }
         };
-        let build = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| BlockedTable::new(w, h, 2, row))
-        };
-        let table = build(2);
-        // The exact sums: thirds of integer sums.
-        let mut exact = vec![0i64; (w + 1) * (h + 1)];
-        for y in 1..=h {
-            for x in 1..=w {
-                exact[y * (w + 1) + x] =
-                    numerator(x - 1, y - 1) + exact[(y - 1) * (w + 1) + x] + exact[y * (w + 1) + x - 1]
-                        - exact[(y - 1) * (w + 1) + x - 1];
+        let latlong = probe_with_zeros(300, 150, 40);
+        let hemisphere = Domain::Hemisphere(DVec3::new(0.3, 0.9, 0.1).normalize());
+        for (probe, domain) in [(&latlong, Domain::Sphere), (&latlong, hemisphere), (&angular, Domain::Sphere)] {
+            let with = EnergyGrid::new(probe, domain);
+            let without = EnergyGrid::for_method(probe, domain, super::super::Method::Variance);
+            assert!(with.table.is_some() && without.table.is_none());
+            let (w, h) = (with.width, with.height);
+            assert_eq!(with.total.to_bits(), without.total.to_bits());
+            assert_eq!(with.domain_power, without.domain_power);
+            assert_eq!(with.outside_power, without.outside_power);
+            for y in 0..=h {
+                assert_eq!(with.sat_at(w, y).unwrap().to_bits(), without.full_width[y].to_bits(), "row {y}");
             }
-        }
-        let block_max = 1000.0 / 3.0 * (BLOCK_COLUMNS * BAND_ROWS) as f64;
-        for y in 0..=h {
-            for x in 0..=w {
-                let want = exact[y * (w + 1) + x] as f64 / 3.0;
-                for (c, sign) in [(0, 1.0), (1, -1.0)] {
-                    let (got, bound) = table.at(x, y, c);
-                    assert!((got - sign * want).abs() <= bound, "({x}, {y}) lane {c}: {got} against {want}");
-                    assert!(bound <= block_max / 16_777_216.0 + 1e-14 * want, "({x}, {y}) bound {bound}");
-                    let (coarse, b) = table.coarse(x, y, c);
-                    let own: f64 = (b.y0..b.y1).flat_map(|cy| (b.x0..b.x1).map(move |cx| cell(cx, cy))).sum();
-                    assert!((coarse + sign * own - sign * want).abs() <= 1e-12 * want, "({x}, {y}) coarse");
-                }
+            for (y0, y1) in [(0, h), (0, 70), (63, 64), (64, 99), (99, h)] {
+                let b = CellBox { x0: 0, x1: w, y0, y1: y1.min(h) };
+                assert_eq!(with.box_energy(&b).to_bits(), without.box_energy(&b).to_bits(), "{b:?}");
+            }
+            let inner = CellBox { x0: 17, x1: 120, y0: 5, y1: 99 };
+            assert_eq!(without.box_energy(&inner), without.direct_energy(&inner));
+            assert!(without.needs_direct_sums(&inner));
+            for b in [CellBox { x0: 0, x1: w, y0: 0, y1: h }, inner] {
+                assert_eq!(with.nonzero_cells(&b), without.nonzero_cells(&b));
             }
         }
-        let bits = |t: &BlockedTable| {
-            (t.sat.iter().map(|v| v.to_bits() as u64).chain(t.blocks.iter().chain(&t.carry).map(|v| v.to_bits())))
-                .collect::<Vec<u64>>()
-        };
-        assert_eq!(bits(&table), bits(&build(1)));
-        assert_eq!(bits(&table), bits(&build(3)));
     }
 
     /// A row's energies added at once are `cell_energy`'s, bit for bit, on the
@@ -889,7 +856,7 @@ mod tests {
                 let b = CellBox { x0: 0, y0: 0, x1: grid.width, y1: grid.height };
                 let all: Vec<u64> = (0..=grid.height)
                     .flat_map(|y| (0..=grid.width).map(move |x| (x, y)))
-                    .map(|(x, y)| grid.sat_at(x, y).to_bits())
+                    .map(|(x, y)| grid.sat_at(x, y).unwrap().to_bits())
                     .collect();
                 (all, grid.nonzero_cells(&b))
             })

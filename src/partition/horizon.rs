@@ -9,7 +9,7 @@
 //! straddles it: every light of the upper part is above the horizon (the mean of
 //! directions with `y > 0` has `y > 0`), every light of the lower part below.
 
-use super::{CellBox, Cutter, EnergyGrid, Method, Partition, Shortfall, partition_box, split_most_energetic};
+use super::{CellBox, Cutter, EnergyGrid, Method, Partition, Region, Shortfall, partition_box, split_most_energetic};
 
 /// The grid row where the upper hemisphere ends: lat-long row `y` spans polar
 /// angles `[pi y / h, pi (y + 1) / h]`, so rows `[0, h / 2)` lie above `y = 0`
@@ -46,7 +46,7 @@ pub fn partition_at_horizon(grid: &EnergyGrid, n: usize, method: Method) -> Part
     let energy: Vec<f64> = lit.iter().map(|b| grid.box_energy(b)).collect();
     let (a, b) = (energy[0].powf(SHARE_EXPONENT), energy[1].powf(SHARE_EXPONENT));
     let upper = ((n as f64 * a / (a + b)).round() as usize).clamp(1, n - 1);
-    let cutter = Cutter::new(grid, method);
+    let cutter = Cutter { grid, method };
     // The two parts are cut independently, so at once (each pass within a part is
     // parallel too, but a part's first cuts are one or two regions wide).
     let (mut regions, lower) =
@@ -55,6 +55,7 @@ pub fn partition_at_horizon(grid: &EnergyGrid, n: usize, method: Method) -> Part
     if regions.len() < n {
         regions = split_most_energetic(&cutter, regions, n);
     }
+    let regions = Region::cells_of(regions);
     let shortfall = (regions.len() < n).then_some(Shortfall::TooFewNonZeroCells(regions.len()));
     Partition { method, regions, requested: n, shortfall }
 }

@@ -92,45 +92,64 @@ pub fn partition(grid: &EnergyGrid, n: usize, method: Method) -> Partition {
     if grid.nonzero_cells(&whole) == 0 {
         return Partition { method, regions: Vec::new(), requested: n, shortfall: Some(Shortfall::NoEnergy) };
     }
-    let regions = partition_box(&Cutter::new(grid, method), whole, n);
+    let regions = Region::cells_of(partition_box(&Cutter { grid, method }, whole, n));
     let shortfall = (regions.len() < n).then_some(Shortfall::TooFewNonZeroCells(regions.len()));
     Partition { method, regions, requested: n, shortfall }
 }
 
-/// A cut method on its grid, with the tables the method needs.
+/// A cut method on its grid.
 struct Cutter<'g, 'p> {
     grid: &'g EnergyGrid<'p>,
     method: Method,
-    /// The variance method's table of `sum E w` (built once per partition).
-    moments: Option<variance::MomentTable>,
 }
 
-impl<'g, 'p> Cutter<'g, 'p> {
-    fn new(grid: &'g EnergyGrid<'p>, method: Method) -> Self {
-        let moments = (method == Method::Variance).then(|| variance::MomentTable::new(grid));
-        Cutter { grid, method, moments }
+impl Cutter<'_, '_> {
+    /// The energy of region `r`: for variance cuts from the marginal its parent's cut
+    /// left it (or cell by cell), so that they need no summed-area table.
+    fn energy(&self, r: &Region) -> f64 {
+        match (self.method, &r.shared) {
+            (Method::Variance, Some(shared)) => shared.energy(&r.cells),
+            (Method::Variance, None) => self.grid.direct_energy(&r.cells),
+            (Method::MedianCut, _) => self.grid.box_energy(&r.cells),
+        }
+    }
+}
+
+/// A region being cut, with the sums its parent's cut left it (variance cuts only).
+struct Region {
+    cells: CellBox,
+    shared: Option<variance::Shared>,
+}
+
+impl Region {
+    fn new(cells: CellBox) -> Self {
+        Region { cells, shared: None }
+    }
+
+    fn cells_of(regions: Vec<Region>) -> Vec<CellBox> {
+        regions.into_iter().map(|r| r.cells).collect()
     }
 }
 
 /// The regions of `root` (holding at least one non-zero cell) cut into `n`: full
 /// binary passes, then greedy splits.
-fn partition_box(cutter: &Cutter, root: CellBox, n: usize) -> Vec<CellBox> {
+fn partition_box(cutter: &Cutter, root: CellBox, n: usize) -> Vec<Region> {
     let grid = cutter.grid;
-    let mut regions = vec![tighten(grid, root)];
+    let mut regions = vec![Region::new(tighten(grid, root))];
 
     // Full binary passes while a whole pass fits the budget; the regions of a pass
     // split independently, so in parallel (collected in order: deterministic).
     while regions.len() * 2 <= n {
-        let halves: Vec<Option<(CellBox, CellBox)>> = regions.par_iter().map(|r| split(cutter, r)).collect();
+        let halves: Vec<Option<(Region, Region)>> = regions.par_iter().map(|r| split(cutter, r)).collect();
         if halves.iter().all(Option::is_none) {
             break;
         }
         regions = regions
-            .iter()
+            .into_iter()
             .zip(halves)
             .flat_map(|(r, h)| match h {
                 Some((a, b)) => vec![a, b],
-                None => vec![*r],
+                None => vec![r],
             })
             .collect();
     }
@@ -144,17 +163,17 @@ fn partition_box(cutter: &Cutter, root: CellBox, n: usize) -> Vec<CellBox> {
 
 /// Greedy splitting until `n` regions or none can be split. Ties go to the region
 /// made first, so the result does not depend on anything but the map.
-fn split_most_energetic(cutter: &Cutter, regions: Vec<CellBox>, n: usize) -> Vec<CellBox> {
+fn split_most_energetic(cutter: &Cutter, regions: Vec<Region>, n: usize) -> Vec<Region> {
     let grid = cutter.grid;
     // Heap entries: (energy bits, Reverse(slot)). Non-negative f64s order like their
     // bits; slots are numbered in creation order, so ties go to the older region.
-    let mut slots: Vec<Option<CellBox>> = Vec::with_capacity(n);
+    let mut slots: Vec<Option<Region>> = Vec::with_capacity(n);
     let mut heap = BinaryHeap::new();
-    let push = |slots: &mut Vec<Option<CellBox>>, heap: &mut BinaryHeap<(u64, Reverse<usize>)>, r: CellBox| {
-        slots.push(Some(r));
-        if grid.nonzero_cells(&r) >= 2 {
-            heap.push((grid.box_energy(&r).to_bits(), Reverse(slots.len() - 1)));
+    let push = |slots: &mut Vec<Option<Region>>, heap: &mut BinaryHeap<(u64, Reverse<usize>)>, r: Region| {
+        if grid.nonzero_cells(&r.cells) >= 2 {
+            heap.push((cutter.energy(&r).to_bits(), Reverse(slots.len())));
         }
+        slots.push(Some(r));
     };
     for r in regions {
         push(&mut slots, &mut heap, r);
@@ -181,24 +200,30 @@ pub(crate) enum Axis {
 }
 
 /// Split `r` in two by the cutter's method; `None` for a single non-empty cell.
-fn split(cutter: &Cutter, r: &CellBox) -> Option<(CellBox, CellBox)> {
+fn split(cutter: &Cutter, r: &Region) -> Option<(Region, Region)> {
     let grid = cutter.grid;
-    if grid.nonzero_cells(r) < 2 {
+    let cells = &r.cells;
+    if grid.nonzero_cells(cells) < 2 {
         return None;
     }
-    let (axis, cut) = match (cutter.method, &cutter.moments) {
-        (Method::Variance, Some(table)) => variance::best_cut(grid, table, r),
-        (Method::Variance, None) => variance::scan_cut(grid, r),
-        (Method::MedianCut, _) => {
-            let axis = longest_axis(grid, r);
-            (axis, balanced_cut(grid, r, axis))
+    let (axis, cut, shared) = match cutter.method {
+        Method::Variance => {
+            let cut = variance::best_cut(grid, cells, r.shared.as_ref());
+            let (axis, at) = (cut.axis, cut.at);
+            let (a, b) = cut.halves();
+            (axis, at, [Some(a), Some(b)])
+        }
+        Method::MedianCut => {
+            let axis = longest_axis(grid, cells);
+            (axis, balanced_cut(grid, cells, axis), [None, None])
         }
     };
     let (a, b) = match axis {
-        Axis::X => (CellBox { x1: cut, ..*r }, CellBox { x0: cut, ..*r }),
-        Axis::Y => (CellBox { y1: cut, ..*r }, CellBox { y0: cut, ..*r }),
+        Axis::X => (CellBox { x1: cut, ..*cells }, CellBox { x0: cut, ..*cells }),
+        Axis::Y => (CellBox { y1: cut, ..*cells }, CellBox { y0: cut, ..*cells }),
     };
-    Some((tighten(grid, a), tighten(grid, b)))
+    let [sa, sb] = shared;
+    Some((Region { cells: tighten(grid, a), shared: sa }, Region { cells: tighten(grid, b), shared: sb }))
 }
 
 /// The axis along which `r` is longest on the sphere: lat-long widths shrink by
