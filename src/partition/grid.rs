@@ -195,13 +195,21 @@ impl<'a> EnergyGrid<'a> {
     /// [`EnergyGrid::cell_energy`], a lat-long row over the whole sphere without the
     /// per-cell lookups (`Y dw`, one `dw` a row), the same values.
     pub fn add_row_energies(&self, y: usize, x0: usize, out: &mut [f64]) {
-        if self.is_plain_latlong() {
-            let dw = self.geometry.latlong_row(y).2;
-            let row = &self.probe.pixels[y * self.width + x0..][..out.len()];
-            out.iter_mut().zip(row).for_each(|(c, p)| *c += pixel_luminance(*p) * dw);
-        } else {
-            out.iter_mut().enumerate().for_each(|(i, c)| *c += self.cell_energy(x0 + i, y));
+        match self.plain_row_energies(y, x0, out.len()) {
+            Some(row) => out.iter_mut().zip(row).for_each(|(c, e)| *c += e),
+            None => out.iter_mut().enumerate().for_each(|(i, c)| *c += self.cell_energy(x0 + i, y)),
         }
+    }
+
+    /// The energies of row `y`'s cells `x0..x0 + len` straight from the pixels (`Y dw`,
+    /// one `dw` a row), for a lat-long probe over the whole sphere (else `None`):
+    /// [`EnergyGrid::cell_energy`]'s values without its per-cell lookups.
+    #[inline]
+    pub(crate) fn plain_row_energies(&self, y: usize, x0: usize, len: usize) -> Option<impl Iterator<Item = f64> + '_> {
+        self.is_plain_latlong().then(|| {
+            let dw = self.geometry.latlong_row(y).2;
+            self.probe.pixels[y * self.width + x0..][..len].iter().map(move |p| pixel_luminance(*p) * dw)
+        })
     }
 
     /// `Y dw` of probe pixel `(x, y)`, 0 outside the domain.
@@ -280,6 +288,12 @@ impl<'a> EnergyGrid<'a> {
                 (c != u32::MAX).then_some(c as usize)
             }
         }
+    }
+
+    /// The grid's own (lat-long) cell geometry: `(sin t, cos t, dw)` of each row and
+    /// `(sin p, cos p)` of each column, whose products are [`EnergyGrid::cell_centre_direction`].
+    pub(crate) fn cell_geometry(&self) -> &PixelGeometry {
+        &self.cells
     }
 
     /// Direction of the centre of cell `(x, y)`, from the grid's tables.

@@ -116,100 +116,112 @@ fn variance(e: f64, m: DVec3) -> f64 {
     if e > 0.0 { (e - m.length_squared() / e).max(0.0) } else { 0.0 }
 }
 
-/// `(E, E w)` of one cell with energy, `w` its centre's direction.
+/// `(E, E w)` of a row's cells from their energies and the `(sin p, cos p)` of their
+/// columns, with the row's `sin t`, `cos t`.
 #[inline]
-fn cell_sums(grid: &EnergyGrid, x: usize, y: usize) -> Option<(f64, DVec3)> {
-    let e = grid.cell_energy(x, y);
-    (e > 0.0).then(|| (e, e * grid.cell_centre_direction(x, y)))
+fn cell_sums<'a>(
+    energies: impl Iterator<Item = f64> + 'a,
+    trig: &'a [(f64, f64)],
+    (st, ct): (f64, f64),
+) -> impl Iterator<Item = (f64, DVec3)> + 'a {
+    energies.zip(trig).map(move |(e, &(sp, cp))| (e, DVec3::new(e * (st * sp), e * ct, e * (-st * cp))))
 }
 
 /// The column sums (if `COLUMNS`) and row sums (if `ROWS`) of `(E, E w)` over the
-/// cells of `r`, with `w` the cell centre's direction: each column summed top to
-/// bottom, each row left to right (empty where not asked for).
+/// cells of `r`, with `w` the cell centre's direction `(sin t sin p, cos t, -sin t
+/// cos p)` from the grid's row and column tables: each column summed top to
+/// bottom, each row left to right (empty where not asked for). A lat-long map over
+/// the sphere gives its energies straight from the pixels; other grids a row at a
+/// time through [`EnergyGrid::add_row_energies`]. Empty cells are added, not
+/// skipped: a sum that starts at +0 is the same with or without terms of +-0.
 fn marginals<const COLUMNS: bool, const ROWS: bool>(grid: &EnergyGrid, r: &CellBox) -> (Marginal, Marginal) {
-    if grid.is_plain_latlong() {
-        latlong_marginals::<COLUMNS, ROWS>(grid, r)
-    } else {
-        cell_marginals::<COLUMNS, ROWS>(grid, r)
-    }
-}
-
-/// [`marginals`] cell by cell, through [`EnergyGrid::cell_energy`] (any grid).
-fn cell_marginals<const COLUMNS: bool, const ROWS: bool>(grid: &EnergyGrid, r: &CellBox) -> (Marginal, Marginal) {
-    let mut columns = vec![(0.0, DVec3::ZERO); if COLUMNS { r.width() } else { 0 }];
-    let mut rows = vec![(0.0, DVec3::ZERO); if ROWS { r.height() } else { 0 }];
-    for (j, y) in (r.y0..r.y1).enumerate() {
-        for (i, x) in (r.x0..r.x1).enumerate() {
-            if let Some((e, m)) = cell_sums(grid, x, y) {
-                if COLUMNS {
-                    columns[i].0 += e;
-                    columns[i].1 += m;
-                }
-                if ROWS {
-                    rows[j].0 += e;
-                    rows[j].1 += m;
-                }
-            }
-        }
-    }
-    (columns, rows)
-}
-
-/// [`marginals`] of a lat-long probe over the whole sphere: the same sums, with
-/// `E = Y dw` and `w = (sin t sin p, cos t, -sin t cos p)` from the row and column
-/// tables (empty cells are added, not skipped: a sum that starts at +0 is the same
-/// with or without terms of +-0). Two rows at a time, so that the two rows' sums
-/// are independent chains of additions.
-fn latlong_marginals<const COLUMNS: bool, const ROWS: bool>(grid: &EnergyGrid, r: &CellBox) -> (Marginal, Marginal) {
-    let (probe, geometry) = grid.probe();
-    let trig = &geometry.latlong_columns()[r.x0..r.x1];
-    let row_sums = |y: usize| {
-        let (st, ct, dw) = geometry.latlong_row(y);
-        let pixels = &probe.pixels[y * grid.width + r.x0..][..r.width()];
-        pixels.iter().zip(trig).map(move |(p, &(sp, cp))| {
-            let e = crate::probe::pixel_luminance(*p) * dw;
-            (e, DVec3::new(e * (st * sp), e * ct, e * (-st * cp)))
-        })
+    let cells = grid.cell_geometry();
+    let trig = &cells.latlong_columns()[r.x0..r.x1];
+    let angles = |y: usize| {
+        let (st, ct, _) = cells.latlong_row(y);
+        (st, ct)
     };
-    let mut columns = vec![(0.0, DVec3::ZERO); if COLUMNS { r.width() } else { 0 }];
-    let mut rows = Vec::with_capacity(if ROWS { r.height() } else { 0 });
-    let add = |to: &mut (f64, DVec3), (e, m): (f64, DVec3)| {
-        to.0 += e;
-        to.1 += m;
+    let mut sums = Sums::<COLUMNS, ROWS>::new(r);
+    let (mut upper, mut lower) = (vec![0.0; r.width()], vec![0.0; r.width()]);
+    let energies_of = |y: usize, energies: &mut [f64]| {
+        energies.fill(0.0);
+        grid.add_row_energies(y, r.x0, energies);
     };
     let mut y = r.y0;
+    // Two rows at a time, so that the two rows' sums are independent chains of additions.
     while y + 1 < r.y1 {
-        let (mut a, mut b) = ((0.0, DVec3::ZERO), (0.0, DVec3::ZERO));
-        for (i, (sa, sb)) in row_sums(y).zip(row_sums(y + 1)).enumerate() {
-            if COLUMNS {
-                add(&mut columns[i], sa);
-                add(&mut columns[i], sb);
+        match (grid.plain_row_energies(y, r.x0, r.width()), grid.plain_row_energies(y + 1, r.x0, r.width())) {
+            (Some(a), Some(b)) => sums.add_rows(cell_sums(a, trig, angles(y)), cell_sums(b, trig, angles(y + 1))),
+            _ => {
+                energies_of(y, &mut upper);
+                energies_of(y + 1, &mut lower);
+                let (a, b) = (upper.iter().copied(), lower.iter().copied());
+                sums.add_rows(cell_sums(a, trig, angles(y)), cell_sums(b, trig, angles(y + 1)));
             }
-            if ROWS {
-                add(&mut a, sa);
-                add(&mut b, sb);
-            }
-        }
-        if ROWS {
-            rows.extend([a, b]);
         }
         y += 2;
     }
     if y < r.y1 {
-        let mut a = (0.0, DVec3::ZERO);
-        for (i, s) in row_sums(y).enumerate() {
+        energies_of(y, &mut upper);
+        sums.add_row(cell_sums(upper.iter().copied(), trig, angles(y)));
+    }
+    (sums.columns, sums.rows)
+}
+
+/// Running column and row sums (each only if asked for) of [`marginals`].
+struct Sums<const COLUMNS: bool, const ROWS: bool> {
+    columns: Marginal,
+    rows: Marginal,
+}
+
+impl<const COLUMNS: bool, const ROWS: bool> Sums<COLUMNS, ROWS> {
+    fn new(r: &CellBox) -> Self {
+        let columns = vec![(0.0, DVec3::ZERO); if COLUMNS { r.width() } else { 0 }];
+        Sums { columns, rows: Vec::with_capacity(if ROWS { r.height() } else { 0 }) }
+    }
+
+    #[inline]
+    fn add(to: &mut (f64, DVec3), (e, m): (f64, DVec3)) {
+        to.0 += e;
+        to.1 += m;
+    }
+
+    /// The next two rows, cell by cell: the upper row's cell before the lower's in
+    /// each column.
+    #[inline]
+    fn add_rows(&mut self, upper: impl Iterator<Item = (f64, DVec3)>, lower: impl Iterator<Item = (f64, DVec3)>) {
+        let (mut a, mut b) = ((0.0, DVec3::ZERO), (0.0, DVec3::ZERO));
+        for (i, (sa, sb)) in upper.zip(lower).enumerate() {
             if COLUMNS {
-                add(&mut columns[i], s);
+                Self::add(&mut self.columns[i], sa);
+                Self::add(&mut self.columns[i], sb);
             }
             if ROWS {
-                add(&mut a, s);
+                Self::add(&mut a, sa);
+                Self::add(&mut b, sb);
             }
         }
         if ROWS {
-            rows.push(a);
+            self.rows.extend([a, b]);
         }
     }
-    (columns, rows)
+
+    /// The next row.
+    #[inline]
+    fn add_row(&mut self, row: impl Iterator<Item = (f64, DVec3)>) {
+        let mut a = (0.0, DVec3::ZERO);
+        for (i, s) in row.enumerate() {
+            if COLUMNS {
+                Self::add(&mut self.columns[i], s);
+            }
+            if ROWS {
+                Self::add(&mut a, s);
+            }
+        }
+        if ROWS {
+            self.rows.push(a);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -239,6 +251,27 @@ mod tests {
         assert!(probes.len() >= 23, "{} shared probes", probes.len());
         probes.extend(crate::synthetic::stability_cases().into_iter().map(|c| (c.name.to_string(), c.probe)));
         probes
+    }
+
+    /// The marginals cell by cell, skipping empty cells, through
+    /// [`EnergyGrid::cell_energy`] and [`EnergyGrid::cell_centre_direction`]: the
+    /// definition [`marginals`] must meet bit for bit.
+    fn cell_marginals(grid: &EnergyGrid, r: &CellBox) -> (Marginal, Marginal) {
+        let mut columns = vec![(0.0, DVec3::ZERO); r.width()];
+        let mut rows = vec![(0.0, DVec3::ZERO); r.height()];
+        for (j, y) in (r.y0..r.y1).enumerate() {
+            for (i, x) in (r.x0..r.x1).enumerate() {
+                let e = grid.cell_energy(x, y);
+                if e > 0.0 {
+                    let m = e * grid.cell_centre_direction(x, y);
+                    columns[i].0 += e;
+                    columns[i].1 += m;
+                    rows[j].0 += e;
+                    rows[j].1 += m;
+                }
+            }
+        }
+        (columns, rows)
     }
 
     /// Bits of a marginal, for exact comparisons.
@@ -284,29 +317,35 @@ mod tests {
         }
     }
 
-    /// The lat-long fast path sums what the cell-by-cell path sums, bit for bit
-    /// (empty cells added as +-0 rather than skipped), on boxes of odd and even
-    /// heights, with both marginals or one.
+    /// [`marginals`] sums what [`cell_marginals`] sums, bit for bit (empty cells
+    /// added as +-0 rather than skipped), on boxes of odd and even heights, with both
+    /// marginals or one, on a lat-long map over the sphere and a hemisphere and on an
+    /// angular map's splatted grid.
     #[test]
-    fn latlong_marginals_are_the_cells_marginals() {
+    fn marginals_are_the_cells_marginals() {
         let (w, h) = (61, 30);
         let pixels = (0..w * h)
             .map(|i| if i % 11 == 3 { [0.0; 3] } else { [(i % 13) as f32 * 0.37 + 0.01, 0.5, (i % 5) as f32] })
             .collect();
-        let probe = Probe { width: w, height: h, layout: Layout::LatLong, pixels };
-        let grid = EnergyGrid::new(&probe, Domain::Sphere);
-        assert!(grid.is_plain_latlong());
-        for r in [
-            CellBox { x0: 0, y0: 0, x1: w, y1: h },
-            CellBox { x0: 3, y0: 1, x1: 40, y1: 8 },
-            CellBox { x0: 17, y0: 11, x1: 18, y1: 29 },
-            CellBox { x0: 5, y0: 29, x1: 60, y1: 30 },
-        ] {
-            let (c, rw) = cell_marginals::<true, true>(&grid, &r);
-            let (fc, fr) = latlong_marginals::<true, true>(&grid, &r);
-            assert_eq!((bits(&fc), bits(&fr)), (bits(&c), bits(&rw)), "{r:?}");
-            assert_eq!(bits(&latlong_marginals::<true, false>(&grid, &r).0), bits(&c));
-            assert_eq!(bits(&latlong_marginals::<false, true>(&grid, &r).1), bits(&rw));
+        let latlong = Probe { width: w, height: h, layout: Layout::LatLong, pixels };
+        let pixels = (0..90 * 90).map(|i| [(i % 17) as f32 * 0.2, 1.0, 0.3]).collect();
+        let angular = Probe { width: 90, height: 90, layout: Layout::Angular, pixels };
+        let hemisphere = Domain::Hemisphere(DVec3::new(0.3, 0.9, 0.1).normalize());
+        for (probe, domain) in [(&latlong, Domain::Sphere), (&latlong, hemisphere), (&angular, Domain::Sphere)] {
+            let grid = EnergyGrid::new(probe, domain);
+            let (gw, gh) = (grid.width, grid.height);
+            for r in [
+                CellBox { x0: 0, y0: 0, x1: gw, y1: gh },
+                CellBox { x0: 3, y0: 1, x1: 40, y1: 8 },
+                CellBox { x0: 17, y0: 11, x1: 18, y1: 29 },
+                CellBox { x0: 5, y0: gh - 1, x1: gw - 1, y1: gh },
+            ] {
+                let (c, rw) = cell_marginals(&grid, &r);
+                let (fc, fr) = marginals::<true, true>(&grid, &r);
+                assert_eq!((bits(&fc), bits(&fr)), (bits(&c), bits(&rw)), "{domain:?} {r:?}");
+                assert_eq!(bits(&marginals::<true, false>(&grid, &r).0), bits(&c));
+                assert_eq!(bits(&marginals::<false, true>(&grid, &r).1), bits(&rw));
+            }
         }
     }
 
