@@ -20,11 +20,12 @@ use std::f64::consts::PI;
 pub struct EnvironmentLight<'a> {
     probe: &'a Probe,
     distribution: PiecewiseConstant2D,
-    /// Each pixel's radiance and its density over the unit square (`pdf_cell`), side
-    /// by side in f32: a BSDF sample's lookup then touches one cache line, not the
-    /// probe's pixel and the distribution's entry apart. Those two misses were 45% of
-    /// a reference render's time on quarry (its sky is read at random).
-    texels: Vec<[f32; 4]>,
+    /// Each pixel's density over the unit square (`pdf_cell`) in f32, beside the
+    /// probe's radiance: a BSDF sample's lookup touches both, asked for at once
+    /// ([`EnvironmentLight::look_up`]) so that the two misses overlap. (Those misses
+    /// taken one after the other were 45% of a reference render's time on quarry,
+    /// whose sky is read at random.) 4 bytes a pixel, not a second copy of the map.
+    densities: Vec<f32>,
     /// A lat-long map's trigonometry once: `None` for an angular map.
     latlong: Option<LatLongTables>,
 }
@@ -154,16 +155,15 @@ impl<'a> EnvironmentLight<'a> {
         let distribution = PiecewiseConstant2D::from_rows(probe.height, row);
         // On huge pages where the map is large: a BSDF sample's lookup lands anywhere
         // in it, and a TLB miss costs as much as the cache miss.
-        let mut texels = crate::alloc::zeroed([0f32; 4], probe.width * probe.height);
+        let mut densities = crate::alloc::zeroed(0f32, probe.width * probe.height);
         // Each pixel's density from the row's weights made again: the distribution
         // keeps only the pixels it can pick.
-        texels.par_chunks_mut(probe.width.max(1)).enumerate().for_each(|(y, texels)| {
-            for ((x, texel), func) in texels.iter_mut().enumerate().zip(row(y)) {
-                let [r, g, b] = probe.pixel(x, y);
-                *texel = [r, g, b, distribution.pdf_of_weight(func) as f32];
+        densities.par_chunks_mut(probe.width.max(1)).enumerate().for_each(|(y, densities)| {
+            for (density, func) in densities.iter_mut().zip(row(y)) {
+                *density = distribution.pdf_of_weight(func) as f32;
             }
         });
-        EnvironmentLight { probe, distribution, texels, latlong }
+        EnvironmentLight { probe, distribution, densities, latlong }
     }
 
     /// Radiance arriving from direction `wi` (the nearest pixel, as
@@ -194,7 +194,8 @@ impl<'a> EnvironmentLight<'a> {
                 MapLookup { texel: iy * w + ix, position: Some((px, py)) }
             }
         };
-        prefetch(&self.texels[lookup.texel]);
+        prefetch(&self.densities[lookup.texel]);
+        prefetch(&self.probe.pixels[lookup.texel]);
         lookup
     }
 
@@ -222,8 +223,7 @@ impl<'a> EnvironmentLight<'a> {
     /// any render's noise.
     #[inline]
     fn texel(&self, i: usize) -> ([f64; 3], f64) {
-        let [r, g, b, pdf] = self.texels[i];
-        ([r, g, b].map(f64::from), pdf as f64)
+        (self.probe.pixels[i].map(f64::from), self.densities[i] as f64)
     }
 
     /// pbrt's `Sample_Li`: a direction with density over solid angle, or `None` when
