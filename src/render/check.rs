@@ -118,7 +118,7 @@ pub use crate::frame::fibonacci_sphere;
 /// The map's luminance irradiance on a plane with normal `n`, `sum_p Y_p dw_p max(0, n . w_p)`
 /// (`--illuminance` scales the probe so that this, with `n` = +Y, is the lux given).
 pub fn map_irradiance(probe: &Probe, n: DVec3) -> f64 {
-    MapIrradiance::new(probe, Domain::Sphere).at(n.normalize())
+    MapIrradiance::on(probe, Domain::Sphere, &[n.normalize()])[0]
 }
 
 /// The lights' luminance irradiance on a plane with normal `n`, `sum_i Y_i max(0, n . w_i)`.
@@ -150,8 +150,7 @@ pub struct IrradianceTarget {
 impl IrradianceTarget {
     pub fn new(probe: &Probe, normals: usize, domain: Domain) -> Self {
         let dirs = fibonacci_sphere(normals);
-        let map_irradiance = MapIrradiance::new(probe, domain);
-        let map = dirs.par_iter().map(|n| map_irradiance.at(*n)).collect();
+        let map = MapIrradiance::on(probe, domain, &dirs);
         IrradianceTarget { dirs, map }
     }
 
@@ -178,8 +177,8 @@ pub fn irradiance_error_with_residual(
 ) -> IrradianceError {
     let t0 = std::time::Instant::now();
     let target = IrradianceTarget::new(probe, normals, domain);
-    let sky = MapIrradiance::new(residual, domain);
-    let lit: Vec<f64> = target.dirs.par_iter().map(|n| lights_irradiance(sources, *n) + sky.at(*n)).collect();
+    let sky = MapIrradiance::on(residual, domain, &target.dirs);
+    let lit: Vec<f64> = target.dirs.par_iter().zip(sky).map(|(n, sky)| lights_irradiance(sources, *n) + sky).collect();
     IrradianceError { seconds: t0.elapsed().as_secs_f64(), ..irradiance_error_of(&target.dirs, &target.map, &lit) }
 }
 
@@ -219,7 +218,8 @@ const BLOCK: usize = 8;
 /// costs about the square root of the work of its level below at each level
 /// (studio's 17 600 tiles were 270 us a normal, 90% of them decided one by one).
 struct MapIrradiance {
-    /// One entry per row of tiles, each with its own arrays (built in parallel, never copied).
+    /// One entry per row of tiles of a band, each with its own arrays (built in
+    /// parallel, never copied).
     rows: Vec<TileRow>,
     blocks: Vec<Block>,
 }
@@ -307,13 +307,29 @@ impl Cone {
 }
 
 impl MapIrradiance {
-    fn new(probe: &Probe, domain: Domain) -> Self {
+    /// `E(n)` on every normal of `dirs`. The map is tiled one band of blocks
+    /// (`TILE x BLOCK` rows) at a time, each band's blocks added to every normal's
+    /// running total in the order [`MapIrradiance::add_to`] adds them: the same sums
+    /// as over the whole map's blocks at once, with a band's arrays in memory
+    /// (16 bytes a pixel of it), not the whole map's.
+    fn on(probe: &Probe, domain: Domain, dirs: &[DVec3]) -> Vec<f64> {
         let geometry = PixelGeometry::new(probe);
-        let rows: Vec<TileRow> = (0..probe.height)
+        let mut totals = vec![0.0; dirs.len()];
+        for y0 in (0..probe.height).step_by(TILE * BLOCK) {
+            let band = Self::band(probe, &geometry, domain, y0..(y0 + TILE * BLOCK).min(probe.height));
+            totals.par_iter_mut().zip(dirs).for_each(|(total, n)| *total = band.add_to(*total, *n));
+        }
+        totals
+    }
+
+    /// The tiles and blocks of pixel rows `band` (whole bands of blocks, or the last).
+    fn band(probe: &Probe, geometry: &PixelGeometry, domain: Domain, band: std::ops::Range<usize>) -> Self {
+        let rows: Vec<TileRow> = band
+            .clone()
             .into_par_iter()
             .step_by(TILE)
             .map(|ty| {
-                let rows = ty..(ty + TILE).min(probe.height);
+                let rows = ty..(ty + TILE).min(band.end);
                 // Capacity for every pixel of the band (and padding): no regrowth.
                 let capacity = rows.len() * probe.width + LANES * probe.width.div_ceil(TILE);
                 let mut row = TileRow {
@@ -344,9 +360,8 @@ impl MapIrradiance {
         MapIrradiance { rows, blocks }
     }
 
-    /// `E(n)`.
-    fn at(&self, n: DVec3) -> f64 {
-        let mut total = 0.0;
+    /// `total` plus these blocks' share of `E(n)`, block by block.
+    fn add_to(&self, mut total: f64, n: DVec3) -> f64 {
         for block in &self.blocks {
             match block.cone.side(n) {
                 Side::Above => total += n.dot(block.moment),
@@ -965,7 +980,8 @@ mod cache_tests {
 mod irradiance_tests {
     use super::*;
 
-    /// The tiled irradiance equals the plain per-pixel sum (f64) on every normal,
+    /// The tiled irradiance equals the plain per-pixel sum (f64) on every normal, and
+    /// band by band is the same bits as the whole map's tiles at once,
     /// for both layouts and a hemisphere domain, on maps small and large enough for
     /// whole blocks of tiles to be decided at once (counted: the test can fail).
     #[test]
@@ -979,14 +995,17 @@ mod irradiance_tests {
             sky_with_suns(crate::probe::Layout::Angular, 512, 512, 0.3, &[(300, 200, 5000.0)]),
         ] {
             for domain in [Domain::Sphere, Domain::Hemisphere(DVec3::new(0.2, 1.0, 0.1).normalize())] {
-                let tiled = MapIrradiance::new(&probe, domain);
+                let geometry = PixelGeometry::new(&probe);
+                let whole = MapIrradiance::band(&probe, &geometry, domain, 0..probe.height);
                 blocks_decided += fibonacci_sphere(97)
                     .iter()
-                    .flat_map(|&n| tiled.blocks.iter().map(move |b| b.cone.side(n)))
+                    .flat_map(|&n| whole.blocks.iter().map(move |b| b.cone.side(n)))
                     .filter(|side| !matches!(side, Side::Across))
                     .count();
-                let geometry = PixelGeometry::new(&probe);
-                for n in fibonacci_sphere(97) {
+                let banded = MapIrradiance::on(&probe, domain, &fibonacci_sphere(97));
+                for (n, got) in fibonacci_sphere(97).into_iter().zip(banded) {
+                    // Band by band, the same sums in the same order as all at once.
+                    assert_eq!(got.to_bits(), whole.add_to(0.0, n).to_bits(), "{n:?}");
                     let mut exact = 0.0;
                     for y in 0..probe.height {
                         for x in 0..probe.width {
@@ -997,7 +1016,6 @@ mod irradiance_tests {
                             }
                         }
                     }
-                    let got = tiled.at(n);
                     assert!((got - exact).abs() <= 1e-5 * exact.max(1e-9), "{n:?}: {got} vs {exact}");
                 }
             }
