@@ -808,9 +808,9 @@ mod tests {
     }
 
     /// A grid built without the summed-area table has the same total, power,
-    /// occupancy and full-width sums, bit for bit, as one with it (over the sphere, a
-    /// hemisphere and an angular splat, over three bands, the last partial), and its
-    /// other box energies are the direct sums.
+    /// occupancy and full-width sums, bit for bit, as the table's last column (over
+    /// the sphere, a hemisphere and an angular splat, over three bands, the last
+    /// partial), and its other box energies are the direct sums.
     #[test]
     fn grid_without_the_table_keeps_the_same_books() {
         let angular = {
@@ -827,8 +827,10 @@ mod tests {
             assert_eq!(with.total.to_bits(), without.total.to_bits());
             assert_eq!(with.domain_power, without.domain_power);
             assert_eq!(with.outside_power, without.outside_power);
+            let table = with.table.as_ref().unwrap();
             for y in 0..=h {
-                assert_eq!(with.sat_at(w, y).unwrap().to_bits(), without.full_width[y].to_bits(), "row {y}");
+                let entry = banded_at(&table.sat, &table.carry, w + 1, w, y);
+                assert_eq!(entry.to_bits(), without.full_width[y].to_bits(), "row {y}");
             }
             for (y0, y1) in [(0, h), (0, 70), (63, 64), (64, 99), (99, h)] {
                 let b = CellBox { x0: 0, x1: w, y0, y1: y1.min(h) };

@@ -317,3 +317,28 @@ fn first_where(range: std::ops::Range<usize>, pred: impl Fn(usize) -> bool) -> u
     }
     a
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::probe::{Layout, Probe};
+
+    /// The greedy phase splits the most energetic region, ties going to the region
+    /// made first: on a uniform map, whose four quarters hold the same energy bit for
+    /// bit, the fifth light splits the first quarter and leaves the others whole.
+    /// (Variance cuts, whose region energies are their marginals' exact sums; median
+    /// cut reads them from the summed-area table, whose rounding breaks such ties:
+    /// there the last quarter is split.)
+    #[test]
+    fn greedy_ties_go_to_the_older_region() {
+        let probe = Probe { width: 64, height: 32, layout: Layout::LatLong, pixels: vec![[1.0; 3]; 64 * 32] };
+        let method = Method::Variance;
+        let grid = EnergyGrid::for_method(&probe, Domain::Sphere, method);
+        let four = partition(&grid, 4, method).regions;
+        let energies: Vec<u64> = four.iter().map(|r| grid.direct_energy(r).to_bits()).collect();
+        assert!(energies.iter().all(|&e| e == energies[0]), "{method:?}: {four:?}");
+        let five = partition(&grid, 5, method).regions;
+        assert!(!five.contains(&four[0]), "{method:?}: {five:?}");
+        assert!(four[1..].iter().all(|r| five.contains(r)), "{method:?}: {five:?}");
+    }
+}

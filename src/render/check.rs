@@ -992,6 +992,8 @@ mod irradiance_tests {
             sky_with_suns(crate::probe::Layout::LatLong, 200, 100, 0.3, &[(120, 30, 500.0), (10, 90, 50.0)]),
             sky_with_suns(crate::probe::Layout::Angular, 120, 120, 0.3, &[(70, 40, 500.0)]),
             sky_with_suns(crate::probe::Layout::LatLong, 1024, 512, 0.3, &[(700, 100, 5000.0)]),
+            // Taller than a band, not a whole number of bands (300 = 2 x 128 + 44).
+            sky_with_suns(crate::probe::Layout::LatLong, 600, 300, 0.3, &[(400, 260, 800.0)]),
             sky_with_suns(crate::probe::Layout::Angular, 512, 512, 0.3, &[(300, 200, 5000.0)]),
         ] {
             for domain in [Domain::Sphere, Domain::Hemisphere(DVec3::new(0.2, 1.0, 0.1).normalize())] {

@@ -118,10 +118,11 @@ pub fn run_sweep(
     let hidden = Progress::hidden();
     let mut points = Vec::with_capacity(config.points());
 
-    // The energy grid is what every conversion starts from; `convert` pays for it
-    // each time, so each conversion's time includes it.
-    let (grid, grid_seconds, _) = timed(repeats, cheap, || EnergyGrid::new(probe, Domain::Sphere));
     for &method in &config.methods {
+        // The energy grid (with the tables the method cuts with) is what every
+        // conversion starts from; `convert` pays for it each time, so each
+        // conversion's time includes it.
+        let (grid, grid_seconds, _) = timed(repeats, cheap, || EnergyGrid::for_method(probe, Domain::Sphere, method));
         for &intensity in &config.intensities {
             for &n in &config.counts {
                 check_cancel()?;
