@@ -284,6 +284,21 @@ impl PixelGeometry {
         self.rows[y]
     }
 
+    /// The solid angle of pixel `(x, y)`, 0 where it carries no light: [`PixelGeometry::at`]'s
+    /// first part, without the direction.
+    #[inline]
+    pub fn solid_angle_at(&self, x: usize, y: usize) -> f64 {
+        match self.layout {
+            Layout::LatLong => self.rows[y].2,
+            Layout::Angular => {
+                let n = self.width;
+                let folded = |v: usize| v.min(n - 1 - v);
+                let dw = self.solid[folded(y) * n.div_ceil(2) + folded(x)];
+                if dw > 0.0 { dw } else { 0.0 }
+            }
+        }
+    }
+
     /// `(solid angle, direction)` of pixel `(x, y)`, or `None` if it carries no light.
     #[inline(always)]
     pub fn at(&self, x: usize, y: usize) -> Option<(f64, DVec3)> {

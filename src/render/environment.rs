@@ -20,12 +20,9 @@ use std::f64::consts::PI;
 pub struct EnvironmentLight<'a> {
     probe: &'a Probe,
     distribution: PiecewiseConstant2D,
-    /// Each pixel's density over the unit square (`pdf_cell`) in f32, beside the
-    /// probe's radiance: a BSDF sample's lookup touches both, asked for at once
-    /// ([`EnvironmentLight::look_up`]) so that the two misses overlap. (Those misses
-    /// taken one after the other were 45% of a reference render's time on quarry,
-    /// whose sky is read at random.) 4 bytes a pixel, not a second copy of the map.
-    densities: Vec<f32>,
+    /// Each pixel's density over the unit square (`pdf_cell`), which a BSDF sample's
+    /// lookup needs beside the pixel's radiance.
+    densities: Densities,
     /// A lat-long map's trigonometry once: `None` for an angular map.
     latlong: Option<LatLongTables>,
 }
@@ -87,7 +84,7 @@ fn solid_angle_pdf(pdf_uv: f64, jacobian: f64, w: usize, h: usize) -> Option<f64
 /// for a layout other than lat-long, its image position (for the density).
 #[derive(Clone, Copy, Debug)]
 pub struct MapLookup {
-    texel: usize,
+    pixel: (usize, usize),
     position: Option<(f64, f64)>,
 }
 
@@ -104,6 +101,28 @@ fn prefetch<T>(value: &T) {
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = value;
+}
+
+/// Where [`EnvironmentLight`] finds a pixel's density. (Read from a table apart from
+/// the pixel, the two misses one after the other were 45% of a reference render's
+/// time on quarry, whose sky is read at random; a 16-byte texel of both was a
+/// second copy of the map.)
+enum Densities {
+    /// A lat-long map: made again from the pixel's radiance, which the lookup reads
+    /// anyway, and its row's solid angle (`dw` of each row, the weights' `floor`), so
+    /// that no table per pixel sits beside the map.
+    FromRadiance { row_solid_angles: Vec<f64>, floor: f64 },
+    /// An angular map: a table of them in f32 (4 bytes a pixel), because there the
+    /// solid angle is a second table read at random (made again, the lookups were
+    /// 5-10% slower).
+    Table(Vec<f32>),
+}
+
+/// A pixel's sampling weight, `max(0, Y - floor) dw`: what the distribution is made
+/// of, and what a lookup makes again for the pixel's density.
+#[inline]
+fn weight(pixel: [f32; 3], dw: f64, floor: f64) -> f64 {
+    (pixel_luminance(pixel) - floor).max(0.0) * dw
 }
 
 /// A direction chosen by [`EnvironmentLight::sample_li`].
@@ -145,24 +164,27 @@ impl<'a> EnvironmentLight<'a> {
     /// distribution's rows (issue 10, item 9).
     fn with_floor(probe: &'a Probe, geometry: &PixelGeometry, floor: f64) -> Self {
         let row = |y: usize| -> Vec<f64> {
-            (0..probe.width)
-                .map(|x| {
-                    geometry.at(x, y).map_or(0.0, |(dw, _)| (pixel_luminance(probe.pixel(x, y)) - floor).max(0.0) * dw)
-                })
-                .collect()
+            (0..probe.width).map(|x| weight(probe.pixel(x, y), geometry.solid_angle_at(x, y), floor)).collect()
         };
         let latlong = (probe.layout == Layout::LatLong).then(|| LatLongTables::new(probe.width, probe.height));
         let distribution = PiecewiseConstant2D::from_rows(probe.height, row);
-        // On huge pages where the map is large: a BSDF sample's lookup lands anywhere
-        // in it, and a TLB miss costs as much as the cache miss.
-        let mut densities = crate::alloc::zeroed(0f32, probe.width * probe.height);
-        // Each pixel's density from the row's weights made again: the distribution
-        // keeps only the pixels it can pick.
-        densities.par_chunks_mut(probe.width.max(1)).enumerate().for_each(|(y, densities)| {
-            for (density, func) in densities.iter_mut().zip(row(y)) {
-                *density = distribution.pdf_of_weight(func) as f32;
+        let densities = match probe.layout {
+            Layout::LatLong => {
+                let row_solid_angles = (0..probe.height).map(|y| geometry.latlong_row(y).2).collect();
+                Densities::FromRadiance { row_solid_angles, floor }
             }
-        });
+            Layout::Angular => {
+                let mut table = crate::alloc::zeroed(0f32, probe.width * probe.height);
+                // Each pixel's density from the row's weights made again: the
+                // distribution keeps only the pixels it can pick.
+                table.par_chunks_mut(probe.width.max(1)).enumerate().for_each(|(y, densities)| {
+                    for (density, func) in densities.iter_mut().zip(row(y)) {
+                        *density = distribution.pdf_of_weight(func) as f32;
+                    }
+                });
+                Densities::Table(table)
+            }
+        };
         EnvironmentLight { probe, distribution, densities, latlong }
     }
 
@@ -183,19 +205,18 @@ impl<'a> EnvironmentLight<'a> {
     pub fn look_up(&self, wi: DVec3) -> MapLookup {
         let (w, h) = (self.probe.width, self.probe.height);
         let lookup = match &self.latlong {
-            Some(t) => {
-                let (ix, iy) = t.cells.cell(wi);
-                MapLookup { texel: iy * w + ix, position: None }
-            }
+            Some(t) => MapLookup { pixel: t.cells.cell(wi), position: None },
             None => {
                 // One position for the pixel and the density (its acos and atan2 once).
                 let (px, py) = self.probe.layout.position_of(wi, w, h);
-                let (ix, iy) = self.probe.layout.pixel_at(px, py, w, h);
-                MapLookup { texel: iy * w + ix, position: Some((px, py)) }
+                MapLookup { pixel: self.probe.layout.pixel_at(px, py, w, h), position: Some((px, py)) }
             }
         };
-        prefetch(&self.densities[lookup.texel]);
-        prefetch(&self.probe.pixels[lookup.texel]);
+        let (ix, iy) = lookup.pixel;
+        prefetch(&self.probe.pixels[iy * w + ix]);
+        if let Densities::Table(table) = &self.densities {
+            prefetch(&table[iy * w + ix]);
+        }
         lookup
     }
 
@@ -203,7 +224,7 @@ impl<'a> EnvironmentLight<'a> {
     #[inline]
     pub fn radiance_and_pdf_at(&self, wi: DVec3, lookup: MapLookup) -> ([f64; 3], f64) {
         let (w, h) = (self.probe.width, self.probe.height);
-        let (radiance, pdf_cell) = self.texel(lookup.texel);
+        let (radiance, pdf_cell) = self.texel(lookup.pixel);
         match lookup.position {
             // sin theta of a unit direction gives the lat-long Jacobian.
             None => {
@@ -217,13 +238,20 @@ impl<'a> EnvironmentLight<'a> {
         }
     }
 
-    /// Texel `i`'s radiance and density over the unit square, in f64. The density
-    /// is the f64 one rounded to f32 (relative 6e-8): the light sample's weight, from
-    /// the exact density, and the BSDF sample's then sum to 1 within that, far below
-    /// any render's noise.
+    /// Pixel `(x, y)`'s radiance and density over the unit square, in f64. The
+    /// density is the f64 one rounded to f32 (relative 6e-8), as a table of them in f32
+    /// held it: the light sample's weight, from the exact density, and the BSDF
+    /// sample's then sum to 1 within that, far below any render's noise.
     #[inline]
-    fn texel(&self, i: usize) -> ([f64; 3], f64) {
-        (self.probe.pixels[i].map(f64::from), self.densities[i] as f64)
+    fn texel(&self, (x, y): (usize, usize)) -> ([f64; 3], f64) {
+        let p = self.probe.pixel(x, y);
+        let density = match &self.densities {
+            Densities::FromRadiance { row_solid_angles, floor } => {
+                self.distribution.pdf_of_weight(weight(p, row_solid_angles[y], *floor)) as f32
+            }
+            Densities::Table(table) => table[y * self.probe.width + x],
+        };
+        (p.map(f64::from), density as f64)
     }
 
     /// pbrt's `Sample_Li`: a direction with density over solid angle, or `None` when
@@ -246,7 +274,7 @@ impl<'a> EnvironmentLight<'a> {
             }
             None => (self.probe.layout.direction_at(px, py, w, h)?, self.pdf_at(pdf_uv, px, py)?),
         };
-        Some(LightSample { wi, radiance: self.texel(iy * w + ix).0, pdf })
+        Some(LightSample { wi, radiance: self.probe.pixel(ix, iy).map(f64::from), pdf })
     }
 
     /// Density over solid angle with which [`EnvironmentLight::sample_li`] picks `wi`.
@@ -272,6 +300,26 @@ mod tests {
     fn gradient_probe(layout: Layout, w: usize, h: usize) -> Probe {
         let pixels = (0..w * h).map(|i| [1.0 + (i % w) as f32, 0.5, 2.0 + (i / w) as f32 * 0.1]).collect();
         Probe { width: w, height: h, layout, pixels }
+    }
+
+    /// A lat-long map's densities, made again from the radiance at each lookup, are
+    /// the bits a table of them would hold (the angular maps' way), with and without
+    /// the compensating floor.
+    #[test]
+    fn densities_made_again_are_the_tables() {
+        let probe = gradient_probe(Layout::LatLong, 48, 24);
+        let geometry = PixelGeometry::new(&probe);
+        for floor in [0.0, 2.5] {
+            let light = EnvironmentLight::with_floor(&probe, &geometry, floor);
+            assert!(matches!(light.densities, Densities::FromRadiance { .. }));
+            for y in 0..probe.height {
+                for x in 0..probe.width {
+                    let func = weight(probe.pixel(x, y), geometry.solid_angle_at(x, y), floor);
+                    let table = light.distribution.pdf_of_weight(func) as f32;
+                    assert_eq!(light.texel((x, y)).1.to_bits(), (table as f64).to_bits(), "({x}, {y}) floor {floor}");
+                }
+            }
+        }
     }
 
     #[test]
