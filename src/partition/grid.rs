@@ -1,5 +1,6 @@
-//! The grid that median cut partitions: one energy value (luminance x solid angle)
-//! per lat-long cell, with summed-area tables for O(1) box sums.
+//! The grid that the cuts partition: one energy value (luminance x solid angle)
+//! per lat-long cell, with a summed-area table for O(1) box sums where median cut
+//! needs it ([`EnergyGrid::for_method`]).
 //!
 //! A lat-long probe is its own grid (cell = pixel), and its cell energies are
 //! computed from the pixels when needed rather than stored. An angular probe is
