@@ -322,24 +322,22 @@ impl<'a> EnergyGrid<'a> {
         let stride = w + 1;
         let mut sat = if table { crate::alloc::zeroed(0f64, (h + 1) * stride) } else { Vec::new() };
         let this = &*self;
-        let fill_band = |k: usize, rows_in_band: usize, band: Option<&mut [f64]>| {
+        // Band `k`'s rows, into `band` (the table's) or, without a table, each into one
+        // scratch row above a zero row.
+        let fill_band = |k: usize, rows_in_band: usize, mut band: Option<&mut [f64]>| {
             let mut rows = Vec::with_capacity(BAND_ROWS);
             let mut empty = Vec::new();
             let zero_row = vec![0f64; stride];
-            match band {
-                Some(band) => {
-                    for i in 0..rows_in_band {
-                        let (above, rest) = band.split_at_mut(i * stride);
-                        let above = if i == 0 { &zero_row[..] } else { &above[(i - 1) * stride..] };
-                        rows.push(this.fill_row(k * BAND_ROWS + i, &mut rest[..stride], above, &mut empty));
+            let mut scratch = if band.is_none() { vec![0f64; stride] } else { Vec::new() };
+            for i in 0..rows_in_band {
+                let (srow, above): (&mut [f64], &[f64]) = match band.as_deref_mut() {
+                    Some(band) => {
+                        let (done, rest) = band.split_at_mut(i * stride);
+                        (&mut rest[..stride], if i == 0 { &zero_row } else { &done[(i - 1) * stride..] })
                     }
-                }
-                None => {
-                    let mut scratch = vec![0f64; stride];
-                    for i in 0..rows_in_band {
-                        rows.push(this.fill_row(k * BAND_ROWS + i, &mut scratch, &zero_row, &mut empty));
-                    }
-                }
+                    None => (&mut scratch, &zero_row),
+                };
+                rows.push(this.fill_row(k * BAND_ROWS + i, srow, above, &mut empty));
             }
             (rows, empty)
         };
@@ -581,9 +579,9 @@ struct SumTable {
 }
 
 /// Entry `y` (0..=h) = energy of rows `[0, y)` from the rows' energies, added as the
-/// table's last column adds them: within a band each row's energy plus the entry
-/// above (the band's first row plus 0), then its band's carry, the bands' last
-/// entries summed in order.
+/// table's last column adds them: the same band-local column (within a band each
+/// row's energy plus the entry above, the band's first row plus 0) and the same
+/// carries ([`band_carries`], [`banded_at`]), one entry a row.
 fn full_width_sums(rows: impl Iterator<Item = f64>, h: usize) -> Vec<f64> {
     let mut local = Vec::with_capacity(h + 1);
     local.push(0.0);
@@ -591,15 +589,8 @@ fn full_width_sums(rows: impl Iterator<Item = f64>, h: usize) -> Vec<f64> {
         let above = if y % BAND_ROWS == 0 { 0.0 } else { local[y] };
         local.push(e + above);
     }
-    let mut carry = 0.0;
-    let mut full = Vec::with_capacity(h + 1);
-    for (y, &l) in local.iter().enumerate() {
-        if y > 1 && (y - 1) % BAND_ROWS == 0 {
-            carry += local[y - 1];
-        }
-        full.push(l + carry);
-    }
-    full
+    let carry = band_carries(&local, 1, h.div_ceil(BAND_ROWS));
+    (0..=h).map(|y| banded_at(&local, &carry, 1, 0, y)).collect()
 }
 
 /// Turn per-row prefix sums (rows 1..=h of a `(h+1) x stride` table) into a

@@ -286,7 +286,7 @@ impl PixelGeometry {
 
     /// The solid angle of pixel `(x, y)`, 0 where it carries no light: [`PixelGeometry::at`]'s
     /// first part, without the direction.
-    #[inline]
+    #[inline(always)]
     pub fn solid_angle_at(&self, x: usize, y: usize) -> f64 {
         match self.layout {
             Layout::LatLong => self.rows[y].2,
@@ -312,12 +312,12 @@ impl PixelGeometry {
                 // CONVENTIONS section 1: disc coordinates (a, b) at radius r, the
                 // direction (a k, b k, -cos(pi r)) with k = sin(pi r) / r; the
                 // coordinates and k from tables (no division), one square root.
-                let n = self.width;
-                let folded = |v: usize| v.min(n - 1 - v);
-                let dw = self.solid[folded(y) * n.div_ceil(2) + folded(x)];
+                let dw = self.solid_angle_at(x, y);
                 if dw <= 0.0 {
                     return None;
                 }
+                let n = self.width;
+                let folded = |v: usize| v.min(n - 1 - v);
                 // 0 - c, not -c: where t - 1 is 0, 1 - t is +0, not -0.
                 let (a, b) = (self.coords[x], 0.0 - self.coords[y]);
                 let r = (a * a + b * b).sqrt();

@@ -578,7 +578,8 @@ pub fn prune_cache(dir: &Path, max_bytes: u64) {
 pub(super) fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> Option<Render> {
     const HEADER: usize = 8 + 8 + 4 + 4 + 4 + 8 + 8 + 8 + 4;
     // Only a plain file: opening a FIFO put there would wait for a writer forever.
-    if !std::fs::metadata(path).ok()?.is_file() {
+    let meta = std::fs::metadata(path).ok()?;
+    if !meta.is_file() {
         return None;
     }
     let mut file = std::fs::File::open(path).ok()?;
@@ -595,7 +596,7 @@ pub(super) fn load_reference(path: &Path, key: u64, scene: &Scene, spp: u32) -> 
     let image_bytes = w.checked_mul(h)?.checked_mul(12)?;
     let expected =
         (2 * image_bytes + w * h).checked_add(at.len().checked_mul(4 + image_bytes)?)?.checked_add(HEADER)?;
-    if !fits || file.metadata().ok()?.len() != expected as u64 {
+    if !fits || meta.len() != expected as u64 {
         return None;
     }
     let (seconds, shadow_rays) = (f64::from_bits(u64_at(&header, 28)), u64_at(&header, 36));

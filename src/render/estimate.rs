@@ -112,15 +112,13 @@ pub fn render(scene: &Scene, probe: &Probe, estimator: &dyn Estimator, progress:
     let mut shadow_rays = 0;
     for (i, (v, is_hit)) in rows.into_iter().flatten().enumerate() {
         image.data[i] = v.radiance.map(|c| c as f32);
-        // Pixels that miss see the probe: every prefix of their samples is the image.
-        // A hit's estimator summed at every mark (`noise::marks` of its samples).
+        // A hit's sampled estimator summed at every mark (`noise::marks` of its
+        // samples); pixels that miss see the probe, and every prefix of their samples
+        // is the image.
         debug_assert!(!is_hit || v.marks.len() == marks.len() || samples.is_none());
         for (j, mark) in marks.iter_mut().enumerate() {
             let n = (mark.samples - from) as f64;
-            mark.mean.data[i] = match v.marks.get(j) {
-                Some(sum) if is_hit => sum.map(|c| (c / n) as f32),
-                _ => image.data[i],
-            };
+            mark.mean.data[i] = v.marks.get(j).map_or(image.data[i], |sum| sum.map(|c| (c / n) as f32));
         }
         hit.push(is_hit);
         shadow_rays += v.shadow_rays;
