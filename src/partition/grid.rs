@@ -207,10 +207,15 @@ impl<'a> EnergyGrid<'a> {
     /// [`EnergyGrid::cell_energy`]'s values without its per-cell lookups.
     #[inline]
     pub(crate) fn plain_row_energies(&self, y: usize, x0: usize, len: usize) -> Option<impl Iterator<Item = f64> + '_> {
-        self.is_plain_latlong().then(|| {
-            let dw = self.geometry.latlong_row(y).2;
-            self.probe.pixels[y * self.width + x0..][..len].iter().map(move |p| pixel_luminance(*p) * dw)
-        })
+        self.plain_row_pixels(y, x0, len).map(|(pixels, dw)| pixels.iter().map(move |p| pixel_luminance(*p) * dw))
+    }
+
+    /// The pixels of row `y`'s cells `x0..x0 + len` and the row's `dw`, for a lat-long
+    /// probe over the whole sphere (else `None`): a cell's energy is `Y dw` of its pixel.
+    #[inline]
+    pub(crate) fn plain_row_pixels(&self, y: usize, x0: usize, len: usize) -> Option<(&'a [[f32; 3]], f64)> {
+        self.is_plain_latlong()
+            .then(|| (&self.probe.pixels[y * self.width + x0..][..len], self.geometry.latlong_row(y).2))
     }
 
     /// `Y dw` of probe pixel `(x, y)`, 0 outside the domain.

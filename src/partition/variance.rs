@@ -17,6 +17,7 @@
 //! table this replaced held 12 bytes a cell: 54 MB beside a 3000x1500 map).
 
 use super::{Axis, CellBox, EnergyGrid};
+use crate::color::pixel_luminance;
 use glam::DVec3;
 
 /// `(sum E, sum E w)` over each column or row of a region, in order.
@@ -130,17 +131,6 @@ fn variance(e: f64, m: DVec3) -> f64 {
     if e > 0.0 { (e - m.length_squared() / e).max(0.0) } else { 0.0 }
 }
 
-/// `(E, E w)` of a row's cells from their energies and the `(sin p, cos p)` of their
-/// columns, with the row's `sin t`, `cos t`.
-#[inline]
-fn cell_sums<'a>(
-    energies: impl Iterator<Item = f64> + 'a,
-    trig: &'a [(f64, f64)],
-    (st, ct): (f64, f64),
-) -> impl Iterator<Item = (f64, DVec3)> + 'a {
-    energies.zip(trig).map(move |(e, &(sp, cp))| (e, DVec3::new(e * (st * sp), e * ct, e * (-st * cp))))
-}
-
 /// The column sums (if `COLUMNS`) and row sums (if `ROWS`) of `(E, E w)` over the
 /// cells of `r`, with `w` the cell centre's direction `(sin t sin p, cos t, -sin t
 /// cos p)` from the grid's row and column tables: each column summed top to
@@ -148,92 +138,113 @@ fn cell_sums<'a>(
 /// the sphere gives its energies straight from the pixels; other grids a row at a
 /// time through [`EnergyGrid::add_row_energies`]. Empty cells are added, not
 /// skipped: a sum that starts at +0 is the same with or without terms of +-0.
+///
+/// Rows go in groups ([`add_rows`]), so that a column's running sum is loaded and
+/// stored once a group and the group's row sums are independent chains of additions
+/// (on a 3000 x 1500 map, one thread, a whole-map pass of column sums took 9.7 ms
+/// with groups of two rows and 7.3 with eight; of row sums 14.7 and 11.1 with four).
 fn marginals<const COLUMNS: bool, const ROWS: bool>(grid: &EnergyGrid, r: &CellBox) -> (Marginal, Marginal) {
     let cells = grid.cell_geometry();
     let trig = &cells.latlong_columns()[r.x0..r.x1];
-    let angles = |y: usize| {
-        let (st, ct, _) = cells.latlong_row(y);
-        (st, ct)
-    };
-    let mut sums = Sums::<COLUMNS, ROWS>::new(r);
-    let (mut upper, mut lower) = (vec![0.0; r.width()], vec![0.0; r.width()]);
-    let energies_of = |y: usize, energies: &mut [f64]| {
-        energies.fill(0.0);
-        grid.add_row_energies(y, r.x0, energies);
-    };
-    let mut y = r.y0;
-    // Two rows at a time, so that the two rows' sums are independent chains of additions.
-    while y + 1 < r.y1 {
-        match (grid.plain_row_energies(y, r.x0, r.width()), grid.plain_row_energies(y + 1, r.x0, r.width())) {
-            (Some(a), Some(b)) => sums.add_rows(cell_sums(a, trig, angles(y)), cell_sums(b, trig, angles(y + 1))),
-            _ => {
-                energies_of(y, &mut upper);
-                energies_of(y + 1, &mut lower);
-                let (a, b) = (upper.iter().copied(), lower.iter().copied());
-                sums.add_rows(cell_sums(a, trig, angles(y)), cell_sums(b, trig, angles(y + 1)));
-            }
+    let width = r.width();
+    // Eight rows' sums of four lanes each would not stay in registers.
+    let group = if ROWS { 4 } else { MAX_GROUP };
+    let mut sums = Sums { columns: vec![(0.0, DVec3::ZERO); if COLUMNS { width } else { 0 }], rows: Vec::new() };
+    sums.rows.reserve(if ROWS { r.height() } else { 0 });
+    let mut energies = Vec::new();
+    for y in (r.y0..r.y1).step_by(group) {
+        let rows = y..(y + group).min(r.y1);
+        let mut angles = [(0.0, 0.0); MAX_GROUP];
+        for (a, y) in angles.iter_mut().zip(rows.clone()) {
+            let (st, ct, _) = cells.latlong_row(y);
+            *a = (st, ct);
         }
-        y += 2;
-    }
-    if y < r.y1 {
-        energies_of(y, &mut upper);
-        sums.add_row(cell_sums(upper.iter().copied(), trig, angles(y)));
+        if let Some(first) = grid.plain_row_pixels(y, r.x0, width) {
+            // Rows past the group's end repeat its first; they are never read.
+            let pixels: [_; MAX_GROUP] = std::array::from_fn(|j| {
+                let row = if y + j < r.y1 { grid.plain_row_pixels(y + j, r.x0, width) } else { None };
+                row.unwrap_or(first)
+            });
+            let energy = |j: usize, i: usize| pixel_luminance(pixels[j].0[i]) * pixels[j].1;
+            sums.add_group::<COLUMNS, ROWS>(rows.len(), energy, &angles, trig);
+        } else {
+            energies.resize(group * width, 0.0);
+            for (y, out) in rows.clone().zip(energies.chunks_exact_mut(width)) {
+                out.fill(0.0);
+                grid.add_row_energies(y, r.x0, out);
+            }
+            let energy = |j: usize, i: usize| energies[j * width + i];
+            sums.add_group::<COLUMNS, ROWS>(rows.len(), energy, &angles, trig);
+        }
     }
     (sums.columns, sums.rows)
 }
 
+/// The most rows [`marginals`] adds at once.
+const MAX_GROUP: usize = 8;
+
 /// Running column and row sums (each only if asked for) of [`marginals`].
-struct Sums<const COLUMNS: bool, const ROWS: bool> {
+struct Sums {
     columns: Marginal,
     rows: Marginal,
 }
 
-impl<const COLUMNS: bool, const ROWS: bool> Sums<COLUMNS, ROWS> {
-    fn new(r: &CellBox) -> Self {
-        let columns = vec![(0.0, DVec3::ZERO); if COLUMNS { r.width() } else { 0 }];
-        Sums { columns, rows: Vec::with_capacity(if ROWS { r.height() } else { 0 }) }
+impl Sums {
+    /// The next `k <= MAX_GROUP` rows, whose cell `i` of row `j` has energy
+    /// `energy(j, i)` and whose `(sin t, cos t)` are `angles[j]`.
+    #[inline(always)]
+    fn add_group<const COLUMNS: bool, const ROWS: bool>(
+        &mut self,
+        k: usize,
+        energy: impl Fn(usize, usize) -> f64,
+        angles: &[(f64, f64); MAX_GROUP],
+        trig: &[(f64, f64)],
+    ) {
+        match k {
+            8 => self.add_rows::<8, COLUMNS, ROWS>(&energy, angles, trig),
+            7 => self.add_rows::<7, COLUMNS, ROWS>(&energy, angles, trig),
+            6 => self.add_rows::<6, COLUMNS, ROWS>(&energy, angles, trig),
+            5 => self.add_rows::<5, COLUMNS, ROWS>(&energy, angles, trig),
+            4 => self.add_rows::<4, COLUMNS, ROWS>(&energy, angles, trig),
+            3 => self.add_rows::<3, COLUMNS, ROWS>(&energy, angles, trig),
+            2 => self.add_rows::<2, COLUMNS, ROWS>(&energy, angles, trig),
+            _ => self.add_rows::<1, COLUMNS, ROWS>(&energy, angles, trig),
+        }
     }
 
-    #[inline]
-    fn add(to: &mut (f64, DVec3), (e, m): (f64, DVec3)) {
-        to.0 += e;
-        to.1 += m;
-    }
-
-    /// The next two rows, cell by cell: the upper row's cell before the lower's in
-    /// each column.
-    #[inline]
-    fn add_rows(&mut self, upper: impl Iterator<Item = (f64, DVec3)>, lower: impl Iterator<Item = (f64, DVec3)>) {
-        let (mut a, mut b) = ((0.0, DVec3::ZERO), (0.0, DVec3::ZERO));
-        for (i, (sa, sb)) in upper.zip(lower).enumerate() {
-            if COLUMNS {
-                Self::add(&mut self.columns[i], sa);
-                Self::add(&mut self.columns[i], sb);
+    /// [`Sums::add_group`] for `K` rows, cell by cell: in each column the rows'
+    /// cells in order (so each column is still summed top to bottom), each row's
+    /// sum its own chain.
+    #[inline(always)]
+    fn add_rows<const K: usize, const COLUMNS: bool, const ROWS: bool>(
+        &mut self,
+        energy: &impl Fn(usize, usize) -> f64,
+        angles: &[(f64, f64); MAX_GROUP],
+        trig: &[(f64, f64)],
+    ) {
+        let mut rows = [(0.0, DVec3::ZERO); K];
+        let columns = &mut self.columns[..if COLUMNS { trig.len() } else { 0 }];
+        for (i, &(sp, cp)) in trig.iter().enumerate() {
+            let mut column = if COLUMNS { columns[i] } else { (0.0, DVec3::ZERO) };
+            for (j, row) in rows.iter_mut().enumerate() {
+                let e = energy(j, i);
+                let (st, ct) = angles[j];
+                let m = DVec3::new(e * (st * sp), e * ct, e * (-st * cp));
+                if COLUMNS {
+                    column.0 += e;
+                    column.1 += m;
+                }
+                if ROWS {
+                    row.0 += e;
+                    row.1 += m;
+                }
             }
-            if ROWS {
-                Self::add(&mut a, sa);
-                Self::add(&mut b, sb);
+            if COLUMNS {
+                columns[i] = column;
             }
         }
         if ROWS {
-            self.rows.extend([a, b]);
-        }
-    }
-
-    /// The next row.
-    #[inline]
-    fn add_row(&mut self, row: impl Iterator<Item = (f64, DVec3)>) {
-        let mut a = (0.0, DVec3::ZERO);
-        for (i, s) in row.enumerate() {
-            if COLUMNS {
-                Self::add(&mut self.columns[i], s);
-            }
-            if ROWS {
-                Self::add(&mut a, s);
-            }
-        }
-        if ROWS {
-            self.rows.push(a);
+            self.rows.extend(rows);
         }
     }
 }
