@@ -11,8 +11,10 @@
 #
 # PROBES_DIR defaults to ../shared/probes beside the checkout, RUNS to 11.
 # Respects CARGO_TARGET_DIR; PROBECUT_BIN names another probecut binary to time
-# (another tree's build, say) instead of building this one. Targets (issue 15): studio and newport <= 0.6x,
-# quarry <= 0.75x, the angular quarry <= 1.2x.
+# (another tree's build, say) instead of building this one; CONVERT_ARGS adds options to every
+# convert (e.g. CONVERT_ARGS="--method median-cut --horizon off --seam off --lloyd 0" times
+# Debevec's median cut alone). Targets (issue 15): studio and newport <= 0.6x, quarry <= 0.75x,
+# the angular quarry <= 1.2x.
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -44,6 +46,7 @@ time_ms() {
 median() { sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
 
 echo "load before: $(uptime | sed 's/.*load average/load average/')"
+echo "convert options: ${CONVERT_ARGS:-(the defaults)}"
 printf '%-26s %4s %10s %8s %8s %8s %8s %7s\n' probe n "convert ms" "stb ms" "/ stb" "own ms" "/ own" target
 while read -r label file n goal; do
     path="$probes/$file"
@@ -52,7 +55,8 @@ while read -r label file n goal; do
     for _ in $(seq "$runs"); do
         stbs+=("$(time_ms "$stb" "$path")")
         owns+=("$(time_ms "$ref" "$path")")
-        ours+=("$(time_ms "$bin" convert "$path" -n "$n" --no-check --out-dir "$out")")
+        # shellcheck disable=SC2086 # CONVERT_ARGS is a list of options
+        ours+=("$(time_ms "$bin" convert "$path" -n "$n" --no-check --out-dir "$out" ${CONVERT_ARGS:-})")
     done
     a="$(printf '%s\n' "${ours[@]}" | median)"
     b="$(printf '%s\n' "${stbs[@]}" | median)"
