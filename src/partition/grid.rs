@@ -334,6 +334,24 @@ impl<'a> EnergyGrid<'a> {
             let mut empty = Vec::new();
             let zero_row = vec![0f64; stride];
             let mut scratch = if band.is_none() { vec![0f64; stride] } else { Vec::new() };
+            if band.is_none() && this.is_plain_latlong() {
+                // No table to fill: only the rows' sums, a group of rows at a time.
+                for i in (0..rows_in_band).step_by(ROW_GROUP) {
+                    let y = k * BAND_ROWS + i;
+                    match rows_in_band - i {
+                        1 => rows.extend(this.plain_row_sums::<1>(y)),
+                        2 => rows.extend(this.plain_row_sums::<2>(y)),
+                        3 => rows.extend(this.plain_row_sums::<3>(y)),
+                        _ => rows.extend(this.plain_row_sums::<ROW_GROUP>(y)),
+                    }
+                }
+                for (i, r) in rows.iter().enumerate() {
+                    if r.empty_cells > 0 {
+                        this.list_empty_cells(k * BAND_ROWS + i, &mut empty);
+                    }
+                }
+                return (rows, empty);
+            }
             for i in 0..rows_in_band {
                 let (srow, above): (&mut [f64], &[f64]) = match band.as_deref_mut() {
                     Some(band) => {
@@ -436,20 +454,56 @@ impl<'a> EnergyGrid<'a> {
                 ([0.0; 3], [0.0; 3])
             }
         };
-        if zeros > 0 && empty.len() <= SPARSE_EMPTY_MAX {
-            // Exactly the tests above: the same energies, computed the same way.
-            let (mut i, mut o) = ([0f64; 3], [0f64; 3]);
-            for x in 0..w {
-                let e = match &self.source {
-                    CellSource::Identity => self.row_pixel_energy(x, y, &mut i, &mut o),
-                    CellSource::Splat { energy, .. } => energy[y * w + x],
-                };
-                if e <= 0.0 && empty.len() <= SPARSE_EMPTY_MAX {
-                    empty.push((y * w + x) as u32);
-                }
-            }
+        if zeros > 0 {
+            self.list_empty_cells(y, empty);
         }
         RowSums { inside, outside, empty_cells: zeros, energy: s }
+    }
+
+    /// [`EnergyGrid::fill_row`]'s sums of rows `y..y + K` of a plain lat-long grid
+    /// without a table: the rows side by side, so that their sums are independent
+    /// chains of additions (each row's still in its own order: the same bits).
+    #[inline(always)]
+    fn plain_row_sums<const K: usize>(&self, y: usize) -> [RowSums; K] {
+        let (w, h) = (self.width, self.height);
+        let dw: [f64; K] = std::array::from_fn(|j| self.probe.layout.pixel_solid_angle(0, y + j, w, h));
+        let rows: [&[[f32; 3]]; K] = std::array::from_fn(|j| &self.probe.pixels[(y + j) * w..][..w]);
+        let (mut sum, mut s, mut zeros) = ([[0f64; 3]; K], [0f64; K], [0usize; K]);
+        for x in 0..w {
+            for j in 0..K {
+                let p = rows[j][x];
+                sum[j] = color::add(sum[j], [p[0] as f64, p[1] as f64, p[2] as f64]);
+                let e = pixel_luminance(p) * dw[j];
+                s[j] += e;
+                zeros[j] += (e <= 0.0) as usize;
+            }
+        }
+        std::array::from_fn(|j| RowSums {
+            inside: sum[j].map(|v| v * dw[j]),
+            outside: [0.0; 3],
+            empty_cells: zeros[j],
+            energy: s[j],
+        })
+    }
+
+    /// Lists row `y`'s empty cells in `empty` (as `y * w + x`) while the list is short
+    /// enough to be useful: exactly [`EnergyGrid::fill_row`]'s tests, the same
+    /// energies computed the same way.
+    fn list_empty_cells(&self, y: usize, empty: &mut Vec<u32>) {
+        let w = self.width;
+        if empty.len() > SPARSE_EMPTY_MAX {
+            return;
+        }
+        let (mut i, mut o) = ([0f64; 3], [0f64; 3]);
+        for x in 0..w {
+            let e = match &self.source {
+                CellSource::Identity => self.row_pixel_energy(x, y, &mut i, &mut o),
+                CellSource::Splat { energy, .. } => energy[y * w + x],
+            };
+            if e <= 0.0 && empty.len() <= SPARSE_EMPTY_MAX {
+                empty.push((y * w + x) as u32);
+            }
+        }
     }
 
     /// `Y dw` of lat-long pixel `(x, y)` (0 outside the domain), adding its `L dw`
@@ -631,6 +685,9 @@ where
         }
     });
 }
+
+/// Rows whose sums [`EnergyGrid::fill_tables`] adds side by side when it keeps no table.
+const ROW_GROUP: usize = 4;
 
 /// Rows of an angular probe whose geometry is computed at once while splatting.
 const SPLAT_BAND_ROWS: usize = 32;
