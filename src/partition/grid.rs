@@ -469,6 +469,8 @@ impl<'a> EnergyGrid<'a> {
         let dw: [f64; K] = std::array::from_fn(|j| self.probe.layout.pixel_solid_angle(0, y + j, w, h));
         let rows: [&[[f32; 3]]; K] = std::array::from_fn(|j| &self.probe.pixels[(y + j) * w..][..w]);
         let (mut sum, mut s, mut zeros) = ([[0f64; 3]; K], [0f64; K], [0usize; K]);
+        // Column by column across the K rows: `x` indexes each of them.
+        #[allow(clippy::needless_range_loop)]
         for x in 0..w {
             for j in 0..K {
                 let p = rows[j][x];
