@@ -54,9 +54,7 @@ fn column_energies(grid: &EnergyGrid) -> Option<Vec<f64>> {
     use rayon::prelude::*;
     const BLOCK: usize = 512;
     let mut columns = vec![0f64; grid.width];
-    columns.par_chunks_mut(BLOCK).enumerate().for_each(|(b, block)| {
-        (0..grid.height).for_each(|y| grid.add_row_energies(y, b * BLOCK, block));
-    });
+    columns.par_chunks_mut(BLOCK).enumerate().for_each(|(b, block)| grid.add_column_energies(b * BLOCK, block));
     Some(columns)
 }
 

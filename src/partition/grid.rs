@@ -202,6 +202,46 @@ impl<'a> EnergyGrid<'a> {
         }
     }
 
+    /// Adds each column's energy over all rows to `out` (columns `x0..x0 +
+    /// out.len()`), each column summed top to bottom as [`EnergyGrid::add_row_energies`]
+    /// row by row would sum it. A plain lat-long grid's rows go eight at a time, so that
+    /// a column's sum is loaded and stored once per eight rows (the seam test's column
+    /// energies of the 3000x1500 studio probe: 12.2 -> 6.4-8.2 ms on one thread).
+    pub fn add_column_energies(&self, x0: usize, out: &mut [f64]) {
+        if !self.is_plain_latlong() {
+            (0..self.height).for_each(|y| self.add_row_energies(y, x0, out));
+            return;
+        }
+        for y in (0..self.height).step_by(8) {
+            match self.height - y {
+                1 => self.add_rows_to_columns::<1>(y, x0, out),
+                2 => self.add_rows_to_columns::<2>(y, x0, out),
+                3 => self.add_rows_to_columns::<3>(y, x0, out),
+                4 => self.add_rows_to_columns::<4>(y, x0, out),
+                5 => self.add_rows_to_columns::<5>(y, x0, out),
+                6 => self.add_rows_to_columns::<6>(y, x0, out),
+                7 => self.add_rows_to_columns::<7>(y, x0, out),
+                _ => self.add_rows_to_columns::<8>(y, x0, out),
+            }
+        }
+    }
+
+    /// Rows `y..y + K` of a plain lat-long grid added to the column sums `out`, row
+    /// after row in each column.
+    #[inline(always)]
+    fn add_rows_to_columns<const K: usize>(&self, y: usize, x0: usize, out: &mut [f64]) {
+        let len = out.len();
+        let rows: [(&[[f32; 3]], f64); K] =
+            std::array::from_fn(|j| self.plain_row_pixels(y + j, x0, len).expect("a plain lat-long grid"));
+        for (i, column) in out.iter_mut().enumerate() {
+            let mut sum = *column;
+            for (pixels, dw) in &rows {
+                sum += pixel_luminance(pixels[i]) * dw;
+            }
+            *column = sum;
+        }
+    }
+
     /// The energies of row `y`'s cells `x0..x0 + len` straight from the pixels (`Y dw`,
     /// one `dw` a row), for a lat-long probe over the whole sphere (else `None`):
     /// [`EnergyGrid::cell_energy`]'s values without its per-cell lookups.
