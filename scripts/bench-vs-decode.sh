@@ -10,11 +10,12 @@
 #   scripts/bench-vs-decode.sh [PROBES_DIR] [RUNS]
 #
 # PROBES_DIR defaults to ../shared/probes beside the checkout, RUNS to 11.
-# Respects CARGO_TARGET_DIR; PROBECUT_BIN names another probecut binary to time
-# (another tree's build, say) instead of building this one; CONVERT_ARGS adds options to every
-# convert (e.g. CONVERT_ARGS="--method median-cut --horizon off --seam off --lloyd 0" times
-# Debevec's median cut alone). Targets (issue 15): studio and newport <= 0.6x, quarry <= 0.75x,
-# the angular quarry <= 1.2x.
+# Respects CARGO_TARGET_DIR. PROBECUT_BIN names the probecut binary to time instead of
+# building this one, or several separated by spaces (other trees' builds: all are timed
+# in the same interleaved runs); CONVERT_ARGS adds options to every convert; MEDIAN_CUT=1
+# also times each binary with Debevec's median cut alone (`--method median-cut --horizon
+# off --seam off --lloyd 0`), beside its default, in the same runs. Targets (issue 15):
+# studio and newport <= 0.6x, quarry <= 0.75x, the angular quarry <= 1.2x.
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -22,10 +23,17 @@ probes="${1:-$root/../shared/probes}"
 runs="${2:-11}"
 target="${CARGO_TARGET_DIR:-$root/target}"
 
-bin="${PROBECUT_BIN:-$target/release/probecut}"
+read -r -a bins <<<"${PROBECUT_BIN:-$target/release/probecut}"
 if [[ -z "${PROBECUT_BIN:-}" ]]; then
     cargo build --release --quiet --manifest-path "$root/Cargo.toml" --bin probecut
 fi
+# What is timed: each binary with CONVERT_ARGS, and with median cut alone if asked.
+median_cut="--method median-cut --horizon off --seam off --lloyd 0"
+variants=()
+for b in "${bins[@]}"; do
+    variants+=("$b|${CONVERT_ARGS:-}")
+    [[ "${MEDIAN_CUT:-0}" == 1 ]] && variants+=("$b|${CONVERT_ARGS:-} $median_cut")
+done
 mkdir -p "$target"
 ref="$target/rgbe_decode"
 gcc -O2 -o "$ref" "$root/benches/rgbe_decode.c" -lm
@@ -46,23 +54,30 @@ time_ms() {
 median() { sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
 
 echo "load before: $(uptime | sed 's/.*load average/load average/')"
-echo "convert options: ${CONVERT_ARGS:-(the defaults)}"
-printf '%-26s %4s %10s %8s %8s %8s %8s %7s\n' probe n "convert ms" "stb ms" "/ stb" "own ms" "/ own" target
+for k in "${!variants[@]}"; do
+    echo "variant $k: ${variants[$k]%%|*} convert PROBE -n N --no-check${variants[$k]#*|}"
+done
+printf '%-26s %4s %3s %10s %8s %8s %8s %8s %7s\n' probe n var "convert ms" "stb ms" "/ stb" "own ms" "/ own" target
 while read -r label file n goal; do
     path="$probes/$file"
     [[ -f "$path" ]] || { echo "missing probe: $path" >&2; exit 1; }
-    ours=() stbs=() owns=()
+    stbs=() owns=()
+    for k in "${!variants[@]}"; do : >"$out/times-$k"; done
     for _ in $(seq "$runs"); do
         stbs+=("$(time_ms "$stb" "$path")")
         owns+=("$(time_ms "$ref" "$path")")
-        # shellcheck disable=SC2086 # CONVERT_ARGS is a list of options
-        ours+=("$(time_ms "$bin" convert "$path" -n "$n" --no-check --out-dir "$out" ${CONVERT_ARGS:-})")
+        for k in "${!variants[@]}"; do
+            # shellcheck disable=SC2086 # the variant's options are a list
+            time_ms "${variants[$k]%%|*}" convert "$path" -n "$n" --no-check --out-dir "$out" ${variants[$k]#*|} >>"$out/times-$k"
+        done
     done
-    a="$(printf '%s\n' "${ours[@]}" | median)"
     b="$(printf '%s\n' "${stbs[@]}" | median)"
     c="$(printf '%s\n' "${owns[@]}" | median)"
     ratio() { awk -v a="$1" -v b="$2" 'BEGIN { print a / b }'; }
-    printf '%-26s %4s %10s %8s %7.2fx %8s %7.2fx %6sx\n' "$label" "$n" "$a" "$b" "$(ratio "$a" "$b")" "$c" "$(ratio "$a" "$c")" "$goal"
+    for k in "${!variants[@]}"; do
+        a="$(median <"$out/times-$k")"
+        printf '%-26s %4s %3s %10s %8s %7.2fx %8s %7.2fx %6sx\n' "$label" "$n" "$k" "$a" "$b" "$(ratio "$a" "$b")" "$c" "$(ratio "$a" "$c")" "$goal"
+    done
 done <<'PROBES'
 studio_3000x1500 nv_default_studio_latlong.hdr 256 0.6
 newport_loft_1600x800 newport_loft_latlong.hdr 256 0.6

@@ -107,8 +107,9 @@ fn convert_unrolled(grid: &EnergyGrid, n: usize, intensity: Intensity, options: 
 /// first (as [`lights::lights_from_sums`] orders them). On a plain lat-long grid
 /// the variance cuts' own sums give them ([`Moments`]: the regions' luminance sums
 /// to rounding, without the pass over the pixels that summing the regions takes:
-/// 8% of a default conversion); elsewhere (median cut, resampled or hemisphere
-/// grids, whose cells are not the pixels) the regions are summed.
+/// 5-6% of a default conversion's instructions on newport_loft and quarry); elsewhere
+/// (median cut, resampled or hemisphere grids, whose cells are not the pixels) the
+/// regions are summed.
 fn starts(
     grid: &EnergyGrid,
     partition: &Partition,
