@@ -292,7 +292,15 @@ pub fn lights_from_sums(
 
 fn light_from_region(grid: &EnergyGrid, r: &CellBox, s: &RegionSums, intensity: Intensity, total: f64) -> Light {
     let energy = s.energy();
-    let (direction, concentration) = mean_direction(grid, r, energy, s.luminance_moment());
+    let m = s.luminance_moment();
+    let concentration = (m.length() / energy).clamp(0.0, 1.0);
+    // A region whose light comes equally from all sides (a whole uniform sphere) has
+    // no mean direction; point the light at the region's centre instead.
+    let direction = if concentration > 1e-12 {
+        m.normalize()
+    } else {
+        grid.cell_direction((r.x0 + r.x1) as f64 * 0.5, (r.y0 + r.y1) as f64 * 0.5)
+    };
     let rgb = match intensity {
         Intensity::Sum => s.power,
         Intensity::Moment => [s.moment[0].length(), s.moment[1].length(), s.moment[2].length()],
@@ -359,20 +367,6 @@ impl Conversion {
             l.energy_fraction = if total > 0.0 { l.energy / total } else { 0.0 };
         }
     }
-}
-
-/// The direction of the light of region `r` with energy `energy` and luminance
-/// moment `m` (`sum Y dw w`), and its concentration `|m| / energy`. A region whose
-/// light comes equally from all sides (a whole uniform sphere) has no mean
-/// direction; its light points at the region's centre instead.
-pub fn mean_direction(grid: &EnergyGrid, r: &CellBox, energy: f64, m: DVec3) -> (DVec3, f64) {
-    let concentration = (m.length() / energy).clamp(0.0, 1.0);
-    let direction = if concentration > 1e-12 {
-        m.normalize()
-    } else {
-        grid.cell_direction((r.x0 + r.x1) as f64 * 0.5, (r.y0 + r.y1) as f64 * 0.5)
-    };
-    (direction, concentration)
 }
 
 /// Partition the grid's domain into `n` regions and make their lights. Energy

@@ -9,9 +9,8 @@ pub mod refine;
 pub mod seam;
 
 use crate::lights::{self, Conversion, Intensity};
-use crate::partition::horizon::{horizon_row, partition_at_horizon_with_moments};
-use crate::partition::{CellBox, EnergyGrid, Method, Moments, Partition, partition_with_moments};
-use glam::DVec3;
+use crate::partition::horizon::{horizon_row, partition_at_horizon};
+use crate::partition::{EnergyGrid, Method, partition};
 
 /// How a probe is partitioned into lights.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -85,48 +84,22 @@ pub fn convert(grid: &EnergyGrid, n: usize, intensity: Intensity, options: &Opti
 
 /// [`convert`] on the map as it is (no roll).
 fn convert_unrolled(grid: &EnergyGrid, n: usize, intensity: Intensity, options: &Options) -> Conversion {
-    let Moments { partition, moments } = if options.horizon {
-        partition_at_horizon_with_moments(grid, n, options.method)
+    let partition = if options.horizon {
+        partition_at_horizon(grid, n, options.method)
     } else {
-        partition_with_moments(grid, n, options.method)
+        partition(grid, n, options.method)
     };
-    if options.lloyd == 0 || partition.regions.len() < 2 {
-        return lights::conversion_of(grid, partition, intensity);
+    let cut = lights::conversion_of(grid, partition, intensity);
+    if options.lloyd == 0 || cut.lights.len() < 2 {
+        return cut;
     }
     // Lloyd from the cut's lights; each cell keeps the box its light started from.
-    let (start, boxes) = starts(grid, &partition, &moments, intensity);
+    let start: Vec<_> = cut.lights.iter().map(|l| l.direction).collect();
+    let boxes: Vec<_> = cut.lights.iter().map(|l| l.region).collect();
     let row = horizon_row(grid);
     let upper: Option<Vec<bool>> = options.horizon.then(|| boxes.iter().map(|b| b.y1 <= row).collect());
     let relaxed = refine::relax(grid, &start, upper.as_deref(), options.lloyd);
-    let mut conversion = lights::conversion_from_sums(grid, partition, &boxes, &relaxed.sums, intensity);
+    let mut conversion = lights::conversion_from_sums(grid, cut.partition, &boxes, &relaxed.sums, intensity);
     conversion.cells = Some(relaxed.cells);
     conversion
-}
-
-/// Where Lloyd starts: the directions and boxes of the cut's lights, brightest
-/// first (as [`lights::lights_from_sums`] orders them). On a plain lat-long grid
-/// the variance cuts' own sums give them ([`Moments`]: the regions' luminance sums
-/// to rounding, without the pass over the pixels that summing the regions takes:
-/// 5-6% of a default conversion's instructions on newport_loft and quarry); elsewhere
-/// (median cut, resampled or hemisphere grids, whose cells are not the pixels) the
-/// regions are summed.
-fn starts(
-    grid: &EnergyGrid,
-    partition: &Partition,
-    moments: &[(f64, DVec3)],
-    intensity: Intensity,
-) -> (Vec<DVec3>, Vec<CellBox>) {
-    if !grid.is_plain_latlong() || moments.is_empty() {
-        let cut = lights::conversion_of(grid, partition.clone(), intensity);
-        return cut.lights.iter().map(|l| (l.direction, l.region)).unzip();
-    }
-    let mut lights: Vec<(f64, DVec3, CellBox)> = partition
-        .regions
-        .iter()
-        .zip(moments)
-        .filter(|(_, (e, _))| *e > 0.0)
-        .map(|(r, &(e, m))| (e, lights::mean_direction(grid, r, e, m).0, *r))
-        .collect();
-    lights.sort_by(|a, b| b.0.total_cmp(&a.0));
-    lights.into_iter().map(|(_, d, r)| (d, r)).unzip()
 }

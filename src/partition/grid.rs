@@ -360,20 +360,20 @@ impl<'a> EnergyGrid<'a> {
     /// each row's prefix sums are added to the row above (within the band) while
     /// both are in cache, and the band's empty cells are listed. A sequential pass
     /// over the bands' last rows then makes the carries (one row per band). Without
-    /// the table each band writes its rows into one scratch row, and only the rows'
-    /// totals are kept, summed as the table's last column would be.
+    /// the table only the rows' totals are kept, summed as the table's last column
+    /// would be: a plain lat-long grid's rows a group at a time
+    /// ([`EnergyGrid::plain_row_sums`]), other grids' each into one scratch row.
     fn fill_tables(&mut self, table: bool) {
         let (w, h) = (self.width, self.height);
         let stride = w + 1;
         let mut sat = if table { crate::alloc::zeroed(0f64, (h + 1) * stride) } else { Vec::new() };
         let this = &*self;
-        // Band `k`'s rows, into `band` (the table's) or, without a table, each into one
-        // scratch row above a zero row.
+        // Band `k`'s rows, into `band` (the table's) or, without a table, their totals
+        // (a plain lat-long grid's a group of rows at a time; other grids' each through one
+        // scratch row above a zero row).
         let fill_band = |k: usize, rows_in_band: usize, mut band: Option<&mut [f64]>| {
             let mut rows = Vec::with_capacity(BAND_ROWS);
             let mut empty = Vec::new();
-            let zero_row = vec![0f64; stride];
-            let mut scratch = if band.is_none() { vec![0f64; stride] } else { Vec::new() };
             if band.is_none() && this.is_plain_latlong() {
                 // No table to fill: only the rows' sums, a group of rows at a time.
                 for i in (0..rows_in_band).step_by(ROW_GROUP) {
@@ -392,6 +392,8 @@ impl<'a> EnergyGrid<'a> {
                 }
                 return (rows, empty);
             }
+            let zero_row = vec![0f64; stride];
+            let mut scratch = if band.is_none() { vec![0f64; stride] } else { Vec::new() };
             for i in 0..rows_in_band {
                 let (srow, above): (&mut [f64], &[f64]) = match band.as_deref_mut() {
                     Some(band) => {

@@ -9,7 +9,7 @@
 //! straddles it: every light of the upper part is above the horizon (the mean of
 //! directions with `y > 0` has `y > 0`), every light of the lower part below.
 
-use super::{CellBox, Cutter, EnergyGrid, Method, Moments, Partition, Region, partition_box, split_most_energetic};
+use super::{CellBox, Cutter, EnergyGrid, Method, Partition, Region, Shortfall, partition_box, split_most_energetic};
 
 /// The grid row where the upper hemisphere ends: lat-long row `y` spans polar
 /// angles `[pi y / h, pi (y + 1) / h]`, so rows `[0, h / 2)` lie above `y = 0`
@@ -34,11 +34,6 @@ const SHARE_EXPONENT: f64 = 2.0 / 3.0;
 /// [`SHARE_EXPONENT`] (at least one light each when both have some), and whatever
 /// a part cannot use is spent by the greedy rule on the whole list.
 pub fn partition_at_horizon(grid: &EnergyGrid, n: usize, method: Method) -> Partition {
-    partition_at_horizon_with_moments(grid, n, method).partition
-}
-
-/// [`partition_at_horizon`] with its regions' [`Moments`].
-pub fn partition_at_horizon_with_moments(grid: &EnergyGrid, n: usize, method: Method) -> Moments {
     assert!(n >= 1, "a partition needs n >= 1");
     let whole = CellBox { x0: 0, y0: 0, x1: grid.width, y1: grid.height };
     let row = horizon_row(grid);
@@ -46,7 +41,7 @@ pub fn partition_at_horizon_with_moments(grid: &EnergyGrid, n: usize, method: Me
     let lit: Vec<CellBox> = parts.into_iter().filter(|b| b.height() > 0 && grid.nonzero_cells(b) > 0).collect();
     if n < 2 || lit.len() < 2 {
         // Nothing to separate (one light, or all the energy on one side).
-        return super::partition_with_moments(grid, n, method);
+        return super::partition(grid, n, method);
     }
     let energy: Vec<f64> = lit.iter().map(|b| grid.box_energy(b)).collect();
     let (a, b) = (energy[0].powf(SHARE_EXPONENT), energy[1].powf(SHARE_EXPONENT));
@@ -60,7 +55,9 @@ pub fn partition_at_horizon_with_moments(grid: &EnergyGrid, n: usize, method: Me
     if regions.len() < n {
         regions = split_most_energetic(&cutter, regions, n);
     }
-    Region::finish(&cutter, regions, n)
+    let regions = Region::cells_of(regions);
+    let shortfall = (regions.len() < n).then_some(Shortfall::TooFewNonZeroCells(regions.len()));
+    Partition { method, regions, requested: n, shortfall }
 }
 
 #[cfg(test)]

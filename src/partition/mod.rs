@@ -79,15 +79,6 @@ impl std::fmt::Display for Shortfall {
     }
 }
 
-/// A partition with each region's `(E, M)` (energy and `M = sum E w`, in the
-/// partition's order) as the variance cuts summed them; empty for median cut. They
-/// are the regions' luminance sums to rounding (a variance cut's cells are the
-/// grid's, its directions their centres), made without another pass over the map.
-pub struct Moments {
-    pub partition: Partition,
-    pub moments: Vec<(f64, glam::DVec3)>,
-}
-
 /// Median cut of `grid` into `n >= 1` regions (fewer only when the map forces it).
 pub fn median_cut(grid: &EnergyGrid, n: usize) -> Partition {
     partition(grid, n, Method::MedianCut)
@@ -96,19 +87,14 @@ pub fn median_cut(grid: &EnergyGrid, n: usize) -> Partition {
 /// Partition `grid` into `n >= 1` regions with `method` (the same tree and budget
 /// rules for both methods; only the cut differs).
 pub fn partition(grid: &EnergyGrid, n: usize, method: Method) -> Partition {
-    partition_with_moments(grid, n, method).partition
-}
-
-/// [`partition`] with its regions' [`Moments`].
-pub fn partition_with_moments(grid: &EnergyGrid, n: usize, method: Method) -> Moments {
     assert!(n >= 1, "median_cut needs n >= 1");
     let whole = CellBox { x0: 0, y0: 0, x1: grid.width, y1: grid.height };
     if grid.nonzero_cells(&whole) == 0 {
-        let partition = Partition { method, regions: Vec::new(), requested: n, shortfall: Some(Shortfall::NoEnergy) };
-        return Moments { partition, moments: Vec::new() };
+        return Partition { method, regions: Vec::new(), requested: n, shortfall: Some(Shortfall::NoEnergy) };
     }
-    let cutter = Cutter { grid, method };
-    Region::finish(&cutter, partition_box(&cutter, whole, n), n)
+    let regions = Region::cells_of(partition_box(&Cutter { grid, method }, whole, n));
+    let shortfall = (regions.len() < n).then_some(Shortfall::TooFewNonZeroCells(regions.len()));
+    Partition { method, regions, requested: n, shortfall }
 }
 
 /// A cut method on its grid.
@@ -140,17 +126,8 @@ impl Region {
         Region { cells, shared: None }
     }
 
-    /// The partition of `regions` (asked for `n`), with their moments for variance cuts.
-    fn finish(cutter: &Cutter, regions: Vec<Region>, n: usize) -> Moments {
-        let moments = match cutter.method {
-            Method::Variance => {
-                regions.iter().map(|r| variance::moment(cutter.grid, &r.cells, r.shared.as_ref())).collect()
-            }
-            Method::MedianCut => Vec::new(),
-        };
-        let regions: Vec<CellBox> = regions.into_iter().map(|r| r.cells).collect();
-        let shortfall = (regions.len() < n).then_some(Shortfall::TooFewNonZeroCells(regions.len()));
-        Moments { partition: Partition { method: cutter.method, regions, requested: n, shortfall }, moments }
+    fn cells_of(regions: Vec<Region>) -> Vec<CellBox> {
+        regions.into_iter().map(|r| r.cells).collect()
     }
 }
 

@@ -36,15 +36,11 @@ impl Shared {
     /// `E` of `cells`, a box inside the region the marginal was summed over: the
     /// sum of its entries over the box's span, in order.
     pub(super) fn energy(&self, cells: &CellBox) -> f64 {
-        self.span_of(cells).iter().map(|(e, _)| e).sum()
-    }
-
-    /// The entries over the span of `cells` along the marginal's axis.
-    fn span_of(&self, cells: &CellBox) -> &[(f64, DVec3)] {
-        match self.axis {
+        let span = match self.axis {
             Axis::X => self.span(cells.x0, cells.x1),
             Axis::Y => self.span(cells.y0, cells.y1),
-        }
+        };
+        span.iter().map(|(e, _)| e).sum()
     }
 
     /// The entries for columns (or rows) `lo..hi`.
@@ -102,16 +98,6 @@ pub(super) fn best_cut(grid: &EnergyGrid, r: &CellBox, shared: Option<&Shared>) 
         Axis::Y => Shared { axis, start: r.y0, sums: rows },
     };
     Cut { axis, at, shared }
-}
-
-/// `(E, M)` of region `cells`: its entries of `shared` (what its parent's cut left it)
-/// added in order, or for a region no cut made (a root left whole) its column sums.
-pub(super) fn moment(grid: &EnergyGrid, cells: &CellBox, shared: Option<&Shared>) -> (f64, DVec3) {
-    let add = |(e, m): (f64, DVec3), &(de, dm): &(f64, DVec3)| (e + de, m + dm);
-    match shared {
-        Some(s) => s.span_of(cells).iter().fold((0.0, DVec3::ZERO), add),
-        None => marginals::<true, false>(grid, cells).0.iter().fold((0.0, DVec3::ZERO), add),
-    }
 }
 
 /// Relative margin under which two cuts' variances are a tie.
