@@ -212,16 +212,12 @@ impl<'a> EnergyGrid<'a> {
             (0..self.height).for_each(|y| self.add_row_energies(y, x0, out));
             return;
         }
-        for y in (0..self.height).step_by(8) {
-            match self.height - y {
-                1 => self.add_rows_to_columns::<1>(y, x0, out),
-                2 => self.add_rows_to_columns::<2>(y, x0, out),
-                3 => self.add_rows_to_columns::<3>(y, x0, out),
-                4 => self.add_rows_to_columns::<4>(y, x0, out),
-                5 => self.add_rows_to_columns::<5>(y, x0, out),
-                6 => self.add_rows_to_columns::<6>(y, x0, out),
-                7 => self.add_rows_to_columns::<7>(y, x0, out),
-                _ => self.add_rows_to_columns::<8>(y, x0, out),
+        for rows in row_groups(0..self.height, 8) {
+            match rows.len() {
+                8 => self.add_rows_to_columns::<8>(rows.start, x0, out),
+                4 => self.add_rows_to_columns::<4>(rows.start, x0, out),
+                2 => self.add_rows_to_columns::<2>(rows.start, x0, out),
+                _ => self.add_rows_to_columns::<1>(rows.start, x0, out),
             }
         }
     }
@@ -376,13 +372,12 @@ impl<'a> EnergyGrid<'a> {
             let mut empty = Vec::new();
             if band.is_none() && this.is_plain_latlong() {
                 // No table to fill: only the rows' sums, a group of rows at a time.
-                for i in (0..rows_in_band).step_by(ROW_GROUP) {
-                    let y = k * BAND_ROWS + i;
-                    match rows_in_band - i {
-                        1 => rows.extend(this.plain_row_sums::<1>(y)),
-                        2 => rows.extend(this.plain_row_sums::<2>(y)),
-                        3 => rows.extend(this.plain_row_sums::<3>(y)),
-                        _ => rows.extend(this.plain_row_sums::<ROW_GROUP>(y)),
+                let first = k * BAND_ROWS;
+                for group in row_groups(first..first + rows_in_band, 4) {
+                    match group.len() {
+                        4 => rows.extend(this.plain_row_sums::<4>(group.start)),
+                        2 => rows.extend(this.plain_row_sums::<2>(group.start)),
+                        _ => rows.extend(this.plain_row_sums::<1>(group.start)),
                     }
                 }
                 for (i, r) in rows.iter().enumerate() {
@@ -460,46 +455,37 @@ impl<'a> EnergyGrid<'a> {
     fn fill_row(&self, y: usize, srow: &mut [f64], above: &[f64], empty: &mut Vec<u32>) -> RowSums {
         let w = self.width;
         let out = srow[1..].iter_mut().zip(&above[1..]);
-        let mut s = 0f64;
-        let mut zeros = 0usize;
+        let mut totals = RowTotals::default();
         let (inside, outside) = match (&self.source, self.domain) {
             // The common case, kept tight: every pixel of a lat-long row has the same dw.
             (CellSource::Identity, Domain::Sphere) => {
-                let dw = self.probe.layout.pixel_solid_angle(0, y, self.width, self.height);
-                let row = &self.probe.pixels[y * w..(y + 1) * w];
-                let mut sum = [0f64; 3];
+                let (row, dw) = self.plain_row_pixels(y, 0, w).expect("a lat-long grid over the sphere");
                 for (p, (o, &a)) in row.iter().zip(out) {
-                    sum = color::add(sum, [p[0] as f64, p[1] as f64, p[2] as f64]);
-                    let e = pixel_luminance(*p) * dw;
-                    s += e;
-                    zeros += (e <= 0.0) as usize;
-                    *o = s + a;
+                    totals.add_pixel(*p, dw);
+                    *o = totals.energy + a;
                 }
-                (sum.map(|v| v * dw), [0.0; 3])
+                (totals.light_times(dw), [0.0; 3])
             }
             (CellSource::Identity, _) => {
                 let (mut inside, mut outside) = ([0f64; 3], [0f64; 3]);
                 for (x, (o, &a)) in out.enumerate() {
-                    let e = self.row_pixel_energy(x, y, &mut inside, &mut outside);
-                    s += e;
-                    zeros += (e <= 0.0) as usize;
-                    *o = s + a;
+                    totals.add_energy(self.row_pixel_energy(x, y, &mut inside, &mut outside));
+                    *o = totals.energy + a;
                 }
                 (inside, outside)
             }
             (CellSource::Splat { energy, .. }, _) => {
                 for (&e, (o, &a)) in energy[y * w..(y + 1) * w].iter().zip(out) {
-                    s += e;
-                    zeros += (e <= 0.0) as usize;
-                    *o = s + a;
+                    totals.add_energy(e);
+                    *o = totals.energy + a;
                 }
                 ([0.0; 3], [0.0; 3])
             }
         };
-        if zeros > 0 {
+        if totals.empty_cells > 0 {
             self.list_empty_cells(y, empty);
         }
-        RowSums { inside, outside, empty_cells: zeros, energy: s }
+        RowSums { inside, outside, empty_cells: totals.empty_cells, energy: totals.energy }
     }
 
     /// [`EnergyGrid::fill_row`]'s sums of rows `y..y + K` of a plain lat-long grid
@@ -507,26 +493,23 @@ impl<'a> EnergyGrid<'a> {
     /// chains of additions (each row's still in its own order: the same bits).
     #[inline(always)]
     fn plain_row_sums<const K: usize>(&self, y: usize) -> [RowSums; K] {
-        let (w, h) = (self.width, self.height);
-        let dw: [f64; K] = std::array::from_fn(|j| self.probe.layout.pixel_solid_angle(0, y + j, w, h));
-        let rows: [&[[f32; 3]]; K] = std::array::from_fn(|j| &self.probe.pixels[(y + j) * w..][..w]);
-        let (mut sum, mut s, mut zeros) = ([[0f64; 3]; K], [0f64; K], [0usize; K]);
-        // Column by column across the K rows: `x` indexes each of them.
-        #[allow(clippy::needless_range_loop)]
+        let w = self.width;
+        let rows: [(&[[f32; 3]], f64); K] =
+            std::array::from_fn(|j| self.plain_row_pixels(y + j, 0, w).expect("a lat-long grid over the sphere"));
+        let mut totals = [RowTotals::default(); K];
         for x in 0..w {
-            for j in 0..K {
-                let p = rows[j][x];
-                sum[j] = color::add(sum[j], [p[0] as f64, p[1] as f64, p[2] as f64]);
-                let e = pixel_luminance(p) * dw[j];
-                s[j] += e;
-                zeros[j] += (e <= 0.0) as usize;
+            for (t, (pixels, dw)) in totals.iter_mut().zip(&rows) {
+                t.add_pixel(pixels[x], *dw);
             }
         }
-        std::array::from_fn(|j| RowSums {
-            inside: sum[j].map(|v| v * dw[j]),
-            outside: [0.0; 3],
-            empty_cells: zeros[j],
-            energy: s[j],
+        std::array::from_fn(|j| {
+            let t = &totals[j];
+            RowSums {
+                inside: t.light_times(rows[j].1),
+                outside: [0.0; 3],
+                empty_cells: t.empty_cells,
+                energy: t.energy,
+            }
         })
     }
 
@@ -730,8 +713,53 @@ where
     });
 }
 
-/// Rows whose sums [`EnergyGrid::fill_tables`] adds side by side when it keeps no table.
-const ROW_GROUP: usize = 4;
+/// Consecutive groups of the rows `rows`: groups of `max` rows (a power of two), then
+/// at the end groups of the smaller powers of two, largest first. The grouped loops
+/// (the grid's row sums, the seam's column sums, the variance marginals) are compiled
+/// for those counts, and add each group's rows in order.
+pub(crate) fn row_groups(rows: std::ops::Range<usize>, max: usize) -> impl Iterator<Item = std::ops::Range<usize>> {
+    debug_assert!(max.is_power_of_two());
+    let end = rows.end;
+    let mut y = rows.start;
+    std::iter::from_fn(move || {
+        (y < end).then(|| {
+            let k = max.min(1 << (end - y).ilog2());
+            y += k;
+            y - k..y
+        })
+    })
+}
+
+/// Running sums along a row of the grid ([`EnergyGrid::fill_row`]'s, cell after
+/// cell): `sum Y dw`, how many cells have no energy and, for a lat-long map over the
+/// sphere, `sum L`.
+#[derive(Clone, Copy, Default)]
+struct RowTotals {
+    energy: f64,
+    empty_cells: usize,
+    light: [f64; 3],
+}
+
+impl RowTotals {
+    /// The next cell, of energy `e`.
+    #[inline(always)]
+    fn add_energy(&mut self, e: f64) {
+        self.energy += e;
+        self.empty_cells += (e <= 0.0) as usize;
+    }
+
+    /// The next pixel of a lat-long row over the sphere, whose `dw` is `dw`.
+    #[inline(always)]
+    fn add_pixel(&mut self, p: [f32; 3], dw: f64) {
+        self.light = color::add(self.light, color::widen(p));
+        self.add_energy(pixel_luminance(p) * dw);
+    }
+
+    /// `sum L dw` of the row's pixels, all of the same `dw`.
+    fn light_times(&self, dw: f64) -> [f64; 3] {
+        self.light.map(|v| v * dw)
+    }
+}
 
 /// Rows of an angular probe whose geometry is computed at once while splatting.
 const SPLAT_BAND_ROWS: usize = 32;
@@ -902,6 +930,22 @@ mod tests {
                 assert!((grid.sat_energy(&b).unwrap() - direct).abs() <= 1e-12 * grid.total(), "{kind} {b:?}");
             }
             assert!((grid.total() - grid.direct_energy(&CellBox { x0: 0, y0: 0, x1: w, y1: h })).abs() < 1e-12);
+        }
+    }
+
+    /// The row groups cover the rows in order, each a power of two within the bound,
+    /// the full groups first.
+    #[test]
+    fn row_groups_cover_the_rows_in_order() {
+        for max in [1, 2, 4, 8] {
+            for (start, len) in [(0, 0), (0, 1), (3, 7), (5, 8), (0, 17), (10, 63)] {
+                let groups: Vec<_> = row_groups(start..start + len, max).collect();
+                let rows: Vec<usize> = groups.iter().flat_map(|g| g.clone()).collect();
+                assert_eq!(rows, (start..start + len).collect::<Vec<_>>(), "{max} {start} {len}");
+                assert!(groups.iter().all(|g| g.len().is_power_of_two() && g.len() <= max));
+                assert!(groups.windows(2).all(|w| w[0].len() >= w[1].len()), "{groups:?}");
+                assert_eq!(groups.iter().filter(|g| g.len() == max).count(), len / max);
+            }
         }
     }
 

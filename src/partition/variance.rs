@@ -16,6 +16,7 @@
 //! costs one pass over the map per level and no table per cell (the f32 moment
 //! table this replaced held 12 bytes a cell: 54 MB beside a 3000x1500 map).
 
+use super::grid::row_groups;
 use super::{Axis, CellBox, EnergyGrid};
 use crate::color::pixel_luminance;
 use glam::DVec3;
@@ -125,7 +126,7 @@ fn variance(e: f64, m: DVec3) -> f64 {
 /// time through [`EnergyGrid::add_row_energies`]. Empty cells are added, not
 /// skipped: a sum that starts at +0 is the same with or without terms of +-0.
 ///
-/// Rows go in groups ([`add_rows`]), so that a column's running sum is loaded and
+/// Rows go in groups ([`row_groups`], [`Sums::add_rows`]), so that a column's running sum is loaded and
 /// stored once a group and the group's row sums are independent chains of additions
 /// (on a 3000 x 1500 map, one thread, a whole-map pass of column sums took 9.7 ms
 /// with groups of two rows and 7.3 with eight; of row sums 14.7 and 11.1 with four).
@@ -138,8 +139,8 @@ fn marginals<const COLUMNS: bool, const ROWS: bool>(grid: &EnergyGrid, r: &CellB
     let mut sums = Sums { columns: vec![(0.0, DVec3::ZERO); if COLUMNS { width } else { 0 }], rows: Vec::new() };
     sums.rows.reserve(if ROWS { r.height() } else { 0 });
     let mut energies = Vec::new();
-    for y in (r.y0..r.y1).step_by(group) {
-        let rows = y..(y + group).min(r.y1);
+    for rows in row_groups(r.y0..r.y1, group) {
+        let y = rows.start;
         let mut angles = [(0.0, 0.0); MAX_GROUP];
         for (a, y) in angles.iter_mut().zip(rows.clone()) {
             let (st, ct, _) = cells.latlong_row(y);
@@ -176,7 +177,7 @@ struct Sums {
 }
 
 impl Sums {
-    /// The next `k <= MAX_GROUP` rows, whose cell `i` of row `j` has energy
+    /// The next `k` rows (a group of [`row_groups`]), whose cell `i` of row `j` has energy
     /// `energy(j, i)` and whose `(sin t, cos t)` are `angles[j]`.
     #[inline(always)]
     fn add_group<const COLUMNS: bool, const ROWS: bool>(
@@ -188,11 +189,7 @@ impl Sums {
     ) {
         match k {
             8 => self.add_rows::<8, COLUMNS, ROWS>(&energy, angles, trig),
-            7 => self.add_rows::<7, COLUMNS, ROWS>(&energy, angles, trig),
-            6 => self.add_rows::<6, COLUMNS, ROWS>(&energy, angles, trig),
-            5 => self.add_rows::<5, COLUMNS, ROWS>(&energy, angles, trig),
             4 => self.add_rows::<4, COLUMNS, ROWS>(&energy, angles, trig),
-            3 => self.add_rows::<3, COLUMNS, ROWS>(&energy, angles, trig),
             2 => self.add_rows::<2, COLUMNS, ROWS>(&energy, angles, trig),
             _ => self.add_rows::<1, COLUMNS, ROWS>(&energy, angles, trig),
         }
