@@ -52,6 +52,7 @@ time_ms() {
 }
 
 median() { sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
+ratio() { awk -v a="$1" -v b="$2" 'BEGIN { print a / b }'; }
 
 echo "load before: $(uptime | sed 's/.*load average/load average/')"
 for k in "${!variants[@]}"; do
@@ -61,19 +62,19 @@ printf '%-26s %4s %3s %10s %8s %8s %8s %8s %7s\n' probe n var "convert ms" "stb 
 while read -r label file n goal; do
     path="$probes/$file"
     [[ -f "$path" ]] || { echo "missing probe: $path" >&2; exit 1; }
-    stbs=() owns=()
+    # One file of times per command; a failing command stops the script.
+    : >"$out/stb"; : >"$out/own"
     for k in "${!variants[@]}"; do : >"$out/times-$k"; done
     for _ in $(seq "$runs"); do
-        stbs+=("$(time_ms "$stb" "$path")")
-        owns+=("$(time_ms "$ref" "$path")")
+        time_ms "$stb" "$path" >>"$out/stb"
+        time_ms "$ref" "$path" >>"$out/own"
         for k in "${!variants[@]}"; do
             # shellcheck disable=SC2086 # the variant's options are a list
             time_ms "${variants[$k]%%|*}" convert "$path" -n "$n" --no-check --out-dir "$out" ${variants[$k]#*|} >>"$out/times-$k"
         done
     done
-    b="$(printf '%s\n' "${stbs[@]}" | median)"
-    c="$(printf '%s\n' "${owns[@]}" | median)"
-    ratio() { awk -v a="$1" -v b="$2" 'BEGIN { print a / b }'; }
+    b="$(median <"$out/stb")"
+    c="$(median <"$out/own")"
     for k in "${!variants[@]}"; do
         a="$(median <"$out/times-$k")"
         printf '%-26s %4s %3s %10s %8s %7.2fx %8s %7.2fx %6sx\n' "$label" "$n" "$k" "$a" "$b" "$(ratio "$a" "$b")" "$c" "$(ratio "$a" "$c")" "$goal"
