@@ -12,7 +12,8 @@ const MIN_BYTES: usize = 4 << 20;
 /// `vec![zero; len]`, with huge pages requested when the buffer is large.
 ///
 /// `zero` must be the all-zero bit pattern (0.0, [0.0; 3], 0u32...): the standard
-/// library then gets the memory with `calloc`, which returns untouched pages, so the
+/// library then asks the allocator for zeroed memory (`calloc`; the binary's mimalloc,
+/// src/allocator.rs, likewise), which comes as untouched pages when fresh, so the
 /// advice is given before the first write faults them in.
 pub(crate) fn zeroed<T: Clone>(zero: T, len: usize) -> Vec<T> {
     let v = vec![zero; len];

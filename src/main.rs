@@ -1,5 +1,6 @@
 //! The `probecut` binary: argument parsing and reporting only; the work is in the library.
 
+mod allocator;
 mod cli;
 
 use std::process::ExitCode;
