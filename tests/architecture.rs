@@ -67,8 +67,9 @@ fn modules_use_only_the_layers_below_them() {
     let mut upward = Vec::new();
     for file in &files {
         let module = module_of(&src, file);
-        // The binary (main.rs, cli/) sits on top of everything; lib.rs only declares.
-        if ["main", "lib", "cli"].contains(&module.as_str()) {
+        // The binary (main.rs, allocator.rs, cli/) sits on top of everything; lib.rs
+        // only declares.
+        if ["main", "allocator", "lib", "cli"].contains(&module.as_str()) {
             continue;
         }
         let own = *rank.get(&module).unwrap_or_else(|| panic!("module {module} is not in docs/architecture.md"));
