@@ -18,7 +18,7 @@ use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 
 /// Bump when the probe estimator or the cache layout changes: old references become misses.
-const CACHE_VERSION: u32 = 8;
+const CACHE_VERSION: u32 = 9;
 const CACHE_MAGIC: &[u8; 8] = b"PCUTREF2";
 
 /// How big an error is, over the pixels whose camera ray hit geometry.

@@ -5,7 +5,6 @@
 
 use glam::DVec3;
 use rayon::prelude::*;
-use std::f64::consts::PI;
 
 /// PCG32 (O'Neill 2014), the generator pbrt-v4 uses: a 64-bit LCG state with a
 /// permuted 32-bit output. One independent stream per pixel makes renders
@@ -142,7 +141,7 @@ pub fn power_heuristic(f_pdf: f64, g_pdf: f64) -> f64 {
 #[inline]
 pub fn sample_uniform_disk_polar(u: [f64; 2]) -> (f64, f64) {
     let r = u[0].sqrt();
-    let (s, c) = (2.0 * PI * u[1]).sin_cos();
+    let (s, c) = crate::angles::sin_cos_turn(u[1]);
     (r * c, r * s)
 }
 
