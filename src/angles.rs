@@ -38,8 +38,10 @@ fn horner(x: f64, k: &[f64]) -> f64 {
     k.iter().rev().fold(0.0, |acc, &k| acc * x + k)
 }
 
-/// `(sin 2 pi u, cos 2 pi u)` for `u` in `[0, 1)`, within a few ulp of the library's
-/// and without its argument reduction or branches: `8 u` (exact) puts `u` in an
+/// `(sin 2 pi u, cos 2 pi u)` for `u` in `[0, 1)`, within 1e-15 of the library's in
+/// absolute terms (not relative ones: near a zero of sin or cos the result keeps its
+/// absolute error, about 2e-16, which a disk sample's coordinates can afford), and
+/// without the library's argument reduction or branches: `8 u` (exact) puts `u` in an
 /// eighth `k` of the turn, whose middle `(k + 1/2) pi / 4` has a tabled `(sin, cos)`,
 /// and the rest, `|d| <= pi / 8`, takes the Taylor series through `d^13` and `d^14`
 /// (the first terms left out are under 7e-19 and 2e-20), added by the sum formulas.
@@ -47,6 +49,7 @@ fn horner(x: f64, k: &[f64]) -> f64 {
 /// render in `sincos`.
 #[inline]
 pub fn sin_cos_turn(u: f64) -> (f64, f64) {
+    debug_assert!((0.0..1.0).contains(&u), "a fraction of a turn in [0, 1), not {u}");
     const S: [f64; 7] =
         [1.0, -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0, -1.0 / 39916800.0, 1.0 / 6227020800.0];
     const C: [f64; 8] = [

@@ -53,11 +53,18 @@ proptest! {
             Some(Shortfall::TooFewNonZeroCells(k)) => prop_assert!(k == nonzero && k < n),
         }
 
-        // Energy: the lights hold the probe's, per channel.
+        // Energy: the lights hold the probe's, per channel. `naive_power` takes each
+        // angular pixel's solid angle from its own quadrature, the conversion from the
+        // corner table; the two agree to about an ulp of a steradian, which is a large
+        // relative error for a pixel that only grazes the disc: so the slack is 1e-9
+        // relative plus 1e-15 sr of every pixel's radiance (an angular 33x33 map whose
+        // 1e30 pixel was such a sliver differed by 2.2e-16 sr, 1.3e-9 relative).
         let naive = naive_power(&probe);
         let lights_rgb = total_rgb(&c);
         for ch in 0..3 {
-            prop_assert!(rel(lights_rgb[ch], naive[ch]) < 1e-9, "ch{} {} vs {}", ch, lights_rgb[ch], naive[ch]);
+            let radiance: f64 = probe.pixels.iter().map(|p| p[ch] as f64).sum();
+            let slack = 1e-9 * naive[ch].abs() + 1e-15 * radiance;
+            prop_assert!((lights_rgb[ch] - naive[ch]).abs() <= slack, "ch{} {} vs {}", ch, lights_rgb[ch], naive[ch]);
         }
 
         // Every number finite, every direction unit.
