@@ -18,7 +18,8 @@
 //! as set here 64-65 / 86-87 MB. These defaults are only set on Linux (elsewhere
 //! mimalloc keeps its own), and `MIMALLOC_ARENA_EAGER_COMMIT` and
 //! `MIMALLOC_PURGE_DELAY` in the environment still override them. The library crate
-//! is not affected: its tests and benchmarks use the system allocator.
+//! is not affected: its tests and benchmarks use the system allocator. Built without
+//! the default cargo feature `mimalloc`, the binary uses the system allocator too.
 
 use libmimalloc_sys::{mi_option_set, mi_option_set_default, mi_option_t};
 

@@ -1,5 +1,6 @@
 //! The `probecut` binary: argument parsing and reporting only; the work is in the library.
 
+#[cfg(feature = "mimalloc")]
 mod allocator;
 mod cli;
 

@@ -178,6 +178,7 @@ fn run_batch(args: &ConvertArgs, probes: &[PathBuf]) -> anyhow::Result<()> {
         }
     }
     let check = super::check::plan(&args.check)?;
+    #[cfg(feature = "mimalloc")]
     crate::allocator::keep_freed_memory();
     let t0 = Instant::now();
     let results = largest_first(probes, |p| convert_one(args, p, check.clone(), false));
