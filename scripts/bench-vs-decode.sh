@@ -17,6 +17,7 @@
 # off --seam off --lloyd 0`), beside its default, in the same runs. Targets (issue 15):
 # studio and newport <= 0.6x, quarry <= 0.75x, the angular quarry <= 1.2x.
 set -euo pipefail
+source "$(dirname "$0")/timing.sh"
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 probes="${1:-$root/../shared/probes}"
@@ -43,15 +44,6 @@ gcc -O2 -o "$stb" "$root/benches/stb_decode.c" -lm
 out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
 
-# Wall time of one command in milliseconds (bash's microsecond clock).
-time_ms() {
-    local start=$EPOCHREALTIME
-    "$@" >/dev/null 2>&1 || { echo "failed: $*" >&2; exit 1; }
-    local end=$EPOCHREALTIME
-    echo "$(( (${end/./} - ${start/./}) / 1000 )).$(( (${end/./} - ${start/./}) % 1000 / 100 ))"
-}
-
-median() { sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN { print a / b }'; }
 
 echo "load before: $(uptime | sed 's/.*load average/load average/')"

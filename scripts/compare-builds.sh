@@ -9,6 +9,7 @@
 #   scripts/compare-builds.sh ../shared/probes/nv_default_studio_latlong.hdr 256 21 \
 #       /tmp/old/release/probecut target/release/probecut
 set -euo pipefail
+source "$(dirname "$0")/timing.sh"
 usage() { sed -n '2,10p' "$0" >&2; exit 2; }
 [[ $# -ge 4 ]] || usage
 probe="$1" n="$2" runs="$3"
@@ -30,13 +31,9 @@ for _ in $(seq "$runs"); do
         echo "$times" >>"$out/$k"
     done
 done
+# The median of column C of file F.
+column() { awk -v c="$2" '{ print $c }' "$1" | median; }
 for k in $(seq $#); do
-    awk -v bin="${!k}" '
-        { t[NR] = $1; d[NR] = $2; c[NR] = $3 }
-        function median(a, n,   i, j, x) {
-            for (i = 2; i <= n; i++) { x = a[i]; for (j = i - 1; j > 0 && a[j] > x; j--) a[j + 1] = a[j]; a[j + 1] = x }
-            return (n % 2) ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
-        }
-        END { printf "%s: total %.1f ms, decode %.1f ms, cut %.1f ms (medians of %d)\n", bin, median(t, NR), median(d, NR), median(c, NR), NR }
-    ' "$out/$k"
+    printf "%s: total %.1f ms, decode %.1f ms, cut %.1f ms (medians of %d)\n" \
+        "${!k}" "$(column "$out/$k" 1)" "$(column "$out/$k" 2)" "$(column "$out/$k" 3)" "$(wc -l <"$out/$k")"
 done

@@ -12,7 +12,7 @@
 #   each='for f in ../shared/probes/*.{hdr,exr,pfm}; do $B convert $f -n 64 --no-check --out-dir /tmp/o || exit 1; done'
 #   scripts/interleave.sh 21 "OLD $one" "NEW $one" "B=OLD; $each" "B=NEW; $each"
 set -euo pipefail
-export LC_ALL=C  # EPOCHREALTIME with a decimal point
+source "$(dirname "$0")/timing.sh"
 usage() { sed -n '2,14p' "$0" >&2; exit 2; }
 [[ $# -ge 2 ]] || usage
 runs="$1"
@@ -20,17 +20,13 @@ shift
 [[ "$runs" =~ ^[1-9][0-9]*$ ]] || { echo "RUNS must be a positive integer, not '$runs'" >&2; usage; }
 times="$(mktemp -d)"
 trap 'rm -rf "$times"' EXIT
+# A command's shell code in a subshell of its own, so that it cannot change this script's variables.
+run() { (eval "$1"); }
 for _ in $(seq "$runs"); do
     for k in $(seq $#); do
-        start=${EPOCHREALTIME/./}
-        if ! (eval "${!k}") >/dev/null 2>&1; then
-            echo "failed: ${!k}" >&2
-            exit 1
-        fi
-        echo $(( ${EPOCHREALTIME/./} - start )) >>"$times/$k"
+        time_ms run "${!k}" >>"$times/$k"
     done
 done
 for k in $(seq $#); do
-    median_us="$(sort -n "$times/$k" | awk '{ t[NR] = $1 } END { print (NR % 2) ? t[(NR + 1) / 2] : (t[NR / 2] + t[NR / 2 + 1]) / 2 }')"
-    awk -v us="$median_us" -v cmd="${!k}" -v n="$runs" 'BEGIN { printf "%9.1f ms  %s (median of %d)\n", us / 1000, cmd, n }'
+    printf "%9.1f ms  %s (median of %d)\n" "$(median <"$times/$k")" "${!k}" "$runs"
 done

@@ -31,12 +31,16 @@ static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 const ARENA_EAGER_COMMIT: mi_option_t = 4;
 const PURGE_DELAY: mi_option_t = 15;
 
-/// Freed memory kept for reuse until the process ends (a purge delay of -1): for a
-/// batch, whose next probe allocates what the last one freed. The 23 shared probes,
+/// Freed memory kept for reuse until the process ends (a purge delay of -1), unless
+/// `MIMALLOC_PURGE_DELAY` says otherwise: for a batch, whose next probe allocates
+/// what the last one freed. The 23 shared probes,
 /// 15 runs interleaved: 455 ms kept to the end, 468 ms with a delay of 1000 ms
 /// (mimalloc v3's own), 507 ms with 100 ms, 545 ms returned at once (glibc: 516 ms);
 /// peaks 134-153, 146-158, 121-138 and 75-86 MB (glibc 100-106).
 pub fn keep_freed_memory() {
+    if std::env::var_os("MIMALLOC_PURGE_DELAY").is_some() {
+        return;
+    }
     // SAFETY: sets one integer in mimalloc's option table, read at each purge.
     unsafe { mi_option_set(PURGE_DELAY, -1) }
 }

@@ -382,7 +382,7 @@ impl<'a> EnergyGrid<'a> {
                 }
                 for (i, r) in rows.iter().enumerate() {
                     if r.empty_cells > 0 {
-                        this.list_empty_cells(k * BAND_ROWS + i, &mut empty);
+                        this.list_empty_cells(first + i, &mut empty);
                     }
                 }
                 return (rows, empty);

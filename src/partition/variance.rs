@@ -147,9 +147,9 @@ fn marginals<const COLUMNS: bool, const ROWS: bool>(grid: &EnergyGrid, r: &CellB
             *a = (st, ct);
         }
         if let Some(first) = grid.plain_row_pixels(y, r.x0, width) {
-            // Rows past the group's end repeat its first; they are never read.
+            // Slots past the group's rows hold its first row; they are never read.
             let pixels: [_; MAX_GROUP] = std::array::from_fn(|j| {
-                let row = if y + j < r.y1 { grid.plain_row_pixels(y + j, r.x0, width) } else { None };
+                let row = if j < rows.len() { grid.plain_row_pixels(y + j, r.x0, width) } else { None };
                 row.unwrap_or(first)
             });
             let energy = |j: usize, i: usize| pixel_luminance(pixels[j].0[i]) * pixels[j].1;
