@@ -213,12 +213,7 @@ impl<'a> EnergyGrid<'a> {
             return;
         }
         for rows in row_groups(0..self.height, 8) {
-            match rows.len() {
-                8 => self.add_rows_to_columns::<8>(rows.start, x0, out),
-                4 => self.add_rows_to_columns::<4>(rows.start, x0, out),
-                2 => self.add_rows_to_columns::<2>(rows.start, x0, out),
-                _ => self.add_rows_to_columns::<1>(rows.start, x0, out),
-            }
+            with_group_len!(rows.len(), K => self.add_rows_to_columns::<K>(rows.start, x0, out));
         }
     }
 
@@ -374,11 +369,7 @@ impl<'a> EnergyGrid<'a> {
                 // No table to fill: only the rows' sums, a group of rows at a time.
                 let first = k * BAND_ROWS;
                 for group in row_groups(first..first + rows_in_band, 4) {
-                    match group.len() {
-                        4 => rows.extend(this.plain_row_sums::<4>(group.start)),
-                        2 => rows.extend(this.plain_row_sums::<2>(group.start)),
-                        _ => rows.extend(this.plain_row_sums::<1>(group.start)),
-                    }
+                    with_group_len!(group.len(), K => rows.extend(this.plain_row_sums::<K>(group.start)));
                 }
                 for (i, r) in rows.iter().enumerate() {
                     if r.empty_cells > 0 {
@@ -712,6 +703,32 @@ where
         }
     });
 }
+
+/// Runs `$body` with the const `$k` set to `$len`, a group's length from
+/// [`row_groups`] (a power of two up to 8): a grouped loop compiled for each count.
+macro_rules! with_group_len {
+    ($len:expr, $k:ident => $body:expr) => {
+        match $len {
+            8 => {
+                const $k: usize = 8;
+                $body
+            }
+            4 => {
+                const $k: usize = 4;
+                $body
+            }
+            2 => {
+                const $k: usize = 2;
+                $body
+            }
+            _ => {
+                const $k: usize = 1;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_group_len;
 
 /// Consecutive groups of the rows `rows`: groups of `max` rows (a power of two), then
 /// at the end groups of the smaller powers of two, largest first. The grouped loops

@@ -16,7 +16,7 @@
 //! costs one pass over the map per level and no table per cell (the f32 moment
 //! table this replaced held 12 bytes a cell: 54 MB beside a 3000x1500 map).
 
-use super::grid::row_groups;
+use super::grid::{row_groups, with_group_len};
 use super::{Axis, CellBox, EnergyGrid};
 use crate::color::pixel_luminance;
 use glam::DVec3;
@@ -187,12 +187,7 @@ impl Sums {
         angles: &[(f64, f64); MAX_GROUP],
         trig: &[(f64, f64)],
     ) {
-        match k {
-            8 => self.add_rows::<8, COLUMNS, ROWS>(&energy, angles, trig),
-            4 => self.add_rows::<4, COLUMNS, ROWS>(&energy, angles, trig),
-            2 => self.add_rows::<2, COLUMNS, ROWS>(&energy, angles, trig),
-            _ => self.add_rows::<1, COLUMNS, ROWS>(&energy, angles, trig),
-        }
+        with_group_len!(k, K => self.add_rows::<K, COLUMNS, ROWS>(&energy, angles, trig))
     }
 
     /// [`Sums::add_group`] for `K` rows, cell by cell: in each column the rows'
